@@ -1,0 +1,43 @@
+"""The velocity command every controller produces and every drone backend accepts."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def _clip_unit(value: float) -> float:
+    return float(np.clip(value, -1.0, 1.0))
+
+
+@dataclass(frozen=True)
+class VelocityCommand:
+    """Normalised body-frame command, each axis in -1..1 (ardrone_autonomy cmd_vel).
+
+    vx: forward, fraction of the platform's maximum tilt (pitch forward).
+    vy: left, fraction of the maximum tilt (roll left).
+    vz: up, fraction of the maximum climb rate.
+    yaw_rate: counter-clockwise, fraction of the maximum yaw rate.
+    Values outside -1..1 are saturated on construction.
+    """
+
+    vx: float = 0.0
+    vy: float = 0.0
+    vz: float = 0.0
+    yaw_rate: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("vx", "vy", "vz", "yaw_rate"):
+            value = float(getattr(self, name))
+            if not np.isfinite(value):
+                raise ValueError(f"VelocityCommand.{name} must be finite, got {value!r}")
+            object.__setattr__(self, name, _clip_unit(value))
+
+    @classmethod
+    def hover(cls) -> "VelocityCommand":
+        return cls()
+
+    @property
+    def is_hover(self) -> bool:
+        return self.vx == 0.0 and self.vy == 0.0 and self.vz == 0.0 and self.yaw_rate == 0.0

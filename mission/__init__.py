@@ -1,0 +1,1 @@
+"""Composing and running cosearch missions: builders, XML, runner, CLI, bundled worlds."""

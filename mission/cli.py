@@ -1,0 +1,5 @@
+"""cosearch command line (placeholder until the CLI lands)."""
+
+
+def main(argv=None) -> int:
+    return 0

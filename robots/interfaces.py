@@ -1,0 +1,113 @@
+"""The only ways behaviours touch a robot: the `Drone` and `CoBot` interfaces and the data
+they return. The simulator, the log replayer and hardware backends all implement these."""
+
+from __future__ import annotations
+
+import abc
+import enum
+from dataclasses import dataclass
+
+import numpy as np
+
+from control.command import VelocityCommand
+
+
+class FlightState(enum.Enum):
+    LANDED = "landed"
+    TAKING_OFF = "taking_off"
+    FLYING = "flying"
+    LANDING = "landing"
+
+
+class CoBotState(enum.Enum):
+    IDLE = "idle"
+    MOVING = "moving"
+    ARRIVED = "arrived"
+    FAILED = "failed"
+
+
+@dataclass(frozen=True)
+class Pose2D:
+    """A pose on the floor plan: x east, y north (m), theta counter-clockwise from east (rad)."""
+
+    x: float
+    y: float
+    theta: float = 0.0
+
+
+@dataclass(frozen=True)
+class NavData:
+    """What the drone reports about itself.
+
+    altitude_m: height above the surface below (ultrasonic), metres.
+    battery_pct: 0..100.
+    state: flight state.
+    velocity: the platform's own body-frame (forward, left) velocity estimate in m/s,
+        or None when the platform has none.
+    attitude: (roll, pitch, yaw) in rad from the IMU, or None.
+    """
+
+    altitude_m: float
+    battery_pct: float
+    state: FlightState
+    velocity: tuple[float, float] | None = None
+    attitude: tuple[float, float, float] | None = None
+
+
+@dataclass(frozen=True)
+class Observation:
+    """One read of the drone: the bottom-camera frame and the navdata.
+
+    frame: 640x360 BGR uint8, or None when the video dropped this frame.
+    stamp_ns: capture time of the frame on the mission clock (ns); for a dropped frame,
+        the time of the read.
+    """
+
+    frame: np.ndarray | None
+    stamp_ns: int
+    navdata: NavData
+
+
+@dataclass(frozen=True)
+class CoBotStatus:
+    """What the CoBot reports: the place it was last sent to, its pose and its state."""
+
+    place: str | None
+    pose: Pose2D
+    state: CoBotState
+
+
+class Drone(abc.ABC):
+    """A quadcopter with a bottom camera."""
+
+    @abc.abstractmethod
+    def takeoff(self) -> None:
+        """Start the take-off sequence (non-blocking); navdata reports its progress."""
+
+    @abc.abstractmethod
+    def land(self) -> None:
+        """Start landing on whatever is below (non-blocking)."""
+
+    @abc.abstractmethod
+    def send(self, command: VelocityCommand) -> None:
+        """Send one normalised velocity command; applies only while flying."""
+
+    @abc.abstractmethod
+    def read(self) -> Observation:
+        """The latest frame and navdata."""
+
+
+class CoBot(abc.ABC):
+    """The ground service robot that carries the drone between search areas."""
+
+    @abc.abstractmethod
+    def navigate_to(self, place: str) -> None:
+        """Start driving to a named place (non-blocking)."""
+
+    @abc.abstractmethod
+    def cancel(self) -> None:
+        """Stop where it is; the state becomes idle."""
+
+    @abc.abstractmethod
+    def read(self) -> CoBotStatus:
+        """The current place, pose and state."""

@@ -1,0 +1,73 @@
+# Parrot AR.Drone 2.0 with its bottom (vertical) camera, as flown in the paper.
+# Sources: Parrot AR.Drone SDK 2.0 developer guide; tum_ardrone (Engel et al. 2012)
+# for the dynamics; ardrone_autonomy defaults for command ranges.
+name: ardrone2
+description: Parrot AR.Drone 2.0, bottom camera 640x360 at 30 Hz
+camera:
+  width: 640
+  height: 360
+  fx: 700.0          # about 49 x 29 deg field of view
+  fy: 702.0
+  cx: 319.5
+  cy: 180.0
+  frame_rate: 30.0
+  exposure_s: 0.010  # motion blur length = ground speed * exposure
+dynamics:
+  max_tilt_rad: 0.26         # euler_angle_max; normalised vx/vy are fractions of it
+  tilt_tau_s: 0.1            # attitude loop
+  velocity_gain_mps: 17.8    # tum_ardrone: v' = drag * (gain * sin(tilt) - v)
+  velocity_drag_per_s: 0.58
+  max_climb_mps: 0.7         # control:control_vz_max 700 mm/s
+  climb_tau_s: 0.3
+  max_yaw_rate_rad_s: 1.75   # control:control_yaw 100 deg/s
+  yaw_tau_s: 0.2
+  takeoff_altitude_m: 1.0    # what the firmware climbs to after AT*REF take-off
+  takeoff_climb_mps: 0.5
+  landing_descent_mps: 0.35
+latency:
+  command_delay_s: 0.100
+  command_jitter_s: 0.020
+  video_delay_s: [0.075, 0.120]
+battery:
+  flight_time_s: 720.0       # about 12 min on the stock 1000 mAh pack
+  idle_drain_pct_per_s: 0.005
+navdata:
+  altitude_sigma_m: 0.01     # ultrasonic
+  velocity_sigma_mps: 0.03   # the firmware's optical-flow velocity estimate
+  has_velocity: true
+drift:
+  sigma_mps: [0.02, 0.05]      # correlated velocity disturbance (Ornstein-Uhlenbeck)
+  correlation_s: [2.0, 5.0]
+  bias_mps: [0.01, 0.03]       # constant per flight
+  takeoff_offset_m: [0.10, 0.30]
+  episode_probability: 0.125   # about 1 flight in 8 gets a strong drift episode
+  episode_speed_mps: [0.20, 0.35]
+  episode_duration_s: [1.5, 3.0]
+noise:
+  none:
+    sensor_sigma: 0.0
+    motion_blur: false
+    exposure_drift: 0.0
+    drop_rate: 0.0
+    freeze_rate: 0.0
+    jpeg_quality: 0
+    drift_scale: 0.0
+    latency_jitter: false
+  nominal:
+    sensor_sigma: 4.0          # grey levels, per pixel and channel
+    motion_blur: true
+    exposure_drift: 0.04       # slow gain random walk, fraction of full scale
+    drop_rate: 0.01            # per frame
+    freeze_rate: 0.005
+    jpeg_quality: 0            # 0 = no compression artefacts
+    drift_scale: 1.0
+    latency_jitter: true
+  harsh:
+    sensor_sigma: 9.0
+    motion_blur: true
+    exposure_drift: 0.10
+    drop_rate: 0.05
+    freeze_rate: 0.02
+    jpeg_quality: 45
+    drift_scale: 2.0
+    latency_jitter: true

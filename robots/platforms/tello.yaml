@@ -1,0 +1,75 @@
+# Ryze/DJI Tello EDU with SDK 3.0 `downvision 1` (the bottom camera), scaled to the
+# 640x360 frame contract. Published figures: 80 g, 13 min flight, 8 m/s top speed,
+# 720p30 stream; the downward camera is a 320x240 sensor for the vision positioning
+# system. Its intrinsics below are an estimate (about 64 x 42 deg field of view
+# after cropping to 16:9): calibrate your unit before relying on metric figures.
+name: tello
+description: Ryze Tello EDU, downward camera (downvision) scaled to 640x360 at 30 Hz
+camera:
+  width: 640
+  height: 360
+  fx: 510.0
+  fy: 470.0
+  cx: 320.0
+  cy: 180.0
+  frame_rate: 30.0
+  exposure_s: 0.012
+dynamics:
+  max_tilt_rad: 0.35
+  tilt_tau_s: 0.08
+  velocity_gain_mps: 12.0
+  velocity_drag_per_s: 0.9
+  max_climb_mps: 1.0
+  climb_tau_s: 0.25
+  max_yaw_rate_rad_s: 1.75
+  yaw_tau_s: 0.15
+  takeoff_altitude_m: 1.0
+  takeoff_climb_mps: 0.6
+  landing_descent_mps: 0.4
+latency:
+  command_delay_s: 0.060
+  command_jitter_s: 0.020
+  video_delay_s: [0.150, 0.250]   # H.264 over WiFi
+battery:
+  flight_time_s: 780.0
+  idle_drain_pct_per_s: 0.005
+navdata:
+  altitude_sigma_m: 0.01   # time-of-flight sensor
+  velocity_sigma_mps: 0.05  # vgx/vgy are whole dm/s
+  has_velocity: true
+drift:
+  sigma_mps: [0.02, 0.04]
+  correlation_s: [2.0, 5.0]
+  bias_mps: [0.01, 0.02]
+  takeoff_offset_m: [0.05, 0.20]
+  episode_probability: 0.125
+  episode_speed_mps: [0.20, 0.35]
+  episode_duration_s: [1.5, 3.0]
+noise:
+  none:
+    sensor_sigma: 0.0
+    motion_blur: false
+    exposure_drift: 0.0
+    drop_rate: 0.0
+    freeze_rate: 0.0
+    jpeg_quality: 0
+    drift_scale: 0.0
+    latency_jitter: false
+  nominal:
+    sensor_sigma: 6.0
+    motion_blur: true
+    exposure_drift: 0.05
+    drop_rate: 0.02
+    freeze_rate: 0.01
+    jpeg_quality: 60
+    drift_scale: 1.0
+    latency_jitter: true
+  harsh:
+    sensor_sigma: 11.0
+    motion_blur: true
+    exposure_drift: 0.12
+    drop_rate: 0.06
+    freeze_rate: 0.03
+    jpeg_quality: 35
+    drift_scale: 2.0
+    latency_jitter: true

@@ -1,0 +1,217 @@
+"""Platform profiles as data: camera intrinsics, dynamics, latency, drift and noise levels.
+
+Profiles are YAML files (robots/platforms/NAME.yaml for the bundled `ardrone2` and `tello`,
+or any path a user gives) read into frozen dataclasses, so no platform constant lives in code.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+from robots.schema import ConfigError, Fields, load_yaml
+
+NOISE_LEVELS = ("none", "nominal", "harsh")
+
+
+@dataclass(frozen=True)
+class CameraIntrinsics:
+    """Pinhole bottom camera: image size (px), focal lengths and principal point (px)."""
+
+    width: int
+    height: int
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    frame_rate: float
+    exposure_s: float
+
+    @property
+    def fov_deg(self) -> tuple[float, float]:
+        return (math.degrees(2 * math.atan(self.width / 2 / self.fx)),
+                math.degrees(2 * math.atan(self.height / 2 / self.fy)))
+
+    def footprint_m(self, altitude_m: float) -> tuple[float, float]:
+        """Floor area seen from `altitude_m` straight down: (across, along) in metres."""
+        return self.width * altitude_m / self.fx, self.height * altitude_m / self.fy
+
+
+@dataclass(frozen=True)
+class Dynamics:
+    """tum_ardrone-style model: tilt first-order toward cmd * max_tilt, then
+    v' = drag * (gain * sin(tilt) - v); vertical and yaw first-order."""
+
+    max_tilt_rad: float
+    tilt_tau_s: float
+    velocity_gain_mps: float
+    velocity_drag_per_s: float
+    max_climb_mps: float
+    climb_tau_s: float
+    max_yaw_rate_rad_s: float
+    yaw_tau_s: float
+    takeoff_altitude_m: float
+    takeoff_climb_mps: float
+    landing_descent_mps: float
+
+    def steady_speed_mps(self, command: float) -> float:
+        """Ground speed the model settles at for a constant normalised tilt command."""
+        return self.velocity_gain_mps * math.sin(command * self.max_tilt_rad)
+
+
+@dataclass(frozen=True)
+class Latency:
+    command_delay_s: float
+    command_jitter_s: float
+    video_delay_s: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Battery:
+    flight_time_s: float
+    idle_drain_pct_per_s: float
+
+
+@dataclass(frozen=True)
+class NavDataNoise:
+    altitude_sigma_m: float
+    velocity_sigma_mps: float
+    has_velocity: bool
+
+
+@dataclass(frozen=True)
+class Drift:
+    """Per-flight drift: ranges [min, max] from which each flight draws its own values."""
+
+    sigma_mps: tuple[float, float]
+    correlation_s: tuple[float, float]
+    bias_mps: tuple[float, float]
+    takeoff_offset_m: tuple[float, float]
+    episode_probability: float
+    episode_speed_mps: tuple[float, float]
+    episode_duration_s: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class NoiseLevel:
+    """How strong each noise source is at one level (none | nominal | harsh)."""
+
+    sensor_sigma: float
+    motion_blur: bool
+    exposure_drift: float
+    drop_rate: float
+    freeze_rate: float
+    jpeg_quality: int
+    drift_scale: float
+    latency_jitter: bool
+
+
+@dataclass(frozen=True)
+class PlatformProfile:
+    name: str
+    description: str
+    camera: CameraIntrinsics
+    dynamics: Dynamics
+    latency: Latency
+    battery: Battery
+    navdata: NavDataNoise
+    drift: Drift
+    noise: dict[str, NoiseLevel]
+
+    def noise_level(self, level: str) -> NoiseLevel:
+        if level not in self.noise:
+            raise ConfigError(f"noise level {level!r} is not defined by profile {self.name!r} "
+                              f"(expected one of {', '.join(self.noise)})")
+        return self.noise[level]
+
+
+def profile_names() -> list[str]:
+    """The bundled profiles."""
+    folder = resources.files("robots") / "platforms"
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".yaml"))
+
+
+def load_profile(name_or_path: str | Path) -> PlatformProfile:
+    """A bundled profile by name (`ardrone2`, `tello`) or a profile YAML file by path."""
+    text = str(name_or_path)
+    if text in profile_names():
+        path = Path(str(resources.files("robots") / "platforms" / f"{text}.yaml"))
+    elif text.endswith((".yaml", ".yml")) or Path(text).exists():
+        path = Path(text)
+    else:
+        raise ConfigError(f"unknown profile {text!r} (expected one of "
+                          f"{', '.join(profile_names())} or a path to a profile YAML file)")
+    return parse_profile(load_yaml(path), str(path))
+
+
+def parse_profile(data: object, source: str) -> PlatformProfile:
+    top = Fields(data, source)
+    cam = top.sub("camera")
+    camera = CameraIntrinsics(
+        width=cam.integer("width", lo=16, hi=8192), height=cam.integer("height", lo=16, hi=8192),
+        fx=cam.number("fx", positive=True), fy=cam.number("fy", positive=True),
+        cx=cam.number("cx", lo=0), cy=cam.number("cy", lo=0),
+        frame_rate=cam.number("frame_rate", lo=1, hi=240),
+        exposure_s=cam.number("exposure_s", lo=0, hi=0.1))
+    cam.reject_unknown()
+    dyn = top.sub("dynamics")
+    dynamics = Dynamics(**{key: dyn.number(key, positive=True) for key in (
+        "max_tilt_rad", "tilt_tau_s", "velocity_gain_mps", "velocity_drag_per_s",
+        "max_climb_mps", "climb_tau_s", "max_yaw_rate_rad_s", "yaw_tau_s",
+        "takeoff_altitude_m", "takeoff_climb_mps", "landing_descent_mps")})
+    dyn.reject_unknown()
+    if dynamics.max_tilt_rad >= math.pi / 2:
+        raise dyn.error("expected a tilt below pi/2 rad", "max_tilt_rad")
+    lat = top.sub("latency")
+    latency = Latency(command_delay_s=lat.number("command_delay_s", lo=0, hi=5),
+                      command_jitter_s=lat.number("command_jitter_s", lo=0, hi=1),
+                      video_delay_s=lat.range("video_delay_s", lo=0))
+    lat.reject_unknown()
+    bat = top.sub("battery")
+    battery = Battery(flight_time_s=bat.number("flight_time_s", positive=True),
+                      idle_drain_pct_per_s=bat.number("idle_drain_pct_per_s", lo=0))
+    bat.reject_unknown()
+    nav = top.sub("navdata")
+    has_velocity = nav.raw("has_velocity", True)
+    if not isinstance(has_velocity, bool):
+        raise nav.error("expected true or false", "has_velocity")
+    navdata = NavDataNoise(altitude_sigma_m=nav.number("altitude_sigma_m", lo=0),
+                           velocity_sigma_mps=nav.number("velocity_sigma_mps", lo=0),
+                           has_velocity=has_velocity)
+    nav.reject_unknown()
+    dr = top.sub("drift")
+    drift = Drift(sigma_mps=dr.range("sigma_mps", lo=0), correlation_s=dr.range("correlation_s", lo=0.01),
+                  bias_mps=dr.range("bias_mps", lo=0), takeoff_offset_m=dr.range("takeoff_offset_m", lo=0),
+                  episode_probability=dr.number("episode_probability", lo=0, hi=1),
+                  episode_speed_mps=dr.range("episode_speed_mps", lo=0),
+                  episode_duration_s=dr.range("episode_duration_s", lo=0))
+    dr.reject_unknown()
+    levels = top.sub("noise")
+    noise = {}
+    for level in levels.data:
+        if not isinstance(level, str):
+            raise levels.error(f"noise level names must be strings, got {level!r}")
+        f = levels.sub(level)
+        flags = {}
+        for key in ("motion_blur", "latency_jitter"):
+            flags[key] = f.raw(key)
+            if not isinstance(flags[key], bool):
+                raise f.error("expected true or false", key)
+        noise[level] = NoiseLevel(sensor_sigma=f.number("sensor_sigma", lo=0, hi=64),
+                                  exposure_drift=f.number("exposure_drift", lo=0, hi=0.5),
+                                  drop_rate=f.number("drop_rate", lo=0, hi=1),
+                                  freeze_rate=f.number("freeze_rate", lo=0, hi=1),
+                                  jpeg_quality=f.integer("jpeg_quality", lo=0, hi=100),
+                                  drift_scale=f.number("drift_scale", lo=0, hi=10), **flags)
+        f.reject_unknown()
+    for level in NOISE_LEVELS:
+        if level not in noise:
+            raise levels.error(f"level {level!r} is missing (every profile defines "
+                               f"{', '.join(NOISE_LEVELS)})")
+    profile = PlatformProfile(name=top.string("name"), description=top.string("description", ""),
+                              camera=camera, dynamics=dynamics, latency=latency, battery=battery,
+                              navdata=navdata, drift=drift, noise=noise)
+    top.reject_unknown()
+    return profile

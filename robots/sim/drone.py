@@ -1,0 +1,254 @@
+"""The simulated drone: flight state machine, dynamics, drift, the delayed command link,
+the delayed and noisy bottom camera, navdata, battery, riding on the CoBot and the
+judgement of where it landed."""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from control.command import VelocityCommand
+from robots.interfaces import Drone, FlightState, NavData, Observation, Pose2D
+from robots.profiles import NoiseLevel, PlatformProfile
+from robots.sim.camera import BottomCameraRenderer, CameraPose
+from robots.sim.cobot import SimCoBot
+from robots.sim.dynamics import CommandLink, DriftProcess, DroneState, FlightDrift, FlightModel
+from robots.sim.noise import CameraNoise, FrameFate
+
+LEG_HEIGHT_M = 0.06          # camera height above the surface when landed
+MIN_FLIGHT_HEIGHT_M = 0.15   # the firmware will not descend below this while flying
+HISTORY_NS = 1_000_000_000   # keep one second of poses for the video delay
+
+
+@dataclass(frozen=True)
+class LandingResult:
+    """Where a landing ended. surface: "cobot" (on its deck) or "floor"; pad_error_m is the
+    distance from the pad centre (on the deck) or from the CoBot's centre (floor)."""
+
+    surface: str
+    on_pad: bool
+    pad_error_m: float
+    x: float
+    y: float
+    stamp_ns: int
+
+
+@dataclass(frozen=True)
+class PoseSample:
+    stamp_ns: int
+    pose: CameraPose
+    body_velocity: tuple[float, float]   # ground velocity (forward, left), m/s
+    cobot: Pose2D
+
+
+class SimDrone(Drone):
+    """Drone interface over the simulated world. The simulation calls `step`."""
+
+    def __init__(self, profile: PlatformProfile, noise: NoiseLevel, renderer: BottomCameraRenderer,
+                 cobot: SimCoBot, clock: Callable[[], int], rngs: list[np.random.Generator]) -> None:
+        self.profile = profile
+        self.noise_level = noise
+        self._renderer = renderer
+        self._cobot = cobot
+        self._now = clock
+        drift_rng, drift_proc_rng, link_rng, camera_rng, nav_rng, video_rng = rngs
+        self.drift = FlightDrift.draw(profile.drift, noise.drift_scale, drift_rng)
+        self._drift = DriftProcess(self.drift, drift_proc_rng)
+        self._link = CommandLink(profile.latency, noise.latency_jitter, link_rng)
+        cam = profile.camera
+        self._camera_noise = CameraNoise(noise, camera_rng, cam.height, cam.width)
+        self._nav_rng = nav_rng
+        lo, hi = profile.latency.video_delay_s
+        u = video_rng.random()
+        self.video_delay_ns = int(((lo + (hi - lo) * u) if noise.latency_jitter else (lo + hi) / 2) * 1e9)
+        self._model = FlightModel(profile.dynamics)
+
+        self.state = FlightState.LANDED
+        self.s = DroneState()
+        self.battery_pct = 100.0
+        self.landing: LandingResult | None = None
+        self._flight_time_s = 0.0
+        self._takeoff_target_z = 0.0
+        self._takeoff_velocity = (0.0, 0.0)
+        self._riding: tuple[float, float, float] | None = (0.0, 0.0, 0.0)  # pose in CoBot frame
+        self._history: deque[PoseSample] = deque()
+        self._observation: Observation | None = None
+        self._observation_read_ns = -1
+        self.last_fate = FrameFate(False, False)
+        self.commands_sent = 0
+        self._follow_cobot()
+        self._record()
+
+    # Drone interface -------------------------------------------------------------------
+    def takeoff(self) -> None:
+        if self.state != FlightState.LANDED or self.battery_pct <= 0:
+            return
+        surface = self.surface_height(self.s.x, self.s.y)
+        self._takeoff_target_z = surface + self.profile.dynamics.takeoff_altitude_m
+        climb_s = self.profile.dynamics.takeoff_altitude_m / self.profile.dynamics.takeoff_climb_mps
+        off = self.drift.takeoff_offset
+        self._takeoff_velocity = (off[0] / climb_s, off[1] / climb_s)
+        self._riding = None
+        self.landing = None
+        self._link.clear()
+        self.state = FlightState.TAKING_OFF
+
+    def land(self) -> None:
+        if self.state in (FlightState.FLYING, FlightState.TAKING_OFF):
+            self.state = FlightState.LANDING
+
+    def send(self, command: VelocityCommand) -> None:
+        self.commands_sent += 1
+        self._link.send(self._now(), command)
+
+    def read(self) -> Observation:
+        now = self._now()
+        if self._observation is not None and self._observation_read_ns == now:
+            return self._observation  # one frame per tick, however often the tree reads
+        sample = self._sample_at(now - self.video_delay_ns)
+        cam = self.profile.camera
+        frame = self._renderer.render(sample.pose, sample.cobot)
+        height = max(sample.pose.z - self.surface_height(sample.pose.x, sample.pose.y), 0.05)
+        blur = (sample.body_velocity[1] * cam.exposure_s * cam.fx / height,
+                sample.body_velocity[0] * cam.exposure_s * cam.fy / height)
+        frame, fate = self._camera_noise.apply(frame, blur, 1.0 / cam.frame_rate)
+        self.last_fate = fate
+        if frame is not None:
+            frame.setflags(write=False)
+        stamp = sample.stamp_ns if frame is not None else now
+        self._observation = Observation(frame=frame, stamp_ns=stamp, navdata=self._navdata())
+        self._observation_read_ns = now
+        return self._observation
+
+    # Simulation ------------------------------------------------------------------------
+    def surface_height(self, x: float, y: float) -> float:
+        """Height of what is directly below (x, y): the CoBot's deck or the floor."""
+        c = self._cobot.pose
+        spec = self._cobot.world.cobot
+        if math.hypot(x - c.x, y - c.y) <= spec.deck_diameter_m / 2:
+            return spec.deck_height_m
+        return 0.0
+
+    def step(self, dt: float) -> None:
+        """Advance the drone by one physics sub-step ending at the clock's current time."""
+        now = self._now()
+        s = self.s
+        airborne = self.state != FlightState.LANDED
+        if airborne:
+            self._flight_time_s += dt
+            self.battery_pct = max(0.0, self.battery_pct - 100.0 * dt / self.profile.battery.flight_time_s)
+        else:
+            self.battery_pct = max(0.0, self.battery_pct - self.profile.battery.idle_drain_pct_per_s * dt)
+        if self.state == FlightState.LANDED:
+            self._follow_cobot()
+        elif self.state == FlightState.TAKING_OFF:
+            self._settle_attitude(dt)
+            s.x += self._takeoff_velocity[0] * dt
+            s.y += self._takeoff_velocity[1] * dt
+            s.z = min(self._takeoff_target_z, s.z + self.profile.dynamics.takeoff_climb_mps * dt)
+            self._link.at(now)   # commands sent during take-off are consumed, not applied
+            if s.z >= self._takeoff_target_z - 1e-9:
+                s.vx = s.vy = s.vz = 0.0
+                self.state = FlightState.FLYING
+        elif self.state == FlightState.FLYING:
+            if self.battery_pct <= 0.0:
+                self.state = FlightState.LANDING   # the firmware lands on an empty battery
+            command = self._link.at(now)
+            s.drift_x, s.drift_y = self._drift.velocity(self._flight_time_s, dt)
+            self._model.step(s, command, dt)
+            floor = self.surface_height(s.x, s.y) + MIN_FLIGHT_HEIGHT_M
+            if s.z < floor:
+                s.z, s.vz = floor, 0.0
+        elif self.state == FlightState.LANDING:
+            s.drift_x, s.drift_y = self._drift.velocity(self._flight_time_s, dt)
+            self._model.step(s, VelocityCommand(), dt)
+            s.z -= self.profile.dynamics.landing_descent_mps * dt
+            s.vz = 0.0
+            surface = self.surface_height(s.x, s.y)
+            if s.z <= surface + LEG_HEIGHT_M:
+                self._touch_down(surface, now)
+        self._record()
+
+    def _settle_attitude(self, dt: float) -> None:
+        a = 1.0 - math.exp(-dt / self.profile.dynamics.tilt_tau_s)
+        self.s.roll -= self.s.roll * a
+        self.s.pitch -= self.s.pitch * a
+
+    def _touch_down(self, surface: float, now: int) -> None:
+        s = self.s
+        s.z = surface + LEG_HEIGHT_M
+        s.vx = s.vy = s.vz = s.yaw_rate = s.roll = s.pitch = 0.0
+        s.drift_x = s.drift_y = 0.0
+        self.state = FlightState.LANDED
+        self._link.clear()
+        c = self._cobot.pose
+        spec = self._cobot.world.cobot
+        dx, dy = s.x - c.x, s.y - c.y
+        error = math.hypot(dx, dy)
+        if surface > 0.0:
+            cos, sin = math.cos(c.theta), math.sin(c.theta)
+            local = (cos * dx + sin * dy, -sin * dx + cos * dy)
+            half = spec.pad.size_m / 2
+            on_pad = abs(local[0]) <= half and abs(local[1]) <= half
+            self._riding = (local[0], local[1], math.remainder(s.yaw - c.theta, math.tau))
+            self.landing = LandingResult("cobot", on_pad, error, s.x, s.y, now)
+        else:
+            self._riding = None
+            self.landing = LandingResult("floor", False, error, s.x, s.y, now)
+
+    def _follow_cobot(self) -> None:
+        if self._riding is None:
+            return
+        c = self._cobot.pose
+        lx, ly, lyaw = self._riding
+        cos, sin = math.cos(c.theta), math.sin(c.theta)
+        self.s.x = c.x + cos * lx - sin * ly
+        self.s.y = c.y + sin * lx + cos * ly
+        self.s.yaw = math.remainder(c.theta + lyaw, math.tau)
+        self.s.z = self._cobot.world.cobot.deck_height_m + LEG_HEIGHT_M
+
+    def body_velocity(self) -> tuple[float, float]:
+        gx, gy = self.s.ground_velocity
+        if self.state == FlightState.LANDED:
+            return 0.0, 0.0
+        c, sn = math.cos(self.s.yaw), math.sin(self.s.yaw)
+        return c * gx + sn * gy, -sn * gx + c * gy
+
+    def camera_pose(self) -> CameraPose:
+        s = self.s
+        return CameraPose(s.x, s.y, s.z, s.yaw, s.pitch, s.roll)
+
+    def _record(self) -> None:
+        now = self._now()
+        self._history.append(PoseSample(now, self.camera_pose(), self.body_velocity(), self._cobot.pose))
+        while len(self._history) > 2 and self._history[1].stamp_ns <= now - HISTORY_NS:
+            self._history.popleft()
+
+    def _sample_at(self, stamp_ns: int) -> PoseSample:
+        chosen = self._history[0]
+        for sample in self._history:
+            if sample.stamp_ns > stamp_ns:
+                break
+            chosen = sample
+        return chosen
+
+    def _navdata(self) -> NavData:
+        nav = self.profile.navdata
+        n = self._nav_rng.standard_normal(3)
+        s = self.s
+        altitude = s.z - self.surface_height(s.x, s.y)
+        if self.state != FlightState.LANDED:
+            altitude += nav.altitude_sigma_m * n[0]
+        velocity = None
+        if nav.has_velocity:
+            fwd, left = self.body_velocity()
+            if self.state != FlightState.LANDED:
+                fwd += nav.velocity_sigma_mps * n[1]
+                left += nav.velocity_sigma_mps * n[2]
+            velocity = (fwd, left)
+        return NavData(altitude_m=max(0.0, altitude), battery_pct=self.battery_pct, state=self.state,
+                       velocity=velocity, attitude=(s.roll, s.pitch, s.yaw))

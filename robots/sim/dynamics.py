@@ -1,0 +1,171 @@
+"""ARDrone-like flight dynamics, drift and the delayed command link.
+
+The model is tum_ardrone's (Engel et al. 2012): roll and pitch follow the commanded tilt
+(command * max_tilt) first-order with tau ~0.1 s; horizontal velocity obeys
+v' = drag * (gain * sin(tilt) - v) along each world axis of the thrust's lean (0.58 and
+17.8 for the ARDrone 2.0); climb rate and yaw rate are first-order toward their commands.
+Drift is added to the ground velocity: a per-flight constant bias, an Ornstein-Uhlenbeck
+disturbance and, on some flights, one strong episode.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from control.command import VelocityCommand
+from robots.profiles import Drift, Dynamics, Latency
+
+
+@dataclass
+class DroneState:
+    """Ground-truth kinematic state; world frame, SI units."""
+
+    x: float = 0.0
+    y: float = 0.0
+    z: float = 0.0
+    roll: float = 0.0
+    pitch: float = 0.0
+    yaw: float = 0.0
+    vx: float = 0.0          # air-relative velocity from the tilt model (world axes)
+    vy: float = 0.0
+    vz: float = 0.0
+    yaw_rate: float = 0.0
+    drift_x: float = 0.0     # disturbance velocity added on top (world axes)
+    drift_y: float = 0.0
+
+    @property
+    def ground_velocity(self) -> tuple[float, float]:
+        return self.vx + self.drift_x, self.vy + self.drift_y
+
+    def copy(self) -> "DroneState":
+        return DroneState(**self.__dict__)
+
+
+def _blend(dt: float, tau: float) -> float:
+    """Exact discretisation of a first-order lag: x += (target - x) * blend."""
+    return 1.0 - math.exp(-dt / tau)
+
+
+class FlightModel:
+    """Integrates the tilt/velocity model for one sub-step."""
+
+    def __init__(self, dynamics: Dynamics) -> None:
+        self.p = dynamics
+
+    def step(self, s: DroneState, command: VelocityCommand, dt: float) -> None:
+        p = self.p
+        a_tilt = _blend(dt, p.tilt_tau_s)
+        s.pitch += (command.vx * p.max_tilt_rad - s.pitch) * a_tilt
+        s.roll += (-command.vy * p.max_tilt_rad - s.roll) * a_tilt   # left needs left side down
+        # Horizontal lean of the thrust vector in body axes, rotated to the world.
+        lean_f = math.sin(s.pitch) * math.cos(s.roll)
+        lean_l = -math.sin(s.roll)
+        c, sn = math.cos(s.yaw), math.sin(s.yaw)
+        target_vx = p.velocity_gain_mps * (c * lean_f - sn * lean_l)
+        target_vy = p.velocity_gain_mps * (sn * lean_f + c * lean_l)
+        a_v = _blend(dt, 1.0 / p.velocity_drag_per_s)
+        s.vx += (target_vx - s.vx) * a_v
+        s.vy += (target_vy - s.vy) * a_v
+        s.vz += (command.vz * p.max_climb_mps - s.vz) * _blend(dt, p.climb_tau_s)
+        s.yaw_rate += (command.yaw_rate * p.max_yaw_rate_rad_s - s.yaw_rate) * _blend(dt, p.yaw_tau_s)
+        gx, gy = s.ground_velocity
+        s.x += gx * dt
+        s.y += gy * dt
+        s.z += s.vz * dt
+        s.yaw = math.remainder(s.yaw + s.yaw_rate * dt, math.tau)
+
+
+@dataclass(frozen=True)
+class DriftEpisode:
+    start_s: float          # flight time at which it starts
+    duration_s: float
+    velocity: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class FlightDrift:
+    """One flight's drift, drawn from the profile's ranges."""
+
+    sigma_mps: float
+    correlation_s: float
+    bias: tuple[float, float]
+    takeoff_offset: tuple[float, float]
+    episode: DriftEpisode | None
+
+    @classmethod
+    def draw(cls, drift: Drift, scale: float, rng: np.random.Generator) -> "FlightDrift":
+        u = [float(v) for v in rng.random(10)]   # fixed number of draws whatever the scale
+        lerp = lambda r, t: r[0] + (r[1] - r[0]) * t  # noqa: E731
+        bias_dir = u[2] * math.tau
+        bias = lerp(drift.bias_mps, u[3]) * scale
+        off_dir = u[4] * math.tau
+        off = lerp(drift.takeoff_offset_m, u[5]) * scale
+        episode = None
+        if scale > 0 and u[6] < drift.episode_probability:
+            speed = lerp(drift.episode_speed_mps, u[7]) * min(scale, 1.5)
+            direction = u[8] * math.tau
+            episode = DriftEpisode(start_s=float(3.0 + 12.0 * u[9]),
+                                   duration_s=float(lerp(drift.episode_duration_s, u[7])),
+                                   velocity=(float(speed * math.cos(direction)),
+                                             float(speed * math.sin(direction))))
+        return cls(sigma_mps=float(lerp(drift.sigma_mps, u[0]) * scale),
+                   correlation_s=float(lerp(drift.correlation_s, u[1])),
+                   bias=(float(bias * math.cos(bias_dir)), float(bias * math.sin(bias_dir))),
+                   takeoff_offset=(float(off * math.cos(off_dir)), float(off * math.sin(off_dir))),
+                   episode=episode)
+
+
+class DriftProcess:
+    """The disturbance velocity over a flight: bias + OU process + episode."""
+
+    def __init__(self, params: FlightDrift, rng: np.random.Generator) -> None:
+        self.params = params
+        self._rng = rng
+        self._ou = [0.0, 0.0]
+
+    def velocity(self, flight_time_s: float, dt: float) -> tuple[float, float]:
+        p = self.params
+        a = math.exp(-dt / p.correlation_s)
+        kick = p.sigma_mps * math.sqrt(1.0 - a * a)
+        n = self._rng.standard_normal(2)
+        self._ou[0] = self._ou[0] * a + kick * n[0]
+        self._ou[1] = self._ou[1] * a + kick * n[1]
+        vx, vy = p.bias[0] + self._ou[0], p.bias[1] + self._ou[1]
+        e = p.episode
+        if e is not None and e.start_s <= flight_time_s < e.start_s + e.duration_s:
+            vx += e.velocity[0]
+            vy += e.velocity[1]
+        return vx, vy
+
+
+class CommandLink:
+    """The radio link: each command takes effect after the command delay (plus jitter),
+    in the order sent."""
+
+    def __init__(self, latency: Latency, jitter: bool, rng: np.random.Generator) -> None:
+        self._delay_ns = int(latency.command_delay_s * 1e9)
+        self._jitter_ns = int(latency.command_jitter_s * 1e9) if jitter else 0
+        self._rng = rng
+        self._queue: deque[tuple[int, VelocityCommand]] = deque()
+        self._last_due = 0
+        self.active = VelocityCommand()
+
+    def send(self, now_ns: int, command: VelocityCommand) -> None:
+        jitter = int((self._rng.random() * 2.0 - 1.0) * self._jitter_ns)
+        due = max(now_ns + self._delay_ns + jitter, self._last_due)
+        self._last_due = due
+        self._queue.append((due, command))
+
+    def at(self, now_ns: int) -> VelocityCommand:
+        """The command in effect at `now_ns`."""
+        while self._queue and self._queue[0][0] <= now_ns:
+            self.active = self._queue.popleft()[1]
+        return self.active
+
+    def clear(self) -> None:
+        self._queue.clear()
+        self.active = VelocityCommand()

@@ -1,0 +1,109 @@
+"""The simulation: one world, one seeded random stream, a fixed-step clock, the CoBot and
+the drone. `step()` advances one camera frame (physics in finer sub-steps).
+
+Determinism: a `numpy.random.SeedSequence(seed)` is split into one child generator per
+noise source, so the same seed gives byte-identical frames and switching one source off
+does not shift the draws of another."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from robots.interfaces import Pose2D
+from robots.profiles import PlatformProfile
+from robots.sim.camera import BottomCameraRenderer, CameraPose
+from robots.sim.cobot import SimCoBot
+from robots.sim.drone import LandingResult, SimDrone
+from robots.sim.floorplan import TexturedPlane, build_deck, build_floor
+from robots.sim.world import World
+
+PHYSICS_SUBSTEPS = 4
+RNG_STREAMS = ("drift", "drift_process", "link", "camera", "navdata", "video")
+
+
+@dataclass(frozen=True)
+class Scene:
+    """The painted planes of a world; built once (it takes a fraction of a second) and
+    shared by every simulation of that world."""
+
+    world: World
+    floor: TexturedPlane
+    deck: TexturedPlane
+
+    @classmethod
+    def build(cls, world: World) -> "Scene":
+        return cls(world, build_floor(world), build_deck(world))
+
+
+@dataclass(frozen=True)
+class GroundTruth:
+    """What really happened; logged in simulation, never read by the controller."""
+
+    stamp_ns: int
+    drone: CameraPose
+    drone_velocity: tuple[float, float, float]
+    cobot: Pose2D
+
+
+class SimClock:
+    """Mission clock in integer nanoseconds: tick n is at n * 1e9 // rate, so it never drifts."""
+
+    def __init__(self, frame_rate: float) -> None:
+        self.frame_rate = frame_rate
+        self.tick = 0
+        self.now_ns = 0
+
+    def time_of(self, tick: int) -> int:
+        return int(tick * 1_000_000_000 // self.frame_rate)
+
+
+class Simulation:
+    def __init__(self, scene: Scene | World, profile: PlatformProfile, seed: int = 0,
+                 noise: str = "nominal") -> None:
+        if isinstance(scene, World):
+            scene = Scene.build(scene)
+        self.scene = scene
+        self.world = scene.world
+        self.profile = profile
+        self.seed = seed
+        self.noise = noise
+        level = profile.noise_level(noise)
+        children = np.random.SeedSequence(seed).spawn(len(RNG_STREAMS))
+        rngs = [np.random.default_rng(child) for child in children]
+        self.clock = SimClock(profile.camera.frame_rate)
+        self.cobot = SimCoBot(self.world)
+        renderer = BottomCameraRenderer(profile.camera, scene.floor, scene.deck,
+                                        self.world.cobot.deck_height_m)
+        self.renderer = renderer
+        self.drone = SimDrone(profile, level, renderer, self.cobot, lambda: self.clock.now_ns, rngs)
+
+    @property
+    def now_ns(self) -> int:
+        return self.clock.now_ns
+
+    def step(self) -> None:
+        """Advance one frame period."""
+        start = self.clock.now_ns
+        end = self.clock.time_of(self.clock.tick + 1)
+        for i in range(1, PHYSICS_SUBSTEPS + 1):
+            t = start + (end - start) * i // PHYSICS_SUBSTEPS
+            dt = (t - self.clock.now_ns) * 1e-9
+            self.clock.now_ns = t
+            self.cobot.step(dt)
+            self.drone.step(dt)
+        self.clock.tick += 1
+
+    def run_for(self, seconds: float) -> None:
+        for _ in range(int(round(seconds * self.clock.frame_rate))):
+            self.step()
+
+    def truth(self) -> GroundTruth:
+        s = self.drone.s
+        gx, gy = s.ground_velocity
+        return GroundTruth(self.clock.now_ns, self.drone.camera_pose(), (gx, gy, s.vz), self.cobot.pose)
+
+    @property
+    def landing(self) -> LandingResult | None:
+        return self.drone.landing
