@@ -1,5 +1,174 @@
-"""cosearch command line (placeholder until the CLI lands)."""
+"""The `cosearch` command line.
+
+Every user mistake (a bad argument, a broken file) ends as one sentence on stderr and exit
+code 2, never a traceback."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import cv2
+
+from robots.profiles import NOISE_LEVELS, load_profile, profile_names
+from robots.schema import ConfigError
+
+EXIT_USAGE = 2
 
 
-def main(argv=None) -> int:
+class UsageError(Exception):
+    """A bad command-line argument; the message is one sentence."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit 2, no usage dump
+        raise UsageError(f"{self.prog}: {message} (see --help)")
+
+
+def _pose(text: str) -> tuple[float, float, float, float]:
+    parts = text.split(",")
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        values = []
+    if len(values) not in (3, 4) or not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"expected X,Y,ALT[,YAW_DEG] in metres and degrees, got {text!r}")
+    if values[2] <= 0:
+        raise argparse.ArgumentTypeError(f"altitude must be positive, got {values[2]:g}")
+    return (values[0], values[1], values[2], values[3] if len(values) == 4 else 0.0)
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {value}")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="cosearch", description="Drone + CoBot indoor object search missions.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    demo = sub.add_parser("demo", help="take off from the CoBot, fly 2 m forward, land; write PNGs")
+    demo.add_argument("--world", default="paper", help="bundled world name or world YAML (default paper)")
+    demo.add_argument("--profile", default="ardrone2", help=f"platform: {', '.join(profile_names())} or a YAML file")
+    demo.add_argument("--seed", type=_seed, default=0)
+    demo.add_argument("--noise", choices=NOISE_LEVELS, default="nominal")
+    demo.add_argument("--distance", type=float, default=2.0, help="metres to fly forward")
+    demo.add_argument("--out", type=Path, default=Path("runs/demo"), help="folder for the PNGs")
+
+    world = sub.add_parser("world", help="look at a world file")
+    wsub = world.add_subparsers(dest="world_command", metavar="ACTION", parser_class=_Parser)
+    show = wsub.add_parser("show", help="top-down plan: places, corridors, markers, CoBot start")
+    show.add_argument("world", help="bundled world name or world YAML")
+    show.add_argument("--out", type=Path, required=True, help="PNG to write")
+    camera = wsub.add_parser("camera", help="what the bottom camera sees from a pose")
+    camera.add_argument("world", help="bundled world name or world YAML")
+    camera.add_argument("--pose", type=_pose, required=True, metavar="X,Y,ALT[,YAW_DEG]")
+    camera.add_argument("--seed", type=_seed, default=0)
+    camera.add_argument("--noise", choices=NOISE_LEVELS, default="nominal")
+    camera.add_argument("--profile", default="ardrone2")
+    camera.add_argument("--out", type=Path, required=True, help="PNG to write")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        if args.command is None:
+            parser.print_help()
+            return EXIT_USAGE
+        if args.command == "demo":
+            return _demo(args)
+        if args.command == "world":
+            if args.world_command == "show":
+                return _world_show(args)
+            if args.world_command == "camera":
+                return _world_camera(args)
+            raise UsageError("cosearch world: expected an action, show or camera (see --help)")
+    except (UsageError, ConfigError) as exc:
+        print(f"cosearch: {exc}" if isinstance(exc, ConfigError) else str(exc), file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("cosearch: interrupted", file=sys.stderr)
+        return 130
     return 0
+
+
+def _check_png(path: Path) -> None:
+    if path.suffix.lower() != ".png":
+        raise UsageError(f"cosearch: --out {path}: expected a .png file name")
+    if path.exists() and path.is_dir():
+        raise UsageError(f"cosearch: --out {path}: is a directory, expected a .png file name")
+
+
+def _world_show(args: argparse.Namespace) -> int:
+    from mission.plots import save_plan
+    from mission.worlds import resolve_world
+    from robots.sim.floorplan import build_floor
+
+    _check_png(args.out)
+    world = resolve_world(args.world)
+    path = save_plan(world, build_floor(world), args.out)
+    print(f"wrote {path}: {world.name}, {len(world.places)} places, {len(world.corridors)} corridors, "
+          f"{len(world.markers)} markers")
+    return 0
+
+
+def _world_camera(args: argparse.Namespace) -> int:
+    from mission.worlds import resolve_world
+    from robots.sim.camera import CameraPose
+    from robots.sim.noise import CameraNoise
+    from robots.sim.simulator import Scene, Simulation
+    import numpy as np
+
+    _check_png(args.out)
+    world = resolve_world(args.world)
+    profile = load_profile(args.profile)
+    x, y, alt, yaw_deg = args.pose
+    if not world.floor.contains(x, y):
+        raise UsageError(f"cosearch: --pose: ({x:g}, {y:g}) is off the floor of {world.name!r} "
+                         f"(0..{world.floor.size[0]:g}, 0..{world.floor.size[1]:g})")
+    sim = Simulation(Scene.build(world), profile, seed=args.seed, noise=args.noise)
+    frame = sim.renderer.render(CameraPose(x, y, alt, math.radians(yaw_deg)), sim.cobot.pose)
+    level = profile.noise_level(args.noise)
+    # A still frame: sensor noise and exposure, but never "dropped" or "frozen".
+    still = type(level)(**{**level.__dict__, "drop_rate": 0.0, "freeze_rate": 0.0})
+    frame, _ = CameraNoise(still, np.random.default_rng(args.seed), frame.shape[0], frame.shape[1]).apply(frame)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    cv2.imwrite(str(args.out), frame)
+    print(f"wrote {args.out}: {world.name} from x={x:g} y={y:g} alt={alt:g} m yaw={yaw_deg:g} deg, "
+          f"noise {args.noise}, seed {args.seed}")
+    return 0
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from mission.demo import run_demo
+    from mission.worlds import resolve_world
+    from robots.sim.simulator import Scene
+
+    if not (math.isfinite(args.distance) and 0.1 <= args.distance <= 20):
+        raise UsageError(f"cosearch demo: --distance: expected metres in [0.1, 20], got {args.distance:g}")
+    world = resolve_world(args.world)
+    profile = load_profile(args.profile)
+    result = run_demo(Scene.build(world), profile, args.out, seed=args.seed, noise=args.noise,
+                      distance_m=args.distance)
+    print(f"cosearch demo: world {world.name}, profile {profile.name}, seed {args.seed}, noise {args.noise}")
+    print(f"  took off from the CoBot, drifted {result.takeoff_offset_m:.2f} m during take-off")
+    print(f"  flew {result.forward_m:.2f} m forward (planned {result.planned_m:.2f} m, open loop at the "
+          f"paper's command vx = 0.05) and drifted {abs(result.sideways_m):.2f} m "
+          f"{'left' if result.sideways_m >= 0 else 'right'}")
+    print(f"  landed on the {result.landed_on} after {result.seconds:.1f} s simulated ({result.ticks} ticks)")
+    print(f"  bottom camera at the end of the flight: {result.camera_png}")
+    print(f"  top-down plan with the flown path:      {result.plan_png}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -50,9 +50,7 @@ class Fields:
         return self.data[key]
 
     def sub(self, key: str, default: Any = ...) -> "Fields":
-        value = self.raw(key, {} if default is ... else default)
-        if default is not ... and value is default:
-            value = {}
+        value = self.raw(key, default)
         return Fields(value, self.source, self.where(key))
 
     def number(self, key: str, default: Any = ..., *, lo: float | None = None,
