@@ -34,9 +34,9 @@ OBJECT_PAINT = {
     "grey": (128, 128, 128),
     "brown": (40, 70, 110),
     "beige": (170, 200, 215),
-    "dark_red": (45, 45, 110),
+    "dark_red": (60, 60, 115),   # a dark red book: below the red threshold's saturation
     "olive": (50, 110, 110),
-    "navy": (90, 50, 40),
+    "navy": (85, 62, 52),        # a navy chair mat: dull enough not to pass for the pad
     **MARKER_PAINT,
 }
 ARUCO_DICTIONARIES = ("DICT_4X4_50", "DICT_4X4_100", "DICT_5X5_100", "DICT_6X6_250",
