@@ -2,5 +2,61 @@
 search-pattern legs and trajectory recording. No I/O, no other cosearch package."""
 
 from control.command import VelocityCommand
+from control.image_controller import ControllerGains, ControlTerms, ImageFrameController, make_controller
+from control.imagined import IMAGE_CENTRE, Direction, direction_of, imagined_target, unit_vector
+from control.patterns import (
+    ExecutorState,
+    Leg,
+    ParamSpec,
+    PatternExecutor,
+    PatternRegistry,
+    PatternSpec,
+    camera_footprint,
+    coverage_area,
+    default_patterns,
+    expanding_square_legs,
+    forward_legs,
+    lawnmower_legs,
+    polyline,
+    square_legs,
+    total_duration,
+    total_length,
+    waypoint_legs,
+)
+from control.speed import SpeedModel
+from control.trajectory import Segment, SegmentPlayer, Trajectory, leg_segment
 
-__all__ = ["VelocityCommand"]
+__all__ = [
+    "VelocityCommand",
+    "ControllerGains",
+    "ControlTerms",
+    "ImageFrameController",
+    "make_controller",
+    "IMAGE_CENTRE",
+    "Direction",
+    "direction_of",
+    "imagined_target",
+    "unit_vector",
+    "ExecutorState",
+    "Leg",
+    "ParamSpec",
+    "PatternExecutor",
+    "PatternRegistry",
+    "PatternSpec",
+    "camera_footprint",
+    "coverage_area",
+    "default_patterns",
+    "expanding_square_legs",
+    "forward_legs",
+    "lawnmower_legs",
+    "polyline",
+    "square_legs",
+    "total_duration",
+    "total_length",
+    "waypoint_legs",
+    "SpeedModel",
+    "Segment",
+    "SegmentPlayer",
+    "Trajectory",
+    "leg_segment",
+]

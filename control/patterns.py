@@ -1,0 +1,583 @@
+"""Search patterns as legs of imagined-target flight, a registry of generators, and the executor.
+
+A pattern is a list of Legs. Each leg flies toward an imagined marker offset_px away in a fixed
+body direction (the body frame at the pattern's start: 0 = forward, pi/2 = left) for a
+distance or a duration. Leg timing follows the paper ("using the knowledge of the robot's
+current speed and travel time", section 4.2) through control.speed.SpeedModel:
+
+    c = k * offset_px,   v_ss = gain * sin(c * max_tilt),   duration = distance / v_ss
+
+with k = 0.0005, gain = 17.8 m/s, max_tilt = 0.26 rad for the AR.Drone 2.0
+(100 px -> 0.231 m/s, so 1 m takes 4.32 s).
+
+Generators live in a PatternRegistry the caller owns (default_patterns() returns a fresh one
+with forward, square, lawnmower, expanding_square and waypoints). Parameters may arrive as
+strings from BT.CPP XML ports; the registry converts and validates them. PatternExecutor is
+the small state machine that flies a leg list one camera tick at a time.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable, Iterable, Optional, Sequence
+
+import numpy as np
+
+from control.imagined import IMAGE_CENTRE, Direction, imagined_target, unit_vector
+from control.speed import SpeedModel
+
+DEFAULT_OFFSET_PX = 100.0
+MAX_ROWS = 1000  # a lawnmower beyond this is a units mistake, not a search
+
+
+# --------------------------------------------------------------------------- legs
+
+
+@dataclass(frozen=True)
+class Leg:
+    """One straight flight toward an imagined target.
+
+    direction: body-frame angle at pattern start, rad (0 forward, pi/2 left); names and
+        "90deg" strings are parsed by Direction.parse and stored as radians in (-pi, pi].
+    distance_m / duration_s: exactly one is given; the other follows from the SpeedModel.
+    offset_px: distance of the imagined target from the image centre (sets the speed).
+    """
+
+    direction: float
+    distance_m: Optional[float] = None
+    duration_s: Optional[float] = None
+    offset_px: float = DEFAULT_OFFSET_PX
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "direction", Direction.parse(self.direction).angle_rad)
+        if (self.distance_m is None) == (self.duration_s is None):
+            raise ValueError("a Leg needs exactly one of distance_m or duration_s")
+        for name in ("distance_m", "duration_s"):
+            value = getattr(self, name)
+            if value is not None:
+                value = float(value)
+                if not (math.isfinite(value) and value >= 0):
+                    raise ValueError(f"Leg.{name} must be a non-negative finite number, got {value!r}")
+                object.__setattr__(self, name, value)
+        offset = float(self.offset_px)
+        if not (math.isfinite(offset) and offset > 0):
+            raise ValueError(f"Leg.offset_px must be a positive finite number, got {self.offset_px!r}")
+        object.__setattr__(self, "offset_px", offset)
+
+    @property
+    def unit(self) -> tuple[float, float]:
+        """(forward, left) unit vector of the leg's direction."""
+        return unit_vector(self.direction)
+
+    def duration(self, speed: SpeedModel = SpeedModel()) -> float:
+        """Seconds this leg is flown: duration_s, or distance / steady-state speed."""
+        if self.duration_s is not None:
+            return self.duration_s
+        return speed.duration_for(self.distance_m, self.offset_px)
+
+    def length(self, speed: SpeedModel = SpeedModel()) -> float:
+        """Metres this leg covers: distance_m, or steady-state speed * duration."""
+        if self.distance_m is not None:
+            return self.distance_m
+        return speed.speed_for_offset(self.offset_px) * self.duration_s
+
+    def displacement(self, speed: SpeedModel = SpeedModel()) -> tuple[float, float]:
+        """(forward, left) metres in the pattern-start body frame."""
+        length = self.length(speed)
+        fx, fy = self.unit
+        return (length * fx, length * fy)
+
+    def target(self, centre: tuple[float, float] = IMAGE_CENTRE) -> tuple[float, float]:
+        """The imagined target pixel (u, v) that flies this leg."""
+        return imagined_target(self.direction, self.offset_px, centre)
+
+
+def total_length(legs: Iterable[Leg], speed: SpeedModel = SpeedModel()) -> float:
+    """Path length in metres."""
+    return float(sum(leg.length(speed) for leg in legs))
+
+
+def total_duration(legs: Iterable[Leg], speed: SpeedModel = SpeedModel()) -> float:
+    """Planned flight time in seconds."""
+    return float(sum(leg.duration(speed) for leg in legs))
+
+
+def polyline(
+    legs: Sequence[Leg], speed: SpeedModel = SpeedModel(), start: tuple[float, float] = (0.0, 0.0)
+) -> np.ndarray:
+    """Vertices visited, shape (len(legs) + 1, 2), (forward, left) metres from the start."""
+    points = np.zeros((len(legs) + 1, 2))
+    points[0] = start
+    for i, leg in enumerate(legs):
+        points[i + 1] = points[i] + np.asarray(leg.displacement(speed))
+    return points
+
+
+def camera_footprint(
+    altitude_m: float, width_px: int = 640, height_px: int = 360, focal_px: float = 700.0
+) -> tuple[float, float]:
+    """Floor area seen by the bottom camera: (across image u, along image v) metres."""
+    return (width_px * altitude_m / focal_px, height_px * altitude_m / focal_px)
+
+
+def coverage_area(points: np.ndarray, footprint_width_m: float, resolution_m: float = 0.02) -> float:
+    """Floor area (m^2) swept by a round footprint of diameter footprint_width_m along a polyline.
+
+    Rasterised: a grid cell counts once if its centre lies within footprint_width_m / 2 of any
+    segment, so overlap between passes is not double counted. A round footprint is the
+    heading-independent (conservative) model of a camera that does not yaw.
+    """
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    if footprint_width_m <= 0 or resolution_m <= 0:
+        raise ValueError("footprint_width_m and resolution_m must be positive")
+    radius = footprint_width_m / 2.0
+    lo = pts.min(axis=0) - radius
+    hi = pts.max(axis=0) + radius
+    xs = np.arange(lo[0] + resolution_m / 2, hi[0], resolution_m)
+    ys = np.arange(lo[1] + resolution_m / 2, hi[1], resolution_m)
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    cells = np.stack([gx.ravel(), gy.ravel()], axis=1)
+    covered = np.zeros(len(cells), dtype=bool)
+    segments = list(zip(pts[:-1], pts[1:])) or [(pts[0], pts[0])]
+    for a, b in segments:
+        ab = b - a
+        denom = float(ab @ ab)
+        t = np.zeros(len(cells)) if denom == 0 else np.clip((cells - a) @ ab / denom, 0.0, 1.0)
+        nearest = a + t[:, None] * ab
+        covered |= np.sum((cells - nearest) ** 2, axis=1) <= radius * radius
+    return float(covered.sum()) * resolution_m * resolution_m
+
+
+# --------------------------------------------------------------------------- parameters
+
+_REQUIRED: Any = object()
+
+
+def to_float(value: Any) -> float:
+    """A finite float from a number or a numeric string (XML ports carry strings)."""
+    if isinstance(value, bool):
+        raise ValueError(f"expected a number, got {value!r}")
+    try:
+        result = float(value.strip() if isinstance(value, str) else value)
+    except (TypeError, ValueError):
+        raise ValueError(f"expected a number, got {value!r}") from None
+    if not math.isfinite(result):
+        raise ValueError(f"expected a finite number, got {value!r}")
+    return result
+
+
+def to_positive_float(value: Any) -> float:
+    result = to_float(value)
+    if result <= 0:
+        raise ValueError(f"expected a positive number, got {value!r}")
+    return result
+
+
+def to_non_negative_float(value: Any) -> float:
+    result = to_float(value)
+    if result < 0:
+        raise ValueError(f"expected a non-negative number, got {value!r}")
+    return result
+
+
+def to_positive_int(value: Any) -> int:
+    result = to_float(value)
+    if result != int(result) or result < 1:
+        raise ValueError(f"expected a positive whole number, got {value!r}")
+    return int(result)
+
+
+def to_turn(value: Any) -> str:
+    text = str(value).strip().lower()
+    if text not in ("left", "right"):
+        raise ValueError(f"expected 'left' or 'right', got {value!r}")
+    return text
+
+
+def to_points(value: Any) -> tuple[tuple[float, float], ...]:
+    """Waypoints as [(x, y), ...] or the XML form "x,y; x,y; ..." (metres, forward/left)."""
+    if isinstance(value, str):
+        chunks = [c for c in value.replace("\n", ";").split(";") if c.strip()]
+        raw: list[Any] = [c.split(",") for c in chunks]
+    else:
+        try:
+            raw = [list(p) for p in value]
+        except TypeError:
+            raise ValueError(f"expected a list of (x, y) points, got {value!r}") from None
+    points = []
+    for item in raw:
+        if len(item) != 2:
+            raise ValueError(f"each waypoint needs exactly two coordinates (x, y), got {item!r}")
+        points.append((to_float(item[0]), to_float(item[1])))
+    if not points:
+        raise ValueError("expected at least one waypoint")
+    return tuple(points)
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One pattern parameter: its converter/validator, default (omit = required) and doc."""
+
+    name: str
+    convert: Callable[[Any], Any] = to_positive_float
+    default: Any = _REQUIRED
+    doc: str = ""
+
+    @property
+    def required(self) -> bool:
+        return self.default is _REQUIRED
+
+
+Generator = Callable[..., Sequence[Leg]]
+
+OFFSET_PARAM = ParamSpec(
+    "offset_px", to_positive_float, DEFAULT_OFFSET_PX, "imagined-target offset, px (sets the speed)"
+)
+
+
+@dataclass(frozen=True)
+class PatternSpec:
+    name: str
+    generator: Generator
+    params: tuple[ParamSpec, ...]
+    doc: str = ""
+
+    def param_names(self) -> tuple[str, ...]:
+        return tuple(p.name for p in self.params)
+
+
+class PatternRegistry:
+    """Named leg generators. Every pattern also takes offset_px (default 100)."""
+
+    def __init__(self) -> None:
+        self._specs: dict[str, PatternSpec] = {}
+
+    def register(
+        self,
+        name: str,
+        generator: Generator,
+        params: Sequence[ParamSpec] = (),
+        doc: str = "",
+        *,
+        replace: bool = False,
+    ) -> PatternSpec:
+        """Add a generator; it is called with keyword arguments for params plus offset_px."""
+        if not name or not isinstance(name, str):
+            raise ValueError(f"pattern name must be a non-empty string, got {name!r}")
+        if name in self._specs and not replace:
+            raise ValueError(f"pattern {name!r} is already registered; pass replace=True to replace it")
+        specs = tuple(params)
+        if not any(p.name == OFFSET_PARAM.name for p in specs):
+            specs = specs + (OFFSET_PARAM,)
+        names = [p.name for p in specs]
+        if len(set(names)) != len(names):
+            raise ValueError(f"pattern {name!r} declares a parameter twice: {names}")
+        spec = PatternSpec(name, generator, specs, doc)
+        self._specs[name] = spec
+        return spec
+
+    def get(self, name: str) -> PatternSpec:
+        try:
+            return self._specs[name]
+        except KeyError:
+            raise ValueError(
+                f"unknown pattern {name!r}; registered patterns: {', '.join(self.names()) or 'none'}"
+            ) from None
+
+    def names(self) -> tuple[str, ...]:
+        return tuple(sorted(self._specs))
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._specs
+
+    def convert_params(self, name: str, **params: Any) -> dict[str, Any]:
+        """Validated, converted keyword arguments for the generator (defaults filled in)."""
+        spec = self.get(name)
+        known = spec.param_names()
+        unknown = sorted(set(params) - set(known))
+        if unknown:
+            raise ValueError(
+                f"pattern {name!r} has no parameter {', '.join(map(repr, unknown))}; "
+                f"its parameters are: {', '.join(known)}"
+            )
+        out: dict[str, Any] = {}
+        for p in spec.params:
+            if p.name in params:
+                try:
+                    out[p.name] = p.convert(params[p.name])
+                except ValueError as exc:
+                    raise ValueError(f"pattern {name!r} parameter {p.name!r}: {exc}") from None
+            elif p.required:
+                raise ValueError(f"pattern {name!r} needs parameter {p.name!r} ({p.doc or 'no description'})")
+            else:
+                out[p.name] = p.default
+        return out
+
+    def legs(self, name: str, **params: Any) -> list[Leg]:
+        """The legs of pattern name for these parameters."""
+        kwargs = self.convert_params(name, **params)
+        try:
+            return list(self.get(name).generator(**kwargs))
+        except ValueError as exc:  # generator-level checks (e.g. inconsistent params)
+            raise ValueError(f"pattern {name!r}: {exc}") from None
+
+
+# --------------------------------------------------------------------------- generators
+
+
+def _turn_sign(turn: str) -> float:
+    return 1.0 if turn == "left" else -1.0
+
+
+def forward_legs(distance: float, offset_px: float = DEFAULT_OFFSET_PX) -> list[Leg]:
+    """Fly straight ahead distance metres (the paper's forward search)."""
+    return [Leg(0.0, distance_m=distance, offset_px=offset_px)]
+
+
+def square_legs(side: float, turn: str = "left", offset_px: float = DEFAULT_OFFSET_PX) -> list[Leg]:
+    """Four legs of side metres, forward first, turning 90 deg each time; ends at the start."""
+    s = _turn_sign(turn)
+    return [Leg(s * i * math.pi / 2, distance_m=side, offset_px=offset_px) for i in range(4)]
+
+
+def lawnmower_legs(
+    width: float, length: float, spacing: float, turn: str = "left", offset_px: float = DEFAULT_OFFSET_PX
+) -> list[Leg]:
+    """Boustrophedon over a length (forward) x width (sideways, toward turn) rectangle.
+
+    rows = ceil(width / spacing) + 1 passes of length metres, evenly spaced width / (rows - 1)
+    apart, so the spacing is never wider than asked and the last pass lies on the far edge.
+    Legs: row, step, row back, step, ...; path length rows * length + width.
+    """
+    rows = 1 if width == 0 else math.ceil(width / spacing - 1e-9) + 1
+    if rows > MAX_ROWS:
+        raise ValueError(f"{rows} rows of spacing {spacing} m across {width} m is more than {MAX_ROWS}; widen the spacing")
+    step = 0.0 if rows == 1 else width / (rows - 1)
+    side = _turn_sign(turn) * math.pi / 2
+    legs: list[Leg] = []
+    for row in range(rows):
+        legs.append(Leg(0.0 if row % 2 == 0 else math.pi, distance_m=length, offset_px=offset_px))
+        if row < rows - 1:
+            legs.append(Leg(side, distance_m=step, offset_px=offset_px))
+    return legs
+
+
+def expanding_square_legs(
+    step: float, legs: int, turn: str = "left", offset_px: float = DEFAULT_OFFSET_PX
+) -> list[Leg]:
+    """IAMSAR expanding square: leg lengths step, step, 2 step, 2 step, 3 step, ... turning
+    90 deg toward turn after every leg; legs is the number of legs."""
+    s = _turn_sign(turn)
+    return [
+        Leg(s * (i % 4) * math.pi / 2, distance_m=step * (i // 2 + 1), offset_px=offset_px)
+        for i in range(legs)
+    ]
+
+
+def waypoint_legs(points: Sequence[tuple[float, float]], offset_px: float = DEFAULT_OFFSET_PX) -> list[Leg]:
+    """Straight legs through (forward, left) offsets in metres from the start; the start itself
+    is implicit. Repeated points are skipped."""
+    legs: list[Leg] = []
+    here = (0.0, 0.0)
+    for x, y in points:
+        dx, dy = x - here[0], y - here[1]
+        dist = math.hypot(dx, dy)
+        if dist > 0:
+            legs.append(Leg(math.atan2(dy, dx), distance_m=dist, offset_px=offset_px))
+        here = (x, y)
+    return legs
+
+
+def default_patterns() -> PatternRegistry:
+    """A fresh registry with the built-in patterns; callers may register their own on it."""
+    reg = PatternRegistry()
+    turn = ParamSpec("turn", to_turn, "left", "left (counter-clockwise) or right")
+    reg.register(
+        "forward",
+        forward_legs,
+        [ParamSpec("distance", to_non_negative_float, doc="metres ahead")],
+        "Fly straight ahead.",
+    )
+    reg.register(
+        "square",
+        square_legs,
+        [ParamSpec("side", doc="side length, m"), turn],
+        "Square of four equal legs back to the start.",
+    )
+    reg.register(
+        "lawnmower",
+        lawnmower_legs,
+        [
+            ParamSpec("width", to_non_negative_float, doc="sideways extent, m"),
+            ParamSpec("length", doc="row length, m"),
+            ParamSpec("spacing", doc="maximum distance between rows, m"),
+            turn,
+        ],
+        "Boustrophedon rows along forward, stepping sideways.",
+    )
+    reg.register(
+        "expanding_square",
+        expanding_square_legs,
+        [ParamSpec("step", doc="first leg length and increment, m"), ParamSpec("legs", to_positive_int, doc="number of legs"), turn],
+        "IAMSAR expanding square around the start.",
+    )
+    reg.register(
+        "waypoints",
+        waypoint_legs,
+        [ParamSpec("points", to_points, doc='"x,y; x,y; ..." metres forward/left of the start')],
+        "Straight legs through body-frame offsets from the start.",
+    )
+    return reg
+
+
+# --------------------------------------------------------------------------- executor
+
+FLYING = "flying"
+DONE = "done"
+CLOSE_ON = ("time", "odometry")
+
+
+@dataclass(frozen=True)
+class ExecutorState:
+    """What the tree shows for a pattern in flight."""
+
+    leg_index: int
+    leg_count: int
+    phase: str  # "flying" | "done"
+    elapsed_s: float  # time flown in the current leg
+    leg_duration_s: float  # planned duration of the current leg (0 when done)
+    progress_m: Optional[float] = None  # odometry: measured progress along the leg
+    total_elapsed_s: float = 0.0
+
+
+class PatternExecutor:
+    """Flies a leg list one tick at a time by handing out imagined targets.
+
+    step(dt_s) returns the imagined target (u, v) to fly for the next dt_s, or None once every
+    leg is done. close_on="time" (default) ends a leg after its planned duration; leftover
+    fractions of a tick carry into the next leg so long patterns do not drift in time.
+    close_on="odometry" ends a leg when the measured displacement (the caller's visual
+    odometry, (forward, left) metres in the pattern-start body frame, cumulative since the
+    pattern started) has progressed along the leg to the leg's planned end point, less the
+    distance the drone will still coast once the command stops (measured speed along the leg,
+    low-passed, times 1/drag + tilt_tau; the model's speed until two measurements exist).
+    Progress is measured from the planned vertex, so along-track errors do not accumulate
+    from leg to leg. A leg that takes timeout_factor times its planned duration ends anyway
+    (odometry lost).
+    """
+
+    SPEED_FILTER_TAU_S = 0.2  # low-pass on the odometry velocity used for the coast
+
+    def __init__(
+        self,
+        legs: Sequence[Leg],
+        speed_model: SpeedModel = SpeedModel(),
+        close_on: str = "time",
+        *,
+        centre: tuple[float, float] = IMAGE_CENTRE,
+        timeout_factor: float = 2.0,
+    ) -> None:
+        if close_on not in CLOSE_ON:
+            raise ValueError(f"close_on must be one of {', '.join(CLOSE_ON)}, got {close_on!r}")
+        if not timeout_factor >= 1.0:
+            raise ValueError(f"timeout_factor must be >= 1, got {timeout_factor!r}")
+        self.legs: tuple[Leg, ...] = tuple(legs)
+        self.speed_model = speed_model
+        self.close_on = close_on
+        self.centre = centre
+        self.timeout_factor = float(timeout_factor)
+        self._durations = [leg.duration(speed_model) for leg in self.legs]
+        self._vertices = polyline(self.legs, speed_model)  # planned leg start/end points
+        self.reset()
+
+    def reset(self) -> None:
+        self._index = 0
+        self._elapsed = 0.0
+        self._carry = 0.0
+        self._total = 0.0
+        self._last_measured = np.zeros(2)
+        self._have_measurement = False
+        self._since_measurement = 0.0
+        self._velocity: Optional[np.ndarray] = None  # odometry velocity estimate
+        self._progress: Optional[float] = None
+
+    @property
+    def done(self) -> bool:
+        return self._index >= len(self.legs)
+
+    @property
+    def current_leg(self) -> Optional[Leg]:
+        return None if self.done else self.legs[self._index]
+
+    @property
+    def state(self) -> ExecutorState:
+        return ExecutorState(
+            leg_index=self._index,
+            leg_count=len(self.legs),
+            phase=DONE if self.done else FLYING,
+            elapsed_s=self._elapsed,
+            leg_duration_s=0.0 if self.done else self._durations[self._index],
+            progress_m=self._progress,
+            total_elapsed_s=self._total,
+        )
+
+    def step(
+        self, dt_s: float, measured_displacement: Optional[tuple[float, float]] = None
+    ) -> Optional[tuple[float, float]]:
+        if not (math.isfinite(dt_s) and dt_s > 0):
+            raise ValueError(f"dt_s must be a positive finite number of seconds, got {dt_s!r}")
+        if measured_displacement is not None:
+            self._measure(np.asarray(measured_displacement, dtype=float).reshape(2))
+        while not self.done and self._leg_finished(dt_s, measured_displacement is not None):
+            self._advance()
+        if self.done:
+            return None
+        self._elapsed += dt_s
+        self._total += dt_s
+        self._since_measurement += dt_s
+        return self.legs[self._index].target(self.centre)
+
+    def _measure(self, position: np.ndarray) -> None:
+        if not np.all(np.isfinite(position)):
+            raise ValueError(f"measured_displacement must be finite, got {position!r}")
+        if self._have_measurement and self._since_measurement > 0:
+            raw = (position - self._last_measured) / self._since_measurement
+            alpha = self._since_measurement / (self.SPEED_FILTER_TAU_S + self._since_measurement)
+            self._velocity = raw if self._velocity is None else self._velocity + alpha * (raw - self._velocity)
+        self._last_measured = position
+        self._have_measurement = True
+        self._since_measurement = 0.0
+
+    def _leg_finished(self, dt_s: float, fresh: bool) -> bool:
+        duration = self._durations[self._index]
+        flown = self._elapsed + self._carry
+        if self.close_on == "time":
+            # End when one more tick would overshoot by more than it undershoots.
+            return flown + dt_s / 2 >= duration
+        leg = self.legs[self._index]
+        if fresh:
+            start = self._vertices[self._index]
+            self._progress = float((self._last_measured - start) @ np.asarray(leg.unit))
+        if self._elapsed >= self.timeout_factor * duration:
+            return True
+        if self._progress is None:
+            return leg.length(self.speed_model) == 0.0
+        if self._velocity is not None:
+            along = max(0.0, float(self._velocity @ np.asarray(leg.unit)))
+            coast = self.speed_model.coast_distance(along)
+        else:
+            speed = self.speed_model.speed_for_offset(leg.offset_px)
+            coast = self.speed_model.coast_distance(speed, self._elapsed)
+        return self._progress + coast >= leg.length(self.speed_model)
+
+    def _advance(self) -> None:
+        if self.close_on == "time":
+            self._carry = self._elapsed + self._carry - self._durations[self._index]
+        self._index += 1
+        self._elapsed = 0.0
+        self._progress = None
+        if self.close_on == "odometry" and not self.done:
+            # Progress of the new leg from the last measurement, toward its planned end point.
+            start = self._vertices[self._index]
+            self._progress = float((self._last_measured - start) @ np.asarray(self.legs[self._index].unit))

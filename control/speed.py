@@ -1,0 +1,82 @@
+"""Steady-state speed model: how far an imagined-target command moves the drone.
+
+The paper times its search legs "using the knowledge of the robot's current speed and travel
+time" (section 4.2). An imagined marker at a constant offset keeps the image error constant,
+so the P law commands a constant normalised tilt and the drone settles at a constant speed.
+With the tum_ardrone velocity model v' = drag * (gain * sin(tilt) - v) that speed is
+
+    c    = k_per_px * offset_px                  normalised command (paper eq. 3-4)
+    v_ss = gain * sin(c * max_tilt)              m/s, where v' = 0
+    T    = distance_m / v_ss                     leg duration, s
+
+e.g. 100 px -> c = 0.05 -> v_ss = 0.231 m/s, so 2 m forward takes 8.64 s (the paper reports
+9.4 s mean for its 2 m forward search including take-off transients). The transient at the
+start of a leg (velocity time constant 1/drag = 1.7 s) is paid back by the coast after the
+command stops, so for a linear first-order model the distance flown is exactly v_ss * T once
+the drone is at rest again.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class SpeedModel:
+    """Platform constants needed to turn commands into speeds (defaults: Parrot AR.Drone 2.0).
+
+    gain: tum_ardrone velocity gain, m/s per unit sin(tilt).
+    max_tilt: rad, the tilt a normalised command of 1 asks for (euler_angle_max).
+    k_per_px: normalised command per pixel of imagined offset; must equal the gain the
+        controller applies to imagined targets (paper k = 0.0005) for leg timing to hold.
+    max_yaw_rate: rad/s a normalised yaw_rate of 1 asks for (only used to integrate
+        recorded trajectories that yawed).
+    max_climb: m/s a normalised vz of 1 asks for.
+    drag: 1/s, tum_ardrone velocity time constant inverse (v' = drag * (...)).
+    tilt_tau: s, attitude loop time constant.
+    """
+
+    gain: float = 17.8
+    max_tilt: float = 0.26
+    k_per_px: float = 0.0005
+    max_yaw_rate: float = 1.75
+    max_climb: float = 0.7
+    drag: float = 0.58
+    tilt_tau: float = 0.1
+
+    def __post_init__(self) -> None:
+        for name in ("gain", "max_tilt", "k_per_px", "max_yaw_rate", "max_climb", "drag", "tilt_tau"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"SpeedModel.{name} must be a positive finite number, got {value!r}")
+
+    def command_for_offset(self, offset_px: float) -> float:
+        """Normalised command the P law produces for an imagined target offset_px away."""
+        return min(1.0, self.k_per_px * float(offset_px))
+
+    def steady_speed(self, command: float) -> float:
+        """Steady-state ground speed (m/s, signed) for a constant normalised tilt command."""
+        c = max(-1.0, min(1.0, float(command)))  # the drone saturates too
+        return self.gain * math.sin(c * self.max_tilt)
+
+    def speed_for_offset(self, offset_px: float) -> float:
+        """Steady-state speed (m/s) flying toward an imagined target offset_px away."""
+        return self.steady_speed(self.command_for_offset(offset_px))
+
+    def duration_for(self, distance_m: float, offset_px: float) -> float:
+        """Leg duration (s) to cover distance_m at the imagined offset's steady speed."""
+        speed = self.speed_for_offset(offset_px)
+        if speed <= 0.0:
+            raise ValueError(f"offset_px {offset_px!r} gives no forward speed; use a positive offset")
+        return float(distance_m) / speed
+
+    def coast_distance(self, speed_mps: float, flown_s: float = math.inf) -> float:
+        """How far the drone still travels if the command stops now (linear model).
+
+        A first-order velocity lag 1/drag behind a tilt lag tilt_tau trails the commanded
+        path by speed * (1/drag + tilt_tau) at steady state; flown_s < inf scales that by how
+        far the velocity has risen since the leg started (1 - exp(-drag * t)).
+        """
+        rise = 1.0 if math.isinf(flown_s) else 1.0 - math.exp(-self.drag * max(0.0, flown_s))
+        return float(speed_mps) * (1.0 / self.drag + self.tilt_tau) * rise
