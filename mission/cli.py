@@ -62,6 +62,15 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--distance", type=float, default=2.0, help="metres to fly forward")
     demo.add_argument("--out", type=Path, default=Path("runs/demo"), help="folder for the PNGs")
 
+    detect = sub.add_parser("detect", help="detect named markers in an image (for tuning thresholds)")
+    detect.add_argument("image", type=Path, help="a BGR image file (PNG, JPEG, ...)")
+    detect.add_argument("--marker", action="append", required=True, metavar="NAME=SPEC",
+                        help="SPEC: a colour (pink, red, orange, yellow, green, blue), apriltag:ID or "
+                             "aruco:ID[:DICTIONARY]; repeatable")
+    detect.add_argument("--all", action="store_true", help="every blob, not only the largest per marker")
+    detect.add_argument("--json", action="store_true", help="print the detections as JSON")
+    detect.add_argument("--out", type=Path, help="write the image with the detections drawn (PNG)")
+
     world = sub.add_parser("world", help="look at a world file")
     wsub = world.add_subparsers(dest="world_command", metavar="ACTION", parser_class=_Parser)
     show = wsub.add_parser("show", help="top-down plan: places, corridors, markers, CoBot start")
@@ -86,6 +95,8 @@ def main(argv: list[str] | None = None) -> int:
             return EXIT_USAGE
         if args.command == "demo":
             return _demo(args)
+        if args.command == "detect":
+            return _detect(args)
         if args.command == "world":
             if args.world_command == "show":
                 return _world_show(args)
@@ -106,6 +117,61 @@ def _check_png(path: Path) -> None:
         raise UsageError(f"cosearch: --out {path}: expected a .png file name")
     if path.exists() and path.is_dir():
         raise UsageError(f"cosearch: --out {path}: is a directory, expected a .png file name")
+
+
+def marker_spec(text: str) -> tuple[str, dict]:
+    """`target=pink`, `pad=apriltag:3`, `tag=aruco:7:DICT_4X4_50` -> (name, Vision spec)."""
+    name, sep, spec = text.partition("=")
+    if not sep or not name or not spec:
+        raise UsageError(f"cosearch detect: --marker {text!r}: expected NAME=SPEC, like target=pink")
+    kind, _, rest = spec.partition(":")
+    if kind in ("apriltag", "aruco"):
+        tag, _, dictionary = rest.partition(":")
+        if not tag.isdigit():
+            raise UsageError(f"cosearch detect: --marker {text!r}: expected {kind}:ID with an integer id")
+        value: dict = {kind: int(tag)}
+        if dictionary:
+            value["dictionary"] = dictionary
+        return name, value
+    return name, {"colour": spec}
+
+
+def _detect(args: argparse.Namespace) -> int:
+    import json
+
+    from perception import Vision
+    from perception.annotate import draw_detections
+
+    specs = dict(marker_spec(m) for m in args.marker)
+    try:
+        vision = Vision(specs)
+    except ValueError as exc:
+        raise UsageError(f"cosearch detect: --marker: {exc}") from None
+    if args.out is not None:
+        _check_png(args.out)
+    if not args.image.is_file():
+        raise UsageError(f"cosearch detect: {args.image}: no such image file")
+    frame = cv2.imread(str(args.image), cv2.IMREAD_COLOR)
+    if frame is None:
+        raise UsageError(f"cosearch detect: {args.image}: not an image OpenCV can read")
+    found = vision.detect(frame, 0)
+    chosen = {name: list(dets) if args.all else list(dets[:1]) for name, dets in found.items()}
+    if args.json:
+        print(json.dumps({"image": str(args.image), "width": frame.shape[1], "height": frame.shape[0],
+                          "detections": {n: [d.to_dict() for d in ds] for n, ds in chosen.items()}}))
+    else:
+        print(f"{args.image}: {frame.shape[1]}x{frame.shape[0]}")
+        for name, dets in chosen.items():
+            if not dets:
+                print(f"  {name:<10} not found")
+            for d in dets:
+                extra = f"  id {d.tag_id}  yaw {math.degrees(d.yaw):.1f} deg" if d.tag_id is not None else ""
+                print(f"  {name:<10} ({d.u:7.2f}, {d.v:7.2f})  area {d.area:8.0f} px  "
+                      f"confidence {d.confidence:.2f}{extra}")
+    if args.out is not None:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        cv2.imwrite(str(args.out), draw_detections(frame, [d for ds in chosen.values() for d in ds]))
+    return 0
 
 
 def _world_show(args: argparse.Namespace) -> int:

@@ -1,0 +1,67 @@
+"""The paper's moving-target navigation in the noise-free simulator (issue 3): a pattern
+flown by imagined targets, then its reversed trajectory, returns to the start."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from control import (ImageFrameController, PatternExecutor, SegmentPlayer, SpeedModel, Trajectory,
+                     VelocityCommand, default_patterns)
+from robots.interfaces import FlightState
+from robots.sim.simulator import Simulation
+
+DT = 1 / 30
+
+
+def speed_model(profile) -> SpeedModel:
+    d = profile.dynamics
+    return SpeedModel(gain=d.velocity_gain_mps, max_tilt=d.max_tilt_rad, drag=d.velocity_drag_per_s,
+                      tilt_tau=d.tilt_tau_s)
+
+
+def airborne(scene, profile) -> Simulation:
+    sim = Simulation(scene, profile, seed=0, noise="none")
+    sim.drone.takeoff()
+    while sim.drone.state != FlightState.FLYING:
+        sim.step()
+    return sim
+
+
+def settle(sim: Simulation, seconds: float) -> None:
+    for _ in range(int(seconds * 30)):
+        sim.drone.send(VelocityCommand())
+        sim.step()
+
+
+@pytest.mark.parametrize("pattern,params", [
+    ("forward", {"distance": 2.0}),
+    ("square", {"side": 1.0}),
+    ("lawnmower", {"width": 1.0, "length": 1.2, "spacing": 0.5}),
+    ("expanding_square", {"step": 0.4, "legs": 5}),
+])
+def test_reversed_trajectory_returns_to_start(paper_scene, ardrone, pattern, params):
+    sim = airborne(paper_scene, ardrone)
+    start = (sim.drone.s.x, sim.drone.s.y)
+    speed = speed_model(ardrone)
+    legs = default_patterns().legs(pattern, **params)
+    executor = PatternExecutor(legs, speed)
+    controller = ImageFrameController()   # the paper preset
+    trajectory = Trajectory()
+    while (target := executor.step(DT)) is not None:
+        command = controller.command(target, DT, imagined=True)
+        trajectory.record(command, DT)
+        sim.drone.send(command)
+        sim.step()
+    settle(sim, 6.0)
+    far = math.hypot(sim.drone.s.x - start[0], sim.drone.s.y - start[1])
+    player = SegmentPlayer(trajectory.reversed())
+    while (command := player.step(DT)) is not None:
+        sim.drone.send(command)
+        sim.step()
+    settle(sim, 6.0)
+    error = math.hypot(sim.drone.s.x - start[0], sim.drone.s.y - start[1])
+    if pattern == "forward":
+        assert far == pytest.approx(2.0, abs=0.05)    # the leg really flew its distance
+    assert error <= 0.05, (error, far)
