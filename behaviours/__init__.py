@@ -1,0 +1,26 @@
+"""py_trees leaves of the drone + CoBot mission. Each wraps perception and control and
+talks to the robots only through the `robots` interfaces (via the MissionContext).
+
+`register_mission_leaves(registry)` adds them to a mission.registry.NodeRegistry under
+the node IDs of the XML contract."""
+
+from behaviours.cobot import CoBotNavigate
+from behaviours.context import MissionContext, MissionEvent, Sighting
+from behaviours.flight import Hover, Land, TakeOff
+from behaviours.markers import CentreOnMarker, MarkerVisible
+from behaviours.search import FlyLeg, FollowPattern, ReverseTrajectory
+
+MISSION_LEAVES = (CoBotNavigate, TakeOff, FlyLeg, FollowPattern, MarkerVisible, CentreOnMarker, Hover,
+                  ReverseTrajectory, Land)
+
+
+def register_mission_leaves(registry):
+    """Add the mission leaves to `registry` (a mission.registry.NodeRegistry); returns it."""
+    for cls in MISSION_LEAVES:
+        registry.register(cls)
+    return registry
+
+
+__all__ = ["MISSION_LEAVES", "CentreOnMarker", "CoBotNavigate", "FlyLeg", "FollowPattern", "Hover", "Land",
+           "MarkerVisible", "MissionContext", "MissionEvent", "ReverseTrajectory", "Sighting", "TakeOff",
+           "register_mission_leaves"]

@@ -35,6 +35,9 @@ class SpeedModel:
     max_climb: m/s a normalised vz of 1 asks for.
     drag: 1/s, tum_ardrone velocity time constant inverse (v' = drag * (...)).
     tilt_tau: s, attitude loop time constant.
+    hover_tau: s, how fast the firmware's hover mode (an all-zero command) brakes the
+        velocity; shorter than the free 1/drag, so a flight that ends in hover stops short
+        of the linear model's coasting by (1/drag + tilt_tau - hover_tau) x speed.
     """
 
     gain: float = 17.8
@@ -44,9 +47,11 @@ class SpeedModel:
     max_climb: float = 0.7
     drag: float = 0.58
     tilt_tau: float = 0.1
+    hover_tau: float = 0.5
 
     def __post_init__(self) -> None:
-        for name in ("gain", "max_tilt", "k_per_px", "max_yaw_rate", "max_climb", "drag", "tilt_tau"):
+        for name in ("gain", "max_tilt", "k_per_px", "max_yaw_rate", "max_climb", "drag", "tilt_tau",
+                     "hover_tau"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"SpeedModel.{name} must be a positive finite number, got {value!r}")
@@ -59,6 +64,11 @@ class SpeedModel:
         """Steady-state ground speed (m/s, signed) for a constant normalised tilt command."""
         c = max(-1.0, min(1.0, float(command)))  # the drone saturates too
         return self.gain * math.sin(c * self.max_tilt)
+
+    @property
+    def brake_shortfall_s(self) -> float:
+        """Seconds of travel lost when a flight ends in firmware hover instead of coasting."""
+        return max(0.0, 1.0 / self.drag + self.tilt_tau - self.hover_tau)
 
     def speed_for_offset(self, offset_px: float) -> float:
         """Steady-state speed (m/s) flying toward an imagined target offset_px away."""

@@ -103,6 +103,63 @@ class Trajectory:
         """The way home: reverse order, every axis negated, same durations."""
         return Trajectory(seg.reversed() for seg in reversed(self._segments))
 
+    def end_velocity(self, speed: SpeedModel = SpeedModel()) -> tuple[float, float]:
+        """(forward, left) velocity the linear model predicts at the end of the record,
+        starting from rest: the tilt (time constant tilt_tau) leads the velocity (1/drag)."""
+        d, a = speed.drag, 1.0 / speed.tilt_tau
+        state = [[0.0, 0.0], [0.0, 0.0]]    # per axis: (tilt speed p, velocity v)
+        for seg in self._segments:
+            t = seg.duration_s
+            for axis, command in enumerate((seg.command.vx, seg.command.vy)):
+                target = speed.steady_speed(command)
+                p0, v0 = state[axis]
+                # p' = a (target - p);  v' = d (p - v): exact solution over the segment.
+                c = d * (p0 - target) / (d - a)
+                state[axis] = [target + (p0 - target) * math.exp(-a * t),
+                               target + (v0 - target - c) * math.exp(-d * t) + c * math.exp(-a * t)]
+        return state[0][1], state[1][1]
+
+    def reversed_braking(self, speed: SpeedModel = SpeedModel()) -> "Trajectory":
+        """The way home for a drone whose flights end in firmware hover (ardrone_autonomy:
+        an all-zero command brakes on optical flow).
+
+        Exact time reversal returns to the start only if the drone coasts freely after both
+        flights. Hover braking cuts each flight short by brake_shortfall_s x its final
+        velocity, so the first reversed segment is shortened by what the outbound flight
+        lost and the last one lengthened by what the way back will lose (each projected on
+        the segment's direction). Horizontal motion without yaw; other records reverse
+        exactly (reversed())."""
+        rev = [seg for seg in self.reversed().segments]
+        if not rev or any(seg.command.yaw_rate or seg.command.vz for seg in rev):
+            return Trajectory(rev)
+        lag = speed.brake_shortfall_s
+        # The outbound flight stopped short by lag x v_f: the first reversed segments (which
+        # head back) fly that much less. The way back will stop short by lag x v_r: the last
+        # ones fly that much more. Two segments absorb any direction when they are not
+        # parallel; otherwise the part along the one segment is absorbed.
+        v_f = self.end_velocity(speed)
+        rev = _absorb(rev, (0, 1), (lag * v_f[0], lag * v_f[1]), speed)
+        v_r = Trajectory(rev).end_velocity(speed)
+        rev = _absorb(rev, (len(rev) - 1, len(rev) - 2), (lag * v_r[0], lag * v_r[1]), speed)
+        return Trajectory(rev)
+
+    def without_hover(self) -> "Trajectory":
+        """The record with hover segments dropped: they move nothing, so flying them back
+        would only add time (and drift) to the way home."""
+        return Trajectory(seg for seg in self._segments if not seg.command.is_hover)
+
+    def truncated(self, undone_s: float) -> "Trajectory":
+        """The record with its last `undone_s` seconds removed: what is left to fly back
+        after part of the reversed trajectory has been played."""
+        kept: list[Segment] = []
+        remaining = max(0.0, self.duration_s - undone_s)
+        for seg in self._segments:
+            if remaining <= 1e-12:
+                break
+            kept.append(Segment(seg.command, min(seg.duration_s, remaining)))
+            remaining -= kept[-1].duration_s
+        return Trajectory(kept)
+
     def reversed_legs(self, speed: SpeedModel = SpeedModel()) -> list[Leg]:
         """The way home as imagined-target legs (for FlyLeg-style playback).
 
@@ -155,6 +212,24 @@ class Trajectory:
         return (float(end[0]), float(end[1]))
 
 
+def _absorb(segments: list[Segment], indices: tuple[int, int], displacement: tuple[float, float],
+            speed: SpeedModel) -> list[Segment]:
+    """Change the durations of segments[indices] so the flight moves `displacement` more
+    (steady-state speeds, least squares; durations never go below zero)."""
+    picked = [i for i in dict.fromkeys(indices) if 0 <= i < len(segments)]
+    if not picked:
+        return segments
+    columns = np.array([[speed.steady_speed(segments[i].command.vx) for i in picked],
+                        [speed.steady_speed(segments[i].command.vy) for i in picked]])
+    if len(picked) == 2 and abs(np.linalg.det(columns)) < 1e-9 * max(1e-12, np.abs(columns).max() ** 2):
+        picked, columns = picked[:1], columns[:, :1]
+    deltas, *_ = np.linalg.lstsq(columns, np.asarray(displacement, float), rcond=None)
+    out = list(segments)
+    for i, delta in zip(picked, deltas):
+        out[i] = Segment(out[i].command, max(0.0, out[i].duration_s + float(delta)))
+    return out
+
+
 class SegmentPlayer:
     """Plays segments one tick at a time: step(dt_s) -> command for the next dt_s, or None
     when finished. Fractions of a tick carry over so total time matches the record."""
@@ -182,6 +257,12 @@ class SegmentPlayer:
     def elapsed_s(self) -> float:
         """Time played in the current segment."""
         return self._elapsed
+
+    @property
+    def played_s(self) -> float:
+        """Time played so far over all segments."""
+        done = sum(seg.duration_s for seg in self.segments[:self._index])
+        return float(done + (self._elapsed if not self.done else 0.0))
 
     def step(self, dt_s: float) -> Optional[VelocityCommand]:
         if not (math.isfinite(dt_s) and dt_s > 0):

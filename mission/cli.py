@@ -71,6 +71,9 @@ def build_parser() -> argparse.ArgumentParser:
     detect.add_argument("--json", action="store_true", help="print the detections as JSON")
     detect.add_argument("--out", type=Path, help="write the image with the detections drawn (PNG)")
 
+    from mission.tree_cli import add_tree_commands
+    add_tree_commands(sub, _Parser)
+
     world = sub.add_parser("world", help="look at a world file")
     wsub = world.add_subparsers(dest="world_command", metavar="ACTION", parser_class=_Parser)
     show = wsub.add_parser("show", help="top-down plan: places, corridors, markers, CoBot start")
@@ -97,6 +100,10 @@ def main(argv: list[str] | None = None) -> int:
             return _demo(args)
         if args.command == "detect":
             return _detect(args)
+        if args.command == "tree":
+            from mission.missions import mission_registry
+            from mission.tree_cli import run_tree_command
+            return run_tree_command(args, mission_registry())
         if args.command == "world":
             if args.world_command == "show":
                 return _world_show(args)

@@ -42,7 +42,9 @@ class CameraIntrinsics:
 @dataclass(frozen=True)
 class Dynamics:
     """tum_ardrone-style model: tilt first-order toward cmd * max_tilt, then
-    v' = drag * (gain * sin(tilt) - v); vertical and yaw first-order."""
+    v' = drag * (gain * sin(tilt) - v); vertical and yaw first-order. A zero command is
+    the firmware's hover mode: it tilts against the air velocity so that it decays with
+    hover_tau_s (the ARDrone brakes on its optical-flow velocity estimate)."""
 
     max_tilt_rad: float
     tilt_tau_s: float
@@ -51,6 +53,7 @@ class Dynamics:
     max_climb_mps: float
     climb_tau_s: float
     max_yaw_rate_rad_s: float
+    hover_tau_s: float
     yaw_tau_s: float
     takeoff_altitude_m: float
     takeoff_climb_mps: float
@@ -159,7 +162,7 @@ def parse_profile(data: object, source: str) -> PlatformProfile:
     dyn = top.sub("dynamics")
     dynamics = Dynamics(**{key: dyn.number(key, positive=True) for key in (
         "max_tilt_rad", "tilt_tau_s", "velocity_gain_mps", "velocity_drag_per_s",
-        "max_climb_mps", "climb_tau_s", "max_yaw_rate_rad_s", "yaw_tau_s",
+        "max_climb_mps", "climb_tau_s", "max_yaw_rate_rad_s", "hover_tau_s", "yaw_tau_s",
         "takeoff_altitude_m", "takeoff_climb_mps", "landing_descent_mps")})
     dyn.reject_unknown()
     if dynamics.max_tilt_rad >= math.pi / 2:

@@ -226,3 +226,24 @@ def test_reversal_of_any_leg_list_returns_near_start(legs, controller):
     assert math.hypot(*drone.pos) < 0.05
     # The speed-model estimate of the record also says we came home.
     assert np.hypot(*(np.asarray(record.displacement()) + record.reversed().displacement())) < 1e-9
+
+
+def test_without_hover_and_truncated():
+    t = Trajectory()
+    t.record(VelocityCommand(vx=0.05), 2.0)
+    t.record(VelocityCommand(), 1.0)
+    t.record(VelocityCommand(vy=0.05), 1.5)
+    moving = t.without_hover()
+    assert [s.duration_s for s in moving.segments] == [2.0, 1.5]
+    left = moving.truncated(2.0)          # the last 2 s were flown back
+    assert len(left) == 1 and left.segments[0].duration_s == pytest.approx(1.5)
+    assert left.segments[0].command == VelocityCommand(vx=0.05)
+    assert moving.truncated(0.0).duration_s == pytest.approx(3.5)
+    assert moving.truncated(10.0).duration_s == 0.0
+
+
+def test_player_reports_time_played():
+    player = SegmentPlayer([Segment(VelocityCommand(vx=0.1), 0.5), Segment(VelocityCommand(vy=0.1), 0.5)])
+    for _ in range(21):
+        player.step(1 / 30)
+    assert player.played_s == pytest.approx(21 / 30, abs=1e-9)

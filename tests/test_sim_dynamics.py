@@ -160,3 +160,20 @@ def test_commands_are_ignored_while_landed(paper_scene, ardrone):
     x0 = sim.drone.s.x
     fly(sim, 2.0, VelocityCommand(vx=1.0))
     assert sim.drone.s.x == x0 and sim.drone.state == FlightState.LANDED
+
+
+def test_zero_command_is_firmware_hover_that_brakes(ardrone):
+    """ardrone_autonomy sends hover mode for an all-zero cmd_vel: the firmware brakes on its
+    optical flow, so the air velocity decays with hover_tau_s instead of the free 1/0.58 s."""
+    model = FlightModel(ardrone.dynamics)
+    s = DroneState(z=1.0, yaw=0.4)
+    for _ in range(int(15 * 120)):
+        model.step(s, VelocityCommand(vx=0.05), 1 / 120)
+    v0 = math.hypot(s.vx, s.vy)
+    for _ in range(int(ardrone.dynamics.hover_tau_s * 120)):
+        model.step(s, VelocityCommand(), 1 / 120)
+    # within one hover time constant (plus the tilt lag) most of the speed is gone
+    assert math.hypot(s.vx, s.vy) < 0.5 * v0
+    for _ in range(int(3 * 120)):
+        model.step(s, VelocityCommand(), 1 / 120)
+    assert math.hypot(s.vx, s.vy) < 0.01 * v0

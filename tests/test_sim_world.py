@@ -222,6 +222,6 @@ def test_landing_off_the_cobot_is_on_the_floor(paper_scene, ardrone):
 
 def test_landing_on_the_deck_beside_the_pad(paper_scene, ardrone):
     sim = Simulation(paper_scene, ardrone, seed=0, noise="none")
-    landing = hover_then_land(sim, VelocityCommand(vy=0.1), 0.55)
+    landing = hover_then_land(sim, VelocityCommand(vy=0.1), 1.1)
     assert landing.surface == "cobot"
     assert 0.15 < landing.pad_error_m < 0.275 and not landing.on_pad

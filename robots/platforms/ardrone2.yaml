@@ -20,6 +20,7 @@ dynamics:
   max_climb_mps: 0.7         # control:control_vz_max 700 mm/s
   climb_tau_s: 0.3
   max_yaw_rate_rad_s: 1.75   # control:control_yaw 100 deg/s
+  hover_tau_s: 0.5          # firmware hover mode (zero command) brakes on optical flow
   yaw_tau_s: 0.2
   takeoff_altitude_m: 1.0    # what the firmware climbs to after AT*REF take-off
   takeoff_climb_mps: 0.5

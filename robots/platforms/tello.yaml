@@ -22,6 +22,7 @@ dynamics:
   max_climb_mps: 1.0
   climb_tau_s: 0.25
   max_yaw_rate_rad_s: 1.75
+  hover_tau_s: 0.5          # firmware hover mode (zero command) brakes on optical flow
   yaw_tau_s: 0.15
   takeoff_altitude_m: 1.0
   takeoff_climb_mps: 0.6

@@ -59,8 +59,12 @@ class FlightModel:
     def step(self, s: DroneState, command: VelocityCommand, dt: float) -> None:
         p = self.p
         a_tilt = _blend(dt, p.tilt_tau_s)
-        s.pitch += (command.vx * p.max_tilt_rad - s.pitch) * a_tilt
-        s.roll += (-command.vy * p.max_tilt_rad - s.roll) * a_tilt   # left needs left side down
+        if command.vx == 0.0 and command.vy == 0.0:
+            pitch_target, roll_target = self._hover_tilt(s)
+        else:
+            pitch_target, roll_target = command.vx * p.max_tilt_rad, -command.vy * p.max_tilt_rad
+        s.pitch += (pitch_target - s.pitch) * a_tilt
+        s.roll += (roll_target - s.roll) * a_tilt   # left needs the left side down
         # Horizontal lean of the thrust vector in body axes, rotated to the world.
         lean_f = math.sin(s.pitch) * math.cos(s.roll)
         lean_l = -math.sin(s.roll)
@@ -77,6 +81,22 @@ class FlightModel:
         s.y += gy * dt
         s.z += s.vz * dt
         s.yaw = math.remainder(s.yaw + s.yaw_rate * dt, math.tau)
+
+
+    def _hover_tilt(self, s: DroneState) -> tuple[float, float]:
+        """Firmware hover mode: the lean that makes the air velocity decay with hover_tau_s.
+
+        From v' = drag (gain sin(tilt) - v) and v' = -v / tau: sin(tilt) = v (1 - 1/(drag tau)) / gain.
+        The drift disturbance is the residual the firmware cannot see, so it stays."""
+        p = self.p
+        k = (1.0 - 1.0 / (p.velocity_drag_per_s * p.hover_tau_s)) / p.velocity_gain_mps
+        c, sn = math.cos(s.yaw), math.sin(s.yaw)
+        lean_f = k * (c * s.vx + sn * s.vy)
+        lean_l = k * (-sn * s.vx + c * s.vy)
+        limit = math.sin(p.max_tilt_rad)
+        pitch = math.asin(max(-limit, min(limit, lean_f)))
+        roll = -math.asin(max(-limit, min(limit, lean_l)))
+        return pitch, roll
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,91 @@
+"""Take-off, landing and hovering: the leaves that confirm themselves through navdata."""
+
+from __future__ import annotations
+
+from py_trees.common import Status
+
+from behaviours.base import Port
+from behaviours.mission_leaf import MissionLeaf
+from control import VelocityCommand
+from robots.interfaces import FlightState
+
+ALTITUDE_TOLERANCE_M = 0.1
+CLIMB_GAIN_PER_M = 1.5        # normalised vz per metre of altitude error
+TAKEOFF_TIMEOUT_S = 15.0
+LAND_TIMEOUT_S = 20.0
+
+
+class TakeOff(MissionLeaf):
+    """Take off and climb to `altitude` above what is below.
+
+    Ports: altitude (m, default 1.0). Reads @observation (navdata). RUNNING until navdata
+    says flying within 0.1 m of the altitude (correcting with vz once flying), SUCCESS
+    then; FAILURE if the drone is not flying after 15 s."""
+
+    PORTS = (Port("altitude", float, 1.0, "metres above the surface below", minimum=0.2),)
+
+    def initialise(self) -> None:
+        self._start = self.now()
+        self._target = self.port("altitude")
+        if self.observation.navdata.state == FlightState.LANDED:
+            self.context.drone.takeoff()
+            self.log(f"taking off to {self._target:.2f} m")
+
+    def update(self) -> Status:
+        nav = self.observation.navdata
+        if (self.now() - self._start) * 1e-9 > TAKEOFF_TIMEOUT_S:
+            self.feedback_message = f"not flying after {TAKEOFF_TIMEOUT_S:g} s (state {nav.state.value})"
+            return Status.FAILURE
+        if nav.state != FlightState.FLYING:
+            self.feedback_message = nav.state.value
+            return Status.RUNNING
+        error = self._target - nav.altitude_m
+        if abs(error) <= ALTITUDE_TOLERANCE_M:
+            self.feedback_message = f"flying at {nav.altitude_m:.2f} m"
+            return Status.SUCCESS
+        # Altitude changes are not part of the search trajectory: not recorded.
+        self.command(VelocityCommand(vz=CLIMB_GAIN_PER_M * error), record=False)
+        self.feedback_message = f"climbing: {nav.altitude_m:.2f} m of {self._target:.2f} m"
+        return Status.RUNNING
+
+
+class Land(MissionLeaf):
+    """Land on whatever is below.
+
+    No ports. Reads @observation (navdata). RUNNING until navdata says landed, then
+    SUCCESS; FAILURE if not landed after 20 s."""
+
+    def initialise(self) -> None:
+        self._start = self.now()
+        if self.observation.navdata.state != FlightState.LANDED:
+            self.context.drone.land()
+            self.log("landing")
+
+    def update(self) -> Status:
+        state = self.observation.navdata.state
+        if state == FlightState.LANDED:
+            self.feedback_message = "landed"
+            return Status.SUCCESS
+        if (self.now() - self._start) * 1e-9 > LAND_TIMEOUT_S:
+            self.feedback_message = f"not landed after {LAND_TIMEOUT_S:g} s"
+            return Status.FAILURE
+        self.feedback_message = state.value
+        return Status.RUNNING
+
+
+class Hover(MissionLeaf):
+    """Hold position (zero command) for `duration` seconds of mission time.
+
+    Ports: duration (s). RUNNING until the time has passed, then SUCCESS."""
+
+    PORTS = (Port("duration", float, description="seconds", minimum=0.0),)
+
+    def initialise(self) -> None:
+        self._end = self.now() + int(self.port("duration") * 1e9)
+
+    def update(self) -> Status:
+        if self.now() >= self._end:
+            return Status.SUCCESS
+        self.command(VelocityCommand.hover())
+        self.feedback_message = f"hovering, {(self._end - self.now()) * 1e-9:.1f} s left"
+        return Status.RUNNING

@@ -1,0 +1,87 @@
+"""Seeing markers and centring over them (paper section 4.1-4.2)."""
+
+from __future__ import annotations
+
+from py_trees.common import Status
+
+from behaviours.base import Port
+from behaviours.mission_leaf import MissionLeaf
+from control import VelocityCommand
+
+
+class MarkerVisible(MissionLeaf):
+    """Is the named marker in this tick's frame?
+
+    Ports: marker (a name from the mission config). Reads @observation. SUCCESS when the
+    marker is detected, FAILURE when not. A dropped frame is no evidence either way, so
+    it keeps the previous answer."""
+
+    KIND = "Condition"
+    PORTS = (Port("marker", str, description="marker name from the mission config"),)
+
+    def __init__(self, name: str | None = None, **ports) -> None:
+        super().__init__(name, **ports)
+        self._last = Status.FAILURE
+
+    def update(self) -> Status:
+        if self.observation.frame is None:
+            return self._last
+        marker = self.port("marker")
+        found = self.detect(marker)
+        self._last = Status.SUCCESS if found is not None else Status.FAILURE
+        self.feedback_message = (f"{marker} at ({found.u:.0f}, {found.v:.0f})" if found is not None
+                                 else f"{marker} not in view")
+        return self._last
+
+
+class CentreOnMarker(MissionLeaf):
+    """Fly over the named marker's centre by P control on its pixel error (paper eq. 1-4).
+
+    Ports: marker, threshold_px (default 50, the paper's), hold_frames (consecutive frames
+    inside the threshold, default 3), lost_timeout (s, default 2.0). Reads @observation;
+    writes one command per tick and records it in the trajectory. RUNNING while centring,
+    SUCCESS once the marker stayed within the threshold for hold_frames frames, FAILURE
+    when the marker has been out of view for longer than lost_timeout (the drone hovers
+    while it is lost)."""
+
+    PORTS = (
+        Port("marker", str, description="marker name from the mission config"),
+        Port("threshold_px", float, 50.0, "success radius around the image centre", minimum=0.0),
+        Port("hold_frames", int, 3, "consecutive frames within the threshold", minimum=1),
+        Port("lost_timeout", float, 2.0, "seconds without the marker before failing", minimum=0.0),
+    )
+
+    def initialise(self) -> None:
+        self._controller = self.context.make_controller(threshold_px=self.port("threshold_px"))
+        self._inside = 0
+        self._last_seen = self.now()
+        self._start = self.now()
+
+    def update(self) -> Status:
+        marker = self.port("marker")
+        dt = self.context.frame_period_s
+        nav = self.observation.navdata
+        found = self.detect(marker) if self.observation.frame is not None else None
+        if found is None:
+            lost_s = (self.now() - self._last_seen) * 1e-9
+            if lost_s > self.port("lost_timeout"):
+                self.feedback_message = f"{marker} lost for {lost_s:.1f} s"
+                self.log(self.feedback_message, "warning")
+                return Status.FAILURE
+            self._controller.reset()
+            self.command(VelocityCommand.hover())
+            self.feedback_message = f"{marker} out of view for {lost_s:.1f} s"
+            return Status.RUNNING
+        self._last_seen = self.now()
+        threshold = self.port("threshold_px")
+        error = ((found.u - 320.0) ** 2 + (found.v - 180.0) ** 2) ** 0.5
+        self._inside = self._inside + 1 if error <= threshold else 0
+        if self._inside >= self.port("hold_frames"):
+            self.context.centred.setdefault(marker, self.now())
+            self.feedback_message = f"centred on {marker} ({error:.0f} px)"
+            self.log(f"centred on {marker!r} after {(self.now() - self._start) * 1e-9:.2f} s")
+            self.command(VelocityCommand.hover())
+            return Status.SUCCESS
+        self.command(self._controller.command((found.u, found.v), dt, nav.altitude_m))
+        self.feedback_message = f"centring on {marker}: {error:.0f} px"
+        return Status.RUNNING

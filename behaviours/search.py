@@ -1,0 +1,166 @@
+"""Moving-target flight (paper section 4): one leg toward an imagined marker, a whole
+registered search pattern, and the reversed trajectory home."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from py_trees.common import Status
+
+from behaviours.base import Port, PortError, is_reference
+from behaviours.mission_leaf import MissionLeaf
+from control import Direction, Leg, PatternExecutor, SegmentPlayer, Trajectory, default_patterns
+
+
+class _ImaginedFlight(MissionLeaf):
+    """Flies a PatternExecutor's imagined targets with this mission's controller preset."""
+
+    def _start(self, legs: list[Leg]) -> None:
+        self._executor = PatternExecutor(legs, self.context.speed, close_on=self.context.close_legs_on)
+        self._controller = self.context.make_controller()
+        self._origin = self.context.odometry_position
+
+    def _fly(self) -> Status:
+        dt = self.context.frame_period_s
+        nav = self.observation.navdata
+        target = self._executor.step(dt, self._measured())
+        if target is None:
+            self.feedback_message = f"{self._executor.state.leg_count} leg(s) flown"
+            return Status.SUCCESS
+        command = self._controller.command(target, dt, nav.altitude_m, imagined=True)
+        self.command(command)
+        st = self._executor.state
+        self.feedback_message = (f"leg {st.leg_index + 1}/{st.leg_count} {st.phase} "
+                                 f"{st.elapsed_s:.1f}/{st.leg_duration_s:.1f} s")
+        return Status.RUNNING
+
+    def _measured(self) -> tuple[float, float] | None:
+        """Visual-odometry displacement since this flight started, when legs close on it."""
+        now = self.context.odometry_position
+        if self.context.close_legs_on != "odometry" or now is None or self._origin is None:
+            return None
+        return (now[0] - self._origin[0], now[1] - self._origin[1])
+
+
+class FlyLeg(_ImaginedFlight):
+    """Fly one leg toward an imagined marker `offset_px` from the image centre.
+
+    Ports: direction (forward | back | left | right | an angle such as 45deg, counter-
+    clockwise from forward), distance (m) or duration (s), exactly one of them; offset_px
+    (default 100, the paper's (320, 80) for forward). The leg's duration for a distance is
+    distance / steady-state speed at the commanded value (control.SpeedModel). Records the
+    commands in the mission trajectory. RUNNING while flying, SUCCESS when the leg is done."""
+
+    PORTS = (
+        Port("direction", str, "forward", "forward, back, left, right or an angle like 45deg"),
+        Port("distance", float, 0.0, "metres along the leg (or set duration)", minimum=0.0),
+        Port("duration", float, 0.0, "seconds along the leg (or set distance)", minimum=0.0),
+        Port("offset_px", float, 100.0, "imagined marker's distance from the image centre", minimum=0.0),
+    )
+
+    def __init__(self, name: str | None = None, **ports: Any) -> None:
+        super().__init__(name, **ports)
+        literal = [ports.get(k) for k in ("distance", "duration") if not is_reference(ports.get(k, ""))]
+        if len(literal) == 2 and (self.port("distance") > 0) == (self.port("duration") > 0):
+            raise PortError(f"{self._label()}: set exactly one of 'distance' or 'duration' (> 0)")
+        if not is_reference(ports.get("direction", "")):
+            try:
+                Direction.parse(self.port("direction"))
+            except ValueError as exc:
+                raise PortError(f"{self._label()}: port 'direction' {exc}") from None
+
+    def initialise(self) -> None:
+        distance, duration = self.port("distance"), self.port("duration")
+        leg = Leg(Direction.parse(self.port("direction")).angle_rad,
+                  distance_m=distance if distance > 0 else None,
+                  duration_s=duration if duration > 0 else None,
+                  offset_px=self.port("offset_px"))
+        self._start([leg])
+
+    def update(self) -> Status:
+        return self._fly()
+
+
+PATTERN_PARAMS = (
+    Port("distance", float, 0.0, "forward: metres ahead", minimum=0.0),
+    Port("side", float, 0.0, "square: side in metres", minimum=0.0),
+    Port("width", float, 0.0, "lawnmower: width across the rows (m)", minimum=0.0),
+    Port("length", float, 0.0, "lawnmower: row length (m)", minimum=0.0),
+    Port("spacing", float, 0.0, "lawnmower: distance between rows (m)", minimum=0.0),
+    Port("step", float, 0.0, "expanding_square: first leg length (m)", minimum=0.0),
+    Port("legs", int, 0, "expanding_square: number of legs", minimum=0),
+    Port("turn", str, "left", "left (counter-clockwise) or right"),
+    Port("points", str, "", "waypoints: 'x,y; x,y' body-frame metres from the start"),
+    Port("offset_px", float, 100.0, "imagined marker's distance from the image centre", minimum=0.0),
+)
+
+
+class FollowPattern(_ImaginedFlight):
+    """Fly a registered search pattern's legs one after another.
+
+    Ports: pattern (forward | square | lawnmower | expanding_square | waypoints, or one the
+    mission registered) and that pattern's parameters, e.g. pattern="expanding_square"
+    step="0.5" legs="8"; only the parameters set are passed to the generator. The pattern
+    in flight is a small state machine (leg index, phase) shown as this node's feedback.
+    RUNNING while flying, SUCCESS when the last leg ends, FAILURE for bad parameters."""
+
+    PORTS = (Port("pattern", str, description="registered pattern name"),) + PATTERN_PARAMS
+
+    def __init__(self, name: str | None = None, **ports: Any) -> None:
+        super().__init__(name, **ports)
+        params = {k: v for k, v in ports.items() if k != "pattern"}
+        pattern = ports.get("pattern")
+        builtin = default_patterns()
+        # Check built-in patterns now, so a wrong tree fails when it is loaded.
+        if (not is_reference(pattern) and pattern in builtin
+                and not any(is_reference(v) for v in params.values())):
+            try:
+                builtin.legs(pattern, **params)
+            except ValueError as exc:
+                raise PortError(f"{self._label()}: {exc}") from None
+
+    def initialise(self) -> None:
+        params = {k: self.port(k) for k in self.port_values() if k != "pattern"}
+        try:
+            legs = self.context.patterns.legs(self.port("pattern"), **params)
+        except ValueError as exc:
+            self._error = str(exc)
+            self.log(self._error, "error")
+            return
+        self._error = None
+        self._start(legs)
+
+    def update(self) -> Status:
+        if self._error is not None:
+            self.feedback_message = self._error
+            return Status.FAILURE
+        return self._fly()
+
+
+class ReverseTrajectory(MissionLeaf):
+    """Fly the recorded trajectory backwards: the paper's way home (section 4.3).
+
+    No ports. Plays the mission trajectory (everything FlyLeg, FollowPattern and
+    CentreOnMarker flew, hovers left out) in reverse order with every command negated.
+    RUNNING while flying back, SUCCESS at the start of the record. When halted (the home
+    marker came into view) the trajectory keeps only the part not yet flown back, so it
+    still describes the way from home to here."""
+
+    def initialise(self) -> None:
+        self._record = self.context.trajectory.without_hover()
+        self._player = SegmentPlayer(self._record.reversed())
+        self.log(f"reversing {self._record.duration_s:.1f} s of trajectory")
+
+    def update(self) -> Status:
+        command = self._player.step(self.context.frame_period_s)
+        if command is None:
+            self.context.trajectory = Trajectory()
+            self.feedback_message = "back at the start of the trajectory"
+            return Status.SUCCESS
+        self.command(command, record=False)
+        self.feedback_message = (f"segment {self._player.index + 1}/{len(self._player.segments)}, "
+                                 f"{self._player.played_s:.1f}/{self._record.duration_s:.1f} s")
+        return Status.RUNNING
+
+    def halt(self) -> None:
+        self.context.trajectory = self._record.truncated(self._player.played_s)

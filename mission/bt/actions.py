@@ -1,0 +1,60 @@
+"""BehaviorTree.CPP v4 built-in leaves: AlwaysSuccess, AlwaysFailure, SetBlackboard."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from py_trees.common import Status
+
+from behaviours.base import Leaf, Port, PortError, convert_literal, is_reference, reference_key
+
+__all__ = ["AlwaysSuccess", "AlwaysFailure", "SetBlackboard"]
+
+
+class AlwaysSuccess(Leaf):
+    """Returns SUCCESS."""
+
+    BT_ID = "AlwaysSuccess"
+
+    def update(self) -> Status:
+        return Status.SUCCESS
+
+
+class AlwaysFailure(Leaf):
+    """Returns FAILURE."""
+
+    BT_ID = "AlwaysFailure"
+
+    def update(self) -> Status:
+        return Status.FAILURE
+
+
+class SetBlackboard(Leaf):
+    """Writes value into the blackboard entry named by output_key; returns SUCCESS.
+
+    Ports: value (a string, or `{src}` to copy src's value and type), output_key (the key
+    name, e.g. `the_answer`; `{k}` means the key name stored in k, as in v4). A string
+    written over an existing int/float/bool entry is converted to that type."""
+
+    BT_ID = "SetBlackboard"
+    PORTS = (
+        Port("value", str, description="Value to be written into the output_key"),
+        Port("output_key", str, description="Name of the blackboard entry where the value should be written"),
+    )
+
+    def update(self) -> Status:
+        key = self.port("output_key")
+        try:
+            reference_key("{" + key + "}")
+        except ValueError:
+            raise PortError(f"{self._label()}: port 'output_key' names {key!r}, which is not a valid key") from None
+        raw = self.raw_port("value")
+        value: Any = self.read_key(reference_key(raw)) if is_reference(raw) else raw
+        previous = self.read_key(key, default=None)
+        if isinstance(value, str) and isinstance(previous, (bool, int, float)):
+            try:
+                value = convert_literal(value, type(previous))
+            except ValueError as exc:
+                raise PortError(f"{self._label()}: {key!r} holds a {type(previous).__name__} and value {exc}") from None
+        self.write_key(key, value)
+        return Status.SUCCESS

@@ -1,0 +1,331 @@
+"""BehaviorTree.CPP v4 control nodes on py_trees.
+
+Each class follows the v4 source (src/controls/*.cpp) tick for tick. Conventions shared by
+every node in mission.bt:
+
+* BT.CPP's IDLE is py_trees' INVALID, and BT.CPP's SKIPPED (only RunOnce produces it here)
+  is a child that ends its tick INVALID: the controls step over it as v4 does.
+* Halting a child (BT.CPP `haltChild`) is `child.stop(INVALID)`, sent only to a RUNNING
+  child, so `terminate(INVALID)` reaches exactly the interrupted branch. Completed children
+  keep their SUCCESS/FAILURE status for introspection; py_trees re-initialises any child
+  that is ticked while not RUNNING, which is BT.CPP's reset to IDLE.
+* When a parent halts this node (`stop(INVALID)`), its running children are halted and its
+  memory is cleared as its BT.CPP `halt()` does.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Sequence as Seq
+from typing import Any, ClassVar
+
+import py_trees
+from py_trees.behaviour import Behaviour
+from py_trees.common import Status
+
+from behaviours.base import Port, PortsMixin
+
+SKIPPED = Status.INVALID
+_WAKE_UP = "_cosearch_wake_up"
+
+__all__ = ["Control", "Sequence", "ReactiveSequence", "SequenceWithMemory", "Fallback",
+           "ReactiveFallback", "Parallel", "SKIPPED", "halt", "emit_wake_up", "take_wake_up", "tick_once"]
+
+
+def halt(child: Behaviour) -> None:
+    """BT.CPP haltChild: interrupt `child` if it is running."""
+    if child.status == Status.RUNNING:
+        child.stop(Status.INVALID)
+
+
+def _top(node: Behaviour) -> Behaviour:
+    while node.parent is not None:
+        node = node.parent
+    return node
+
+
+def emit_wake_up(node: Behaviour) -> None:
+    """BT.CPP emitWakeUpSignal(): `node` returned RUNNING only to yield, so the tree may be
+    ticked again at once (SequenceWithMemory, Repeat and RetryUntilSuccessful do this after
+    a child that finished within the tick). The flag lives on the tree's top node."""
+    _top(node).__dict__[_WAKE_UP] = True
+
+
+def take_wake_up(root: Behaviour) -> bool:
+    """Whether a node of `root`'s tree asked for a wake-up since the last call (clears it)."""
+    return bool(root.__dict__.pop(_WAKE_UP, False))
+
+
+def tick_once(root: Behaviour, max_ticks: int = 100) -> Status:
+    """BT.CPP Tree::tickOnce(): tick, and tick again at once while the root is RUNNING and
+    a node asked for a wake-up (at most `max_ticks` ticks). `root.tick_once()` alone is
+    BT.CPP's tickExactlyOnce(): each synchronous cycle of a loop takes one tick."""
+    take_wake_up(root)
+    root.tick_once()
+    ticks = 1
+    while root.status == Status.RUNNING and take_wake_up(root) and ticks < max_ticks:
+        root.tick_once()
+        ticks += 1
+    return root.status
+
+
+class Control(PortsMixin, py_trees.composites.Composite):
+    """Base of the BT.CPP controls: ports, the tick frame and halt handling.
+
+    Subclasses implement `_run()`, a generator that ticks children (yielding what their
+    ticks yield) and returns this tick's status, and `_clear()` for their memory."""
+
+    KIND: ClassVar[str] = "Control"
+    BT_ID: ClassVar[str] = ""
+
+    def __init__(self, children: Seq[Behaviour] = (), name: str | None = None, **ports: Any) -> None:
+        py_trees.composites.Composite.__init__(self, name if name is not None else (self.BT_ID or type(self).__name__),
+                                               list(children))
+        self._init_ports(ports)
+        self._clear()
+
+    def _clear(self) -> None:
+        """Forget per-run memory (indices, counters)."""
+
+    def _halt_memory(self) -> None:
+        """What BT.CPP's halt() forgets besides halting children; most nodes clear everything."""
+        self._clear()
+
+    def _run(self) -> Iterator[Behaviour]:  # pragma: no cover - abstract
+        raise NotImplementedError
+        yield self
+
+    def _halt_children(self, first: int = 0) -> None:
+        for child in self.children[first:]:
+            halt(child)
+
+    def _tick_child(self, child: Behaviour) -> Iterator[Behaviour]:
+        self.current_child = child
+        yield from child.tick()
+
+    def tick(self) -> Iterator[Behaviour]:
+        if self.status != Status.RUNNING:
+            self.initialise()
+        new_status = yield from self._run()
+        if new_status == Status.RUNNING:
+            self.status = Status.RUNNING
+        else:
+            self.stop(new_status)
+        yield self
+
+    def stop(self, new_status: Status = Status.INVALID) -> None:
+        if new_status == Status.INVALID:
+            self._halt_children()
+            self._halt_memory()
+        self.terminate(new_status)
+        self.status = new_status
+        self.iterator = self.tick()
+
+
+class Sequence(Control):
+    """Ticks children in order; resumes the RUNNING child on the next tick.
+
+    SUCCESS when every child succeeded (then starts again from the first child), FAILURE
+    as soon as one fails (also starting again from the first child next time), RUNNING
+    while a child runs. Children before the running one are not re-ticked."""
+
+    BT_ID = "Sequence"
+    RESET_ON_FAILURE: ClassVar[bool] = True
+
+    def _clear(self) -> None:
+        self._index = 0
+        self._skipped = 0
+
+    def _run(self) -> Iterator[Behaviour]:
+        if self.status != Status.RUNNING:
+            self._skipped = 0
+        n = len(self.children)
+        while self._index < n:
+            child = self.children[self._index]
+            was_running = child.status == Status.RUNNING
+            yield from self._tick_child(child)
+            status = child.status
+            if status == Status.RUNNING:
+                return Status.RUNNING
+            if status == Status.SUCCESS and not self.RESET_ON_FAILURE and not was_running and self._index + 1 < n:
+                # v4 SequenceWithMemory yields after a child that finished within this tick
+                self._index += 1
+                emit_wake_up(self)
+                return Status.RUNNING
+            if status == Status.FAILURE:
+                if self.RESET_ON_FAILURE:
+                    self._halt_children()
+                    self._clear()
+                else:
+                    self._halt_children(self._index)
+                return Status.FAILURE
+            if status == SKIPPED:
+                self._skipped += 1
+            self._index += 1
+        all_skipped = self._skipped == n
+        self._halt_children()
+        self._clear()
+        return SKIPPED if all_skipped else Status.SUCCESS
+
+
+class SequenceWithMemory(Sequence):
+    """A Sequence that, after a child FAILS, resumes at that child instead of the first.
+
+    SUCCESS when every child succeeded (then restarts from the first child), FAILURE when
+    a child fails (the next tick re-ticks that child; earlier successes are not repeated),
+    RUNNING while a child runs. Being halted does not rewind it either (as in v4). Like v4
+    it yields (RUNNING plus a wake-up, see `tick_once`) after a child that succeeded
+    within the tick, so each such child takes one `tick_once()` of py_trees."""
+
+    BT_ID = "SequenceWithMemory"
+    RESET_ON_FAILURE = False
+
+    def _halt_memory(self) -> None:
+        # v4 SequenceWithMemory::halt() keeps current_child_idx_ (its reset is commented out).
+        self._skipped = 0
+
+
+class ReactiveSequence(Control):
+    """Ticks every child from the first on every tick (conditions are re-checked).
+
+    When a child is RUNNING the others are halted and it returns RUNNING; when one fails
+    the running branch is halted and it returns FAILURE; SUCCESS when all succeed."""
+
+    BT_ID = "ReactiveSequence"
+
+    def _run(self) -> Iterator[Behaviour]:
+        all_skipped = True
+        for index, child in enumerate(self.children):
+            yield from self._tick_child(child)
+            status = child.status
+            all_skipped = all_skipped and status == SKIPPED
+            if status == Status.RUNNING:
+                for other in self.children:
+                    if other is not child:
+                        halt(other)
+                return Status.RUNNING
+            if status == Status.FAILURE:
+                self._halt_children()
+                return Status.FAILURE
+        self._halt_children()
+        return SKIPPED if all_skipped else Status.SUCCESS
+
+
+class Fallback(Control):
+    """Ticks children in order until one does not fail; resumes the RUNNING child.
+
+    SUCCESS as soon as a child succeeds, FAILURE when every child failed (both restart
+    from the first child next time), RUNNING while a child runs."""
+
+    BT_ID = "Fallback"
+
+    def _clear(self) -> None:
+        self._index = 0
+        self._skipped = 0
+
+    def _run(self) -> Iterator[Behaviour]:
+        if self.status != Status.RUNNING:
+            self._skipped = 0
+        n = len(self.children)
+        while self._index < n:
+            child = self.children[self._index]
+            yield from self._tick_child(child)
+            status = child.status
+            if status == Status.RUNNING:
+                return Status.RUNNING
+            if status == Status.SUCCESS:
+                self._halt_children()
+                self._clear()
+                return Status.SUCCESS
+            if status == SKIPPED:
+                self._skipped += 1
+            self._index += 1
+        all_skipped = self._skipped == n
+        self._halt_children()
+        self._clear()
+        return SKIPPED if all_skipped else Status.FAILURE
+
+
+class ReactiveFallback(Control):
+    """Ticks every child from the first on every tick until one does not fail.
+
+    When a child is RUNNING the others are halted and it returns RUNNING; when one
+    succeeds the running branch is halted and it returns SUCCESS; FAILURE when all fail.
+    `ReactiveFallback(MarkerVisible, ForceFailure(pattern))` is search-until-found."""
+
+    BT_ID = "ReactiveFallback"
+
+    def _run(self) -> Iterator[Behaviour]:
+        all_skipped = True
+        for child in self.children:
+            yield from self._tick_child(child)
+            status = child.status
+            all_skipped = all_skipped and status == SKIPPED
+            if status == Status.RUNNING:
+                for other in self.children:
+                    if other is not child:
+                        halt(other)
+                return Status.RUNNING
+            if status == Status.SUCCESS:
+                self._halt_children()
+                return Status.SUCCESS
+        self._halt_children()
+        return SKIPPED if all_skipped else Status.FAILURE
+
+
+class Parallel(Control):
+    """Ticks all children that have not finished yet, every tick, in one thread.
+
+    Ports: success_count (int, default -1 = all children), failure_count (int, default 1);
+    negative values count from the number of children as Python indices do (-1 = all,
+    -2 = all but one). SUCCESS when success_count children succeeded, FAILURE when
+    failure_count failed or success has become impossible; either way the children still
+    running are halted. RUNNING otherwise. A finished child is not ticked again until the
+    Parallel itself finishes."""
+
+    BT_ID = "Parallel"
+    PORTS = (
+        Port("success_count", int, -1, "number of children that need to succeed to trigger a SUCCESS"),
+        Port("failure_count", int, 1, "number of children that need to fail to trigger a FAILURE"),
+    )
+
+    def _clear(self) -> None:
+        self._completed: set[int] = set()
+        self._successes = 0
+        self._failures = 0
+
+    @staticmethod
+    def threshold(value: int, children: int) -> int:
+        """BT.CPP's successThreshold()/failureThreshold() for `children` children."""
+        return max(children + value + 1, 0) if value < 0 else value
+
+    def _run(self) -> Iterator[Behaviour]:
+        n = len(self.children)
+        success_port = self.port("success_count")
+        required_success = self.threshold(success_port, n)
+        required_failure = self.threshold(self.port("failure_count"), n)
+        if n < required_success or n < required_failure:
+            raise RuntimeError(f"{self._label()}: {n} children cannot reach success_count {required_success} "
+                               f"/ failure_count {required_failure}")
+        skipped = 0
+        for index, child in enumerate(self.children):
+            if index not in self._completed:
+                yield from self._tick_child(child)
+                status = child.status
+                if status == SKIPPED:
+                    skipped += 1
+                elif status == Status.SUCCESS:
+                    self._completed.add(index)
+                    self._successes += 1
+                elif status == Status.FAILURE:
+                    self._completed.add(index)
+                    self._failures += 1
+            if self._successes >= required_success or (
+                    success_port < 0 and self._successes + skipped >= required_success):
+                self._clear()
+                self._halt_children()
+                return Status.SUCCESS
+            if n - self._failures < required_success or self._failures == required_failure:
+                self._clear()
+                self._halt_children()
+                return Status.FAILURE
+        return SKIPPED if skipped == n else Status.RUNNING

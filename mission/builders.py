@@ -1,0 +1,104 @@
+"""Python builders for the bundled missions: the joint CoBot + drone search, the paper's
+three experiments, and one search per pattern. Each returns a py_trees root built from the
+same node classes the XML loads, so `export_tree(builder())` is its bundled XML.
+
+"Until found" is ReactiveFallback(MarkerVisible, ForceFailure(pattern)): the condition is
+re-checked every tick and halts the pattern the moment the marker is in view."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from py_trees.behaviour import Behaviour
+
+from behaviours import (CentreOnMarker, CoBotNavigate, FlyLeg, FollowPattern, Hover, Land, MarkerVisible,
+                        ReverseTrajectory, TakeOff)
+from mission.bt import Fallback, ForceFailure, ForceSuccess, ReactiveFallback, Sequence
+
+HOVER_OVER_TARGET_S = 2.0
+# If the reversed trajectory ends without the pad in view, look around for it.
+HOME_SEARCH = {"pattern": "expanding_square", "step": 0.3, "legs": 8}
+
+
+def until_found(marker: str, pattern: Behaviour, name: str | None = None) -> Behaviour:
+    return ReactiveFallback([MarkerVisible(name=f"{marker.capitalize()}Visible", marker=marker),
+                             ForceFailure(pattern, name=f"{pattern.name}Unfound")],
+                            name=name or f"Search{marker.capitalize()}")
+
+
+def pattern_node(pattern: str, **params) -> Behaviour:
+    """A pattern as a node: a forward search is one FlyLeg, the others FollowPattern."""
+    if pattern == "forward":
+        return FlyLeg(name="ForwardLeg", direction="forward", distance=float(params.get("distance", 3.0)))
+    return FollowPattern(name=f"{''.join(p.capitalize() for p in pattern.split('_'))}Pattern",
+                         pattern=pattern, **params)
+
+
+def find_and_hover(pattern: Behaviour, marker: str = "target") -> Behaviour:
+    return Sequence([until_found(marker, pattern), CentreOnMarker(name="CentreOnTarget", marker=marker),
+                     Hover(name="HoverOverTarget", duration=HOVER_OVER_TARGET_S)], name="FindTarget")
+
+
+def return_home_and_land(home: str = "home") -> Behaviour:
+    way_home = Fallback([until_found(home, ReverseTrajectory(name="ReverseTrajectory"), name="ReverseUntilHome"),
+                         until_found(home, FollowPattern(name="LookForHome", **HOME_SEARCH), name="SearchForHome")],
+                        name="FindHome")
+    return Sequence([way_home, CentreOnMarker(name="CentreOnHome", marker=home), Land(name="Land")],
+                    name="ReturnHome")
+
+
+def cobot_search(place: str = "office", pattern: str = "forward", altitude: float = 1.0, **params) -> Behaviour:
+    """The joint task: CoBot drives to `place`, the drone takes off, searches with
+    `pattern` until it sees the target, centres and hovers over it, flies the reversed
+    trajectory until it sees the pad, centres and lands on it. If the pattern ends without
+    a sighting the drone still returns and lands, and the mission reports not found."""
+    return Sequence([CoBotNavigate(name="DriveToSearchArea", goal=place),
+                     TakeOff(name="TakeOff", altitude=altitude),
+                     ForceSuccess(find_and_hover(pattern_node(pattern, **params)), name="SearchOnce"),
+                     return_home_and_land()], name="CoBotSearch")
+
+
+def centre_on_marker(altitude: float = 1.0) -> Behaviour:
+    """Paper experiment 1: take off with the marker in view, centre over it, land."""
+    return Sequence([TakeOff(name="TakeOff", altitude=altitude),
+                     CentreOnMarker(name="CentreOnTarget", marker="target"),
+                     Land(name="Land")], name="CentreOnMarker")
+
+
+def forward_search(distance: float = 3.0, altitude: float = 1.0) -> Behaviour:
+    """Paper experiment 2: forward search, hover above the marker, land there."""
+    return Sequence([TakeOff(name="TakeOff", altitude=altitude),
+                     find_and_hover(pattern_node("forward", distance=distance)),
+                     Land(name="Land")], name="ForwardSearch")
+
+
+def forward_return_land(distance: float = 3.0, altitude: float = 1.0) -> Behaviour:
+    """Paper experiment 3: forward search, return home by the reversed trajectory, land."""
+    return Sequence([TakeOff(name="TakeOff", altitude=altitude),
+                     ForceSuccess(find_and_hover(pattern_node("forward", distance=distance)), name="SearchOnce"),
+                     return_home_and_land()], name="ForwardReturnLand")
+
+
+def square_search(side: float = 1.5, place: str = "office") -> Behaviour:
+    return cobot_search(place, "square", side=side)
+
+
+def lawnmower_search(width: float = 1.6, length: float = 2.4, spacing: float = 0.4,
+                     place: str = "office") -> Behaviour:
+    return cobot_search(place, "lawnmower", width=width, length=length, spacing=spacing)
+
+
+def expanding_square_search(step: float = 0.4, legs: int = 10, place: str = "office") -> Behaviour:
+    return cobot_search(place, "expanding_square", step=step, legs=legs)
+
+
+# The bundled trees: file name -> builder (mission/trees/NAME.xml == export of the builder).
+BUNDLED: dict[str, Callable[[], Behaviour]] = {
+    "cobot_search": cobot_search,
+    "centre_on_marker": centre_on_marker,
+    "forward_search": forward_search,
+    "forward_return_land": forward_return_land,
+    "square_search": square_search,
+    "lawnmower_search": lawnmower_search,
+    "expanding_square_search": expanding_square_search,
+}

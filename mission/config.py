@@ -1,0 +1,69 @@
+"""The mission config: marker names -> detector specs, platform, controller, limits.
+
+The tree only names markers; the world only places them; this file says what a name looks
+like to the camera. Read with YAML safe loading and checked field by field."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+from perception import Vision
+from robots.schema import ConfigError, Fields, load_yaml
+
+CONTROLLERS = ("paper", "improved")
+CLOSE_LEGS_ON = ("time", "odometry")
+
+
+@dataclass(frozen=True)
+class MissionConfig:
+    markers: dict[str, dict]
+    profile: str
+    controller: str
+    close_legs_on: str
+    mission_time_s: float
+    source: str = "<default>"
+    text: str = ""                 # the file as read, attached to logs
+
+    def with_overrides(self, **changes) -> "MissionConfig":
+        values = {k: v for k, v in changes.items() if v is not None}
+        return MissionConfig(**{**self.__dict__, **values})
+
+
+def default_config_path() -> Path:
+    return Path(str(resources.files("mission") / "configs" / "default.yaml"))
+
+
+def load_config(path: str | Path | None = None) -> MissionConfig:
+    path = Path(path) if path is not None else default_config_path()
+    data = load_yaml(path)
+    config = parse_config(data, str(path))
+    return MissionConfig(**{**config.__dict__, "text": path.read_text(encoding="utf-8")})
+
+
+def parse_config(data: object, source: str) -> MissionConfig:
+    top = Fields(data, source)
+    markers_f = top.sub("markers")
+    markers: dict[str, dict] = {}
+    for name in markers_f.data:
+        spec = markers_f.raw(name)
+        if not isinstance(name, str) or not isinstance(spec, dict):
+            raise markers_f.error(f"expected name: {{colour: pink}} or name: {{apriltag: 3}}, got {name!r}: {spec!r}")
+        markers[name] = spec
+    try:
+        Vision(markers)     # the detectors' own checks, with their message
+    except ValueError as exc:
+        raise ConfigError(f"{source}: markers: {exc}") from None
+    limits = top.sub("limits", {}) if top.has("limits") else Fields({}, source, "limits")
+    config = MissionConfig(
+        markers=markers,
+        profile=top.string("profile", "ardrone2"),
+        controller=top.string("controller", "paper", choices=CONTROLLERS),
+        close_legs_on=top.string("close_legs_on", "time", choices=CLOSE_LEGS_ON),
+        mission_time_s=limits.number("mission_time_s", 300.0, lo=1.0, hi=86400.0),
+        source=source,
+    )
+    limits.reject_unknown()
+    top.reject_unknown()
+    return config

@@ -1,0 +1,10 @@
+# The default mission config: what the marker names in a tree mean, which platform and
+# controller fly, and the mission's limits. Replace it with `cosearch run --config FILE`.
+markers:
+  target: {colour: pink}     # the object searched for
+  home: {colour: blue}       # the landing pad on the CoBot
+profile: ardrone2
+controller: paper            # paper (eq. 1-4 as published) | improved (PID, tuned for the ARDrone)
+close_legs_on: time          # time (the paper: speed x travel time) | odometry (visual odometry)
+limits:
+  mission_time_s: 300

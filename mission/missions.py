@@ -1,0 +1,97 @@
+"""Putting a mission together: tree + world + config + seed -> a runner on the simulator.
+
+This is what `cosearch run` does, and what tests and sweeps call."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+from py_trees.behaviour import Behaviour
+
+from behaviours import MissionContext, register_mission_leaves
+from control import SpeedModel
+from mission.config import MissionConfig, load_config
+from mission.registry import NodeRegistry, default_registry
+from mission.runner import MissionResult, MissionRunner, SimBackend, Tick
+from mission.worlds import resolve_world
+from mission.xml import export_tree, load_tree
+from perception import Vision, VisualOdometry
+from robots.profiles import PlatformProfile, load_profile
+from robots.schema import ConfigError
+from robots.sim.simulator import Scene, Simulation
+from robots.sim.world import World
+
+
+def mission_registry() -> NodeRegistry:
+    """BT.CPP built-ins plus the mission leaves."""
+    return register_mission_leaves(default_registry())
+
+
+def tree_names() -> list[str]:
+    folder = resources.files("mission") / "trees"
+    return sorted(p.name[:-4] for p in folder.iterdir() if p.name.endswith(".xml"))
+
+
+def tree_path(name_or_path: str) -> Path:
+    """A bundled tree's XML file by name (`cobot_search`), or the given path."""
+    if name_or_path in tree_names():
+        return Path(str(resources.files("mission") / "trees" / f"{name_or_path}.xml"))
+    path = Path(name_or_path)
+    if path.suffix == ".xml" or path.exists():
+        return path
+    raise ConfigError(f"unknown tree {name_or_path!r} (expected one of {', '.join(tree_names())} "
+                      "or a path to a BehaviorTree.CPP v4 XML file)")
+
+
+def speed_model(profile: PlatformProfile) -> SpeedModel:
+    d = profile.dynamics
+    return SpeedModel(gain=d.velocity_gain_mps, max_tilt=d.max_tilt_rad, drag=d.velocity_drag_per_s,
+                      tilt_tau=d.tilt_tau_s, max_yaw_rate=d.max_yaw_rate_rad_s, max_climb=d.max_climb_mps)
+
+
+@dataclass
+class SimMission:
+    """One seeded mission on the simulator, ready to run."""
+
+    root: Behaviour
+    tree_xml: str
+    world: World
+    config: MissionConfig
+    profile: PlatformProfile
+    sim: Simulation
+    context: MissionContext
+    runner: MissionRunner
+
+    def run(self) -> MissionResult:
+        return self.runner.run()
+
+
+def sim_mission(tree: str | Path | Behaviour = "cobot_search", world: str | World | Scene = "office", *,
+                seed: int = 0, noise: str = "nominal", controller: str | None = None,
+                config: MissionConfig | None = None, profile: str | None = None,
+                observers: list[Callable[[Tick], None]] | None = None,
+                registry: NodeRegistry | None = None) -> SimMission:
+    registry = registry or mission_registry()
+    config = config or load_config()
+    config = config.with_overrides(controller=controller, profile=profile)
+    if isinstance(tree, Behaviour):
+        root = tree
+    else:
+        root = load_tree(tree_path(str(tree)), registry)
+    tree_xml = export_tree(root, registry)
+    scene = world if isinstance(world, Scene) else Scene.build(world if isinstance(world, World)
+                                                               else resolve_world(world))
+    platform = load_profile(config.profile)
+    sim = Simulation(scene, platform, seed=seed, noise=noise)
+    context = MissionContext(drone=sim.drone, cobot=sim.cobot, vision=Vision(config.markers),
+                             controller=config.controller, speed=speed_model(platform),
+                             frame_period_s=1.0 / platform.camera.frame_rate,
+                             close_legs_on=config.close_legs_on)
+    cam = platform.camera
+    odometry = VisualOdometry(cam.fx, cam.fy, cam.cx, cam.cy) if config.close_legs_on == "odometry" else None
+    runner = MissionRunner(root, context, SimBackend(sim), time_limit_s=config.mission_time_s,
+                           odometry=odometry, observers=observers)
+    return SimMission(root, tree_xml, scene.world, config, platform, sim, context, runner)

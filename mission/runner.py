@@ -1,0 +1,251 @@
+"""The tick loop: read the robots, tick the tree, send exactly one command, advance the
+clock; stop at SUCCESS, FAILURE or the mission time limit; always end with the drone
+landed (or told to land) and return what happened.
+
+Data flow of one tick (DESIGN.md): drone.read() and cobot.read() go to the blackboard,
+the tree ticks, the one command of the tick (or hover) is sent, observers (the recorder)
+see the whole tick, then the backend advances its clock."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from typing import Any, Protocol
+
+import py_trees
+from py_trees.behaviour import Behaviour
+from py_trees.common import Status
+
+from behaviours.base import reset_blackboard
+from behaviours.context import COBOT_STATUS_KEY, COMMAND_KEY, OBSERVATION_KEY, MissionContext
+from behaviours.markers import CentreOnMarker, MarkerVisible
+from control import VelocityCommand
+from perception import VisualOdometry
+from robots.interfaces import CoBot, CoBotStatus, Drone, FlightState, Observation
+
+LANDING_GRACE_S = 15.0     # how long the runner waits for a safety landing to finish
+
+
+class Backend(Protocol):
+    """What the runner needs from a world: robots, a mission clock and its advance."""
+
+    kind: str
+    drone: Drone
+    cobot: CoBot
+
+    def now_ns(self) -> int: ...
+    def advance(self) -> None: ...
+    def truth(self) -> Any: ...
+    def landing(self) -> Any: ...
+
+
+class SimBackend:
+    """The simulator as a runner backend (fixed-step mission clock)."""
+
+    kind = "sim"
+
+    def __init__(self, sim) -> None:
+        self.sim = sim
+        self.drone = sim.drone
+        self.cobot = sim.cobot
+
+    def now_ns(self) -> int:
+        return self.sim.now_ns
+
+    def advance(self) -> None:
+        self.sim.step()
+
+    def truth(self):
+        return self.sim.truth()
+
+    def landing(self):
+        return self.sim.landing
+
+
+@dataclass(frozen=True)
+class Tick:
+    """Everything one tick saw and did, for observers (the MCAP recorder)."""
+
+    index: int
+    stamp_ns: int
+    observation: Observation
+    cobot_status: CoBotStatus
+    command: VelocityCommand
+    source: str
+    root: Behaviour
+    context: MissionContext
+    truth: Any = None
+
+
+@dataclass
+class MissionResult:
+    status: str                       # succeeded | not_found | failed | timeout | aborted
+    reason: str
+    found: bool
+    target_seen_px: tuple[float, float] | None
+    target_seen_s: float | None
+    target_seen_m: tuple[float, float] | None     # sim: where the drone was (ground truth)
+    centred: bool
+    landed: bool
+    landed_on_cobot: bool | None
+    landing_error_m: float | None
+    mission_time_s: float
+    ticks: int
+    wall_time_s: float
+    real_time_factor: float
+    path_length_m: float | None
+    tree_status: str
+    commands_conflicting: int = 0
+    events: list[dict] = field(default_factory=list)
+
+    @property
+    def exit_code(self) -> int:
+        return 0 if self.status == "succeeded" else 1
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def _searches(root: Behaviour, marker: str) -> bool:
+    for node in root.iterate():
+        if isinstance(node, (MarkerVisible, CentreOnMarker)) and node.raw_port("marker") == marker:
+            return True
+    return False
+
+
+def failing_leaf(root: Behaviour) -> Behaviour | None:
+    """The deepest node that failed on the last tick (the mission's reason)."""
+    found = None
+    for node in root.iterate():
+        if node.status == Status.FAILURE and not node.children:
+            found = node
+    return found
+
+
+class MissionRunner:
+    def __init__(self, root: Behaviour, context: MissionContext, backend: Backend, *,
+                 time_limit_s: float = 300.0, odometry: VisualOdometry | None = None,
+                 observers: list[Callable[[Tick], None]] | None = None, target: str = "target") -> None:
+        self.root = root
+        self.context = context
+        self.backend = backend
+        self.time_limit_ns = int(time_limit_s * 1e9)
+        self.odometry = odometry
+        self.observers = list(observers or [])
+        self.target = target
+        self.tree = py_trees.trees.BehaviourTree(root)
+        self.ticks = 0
+        self._path = 0.0
+        self._last_xy: tuple[float, float] | None = None
+        self._target_truth: tuple[float, float] | None = None
+
+    def run(self) -> MissionResult:
+        reset_blackboard()
+        self.tree.setup(context=self.context, now_ns=self.backend.now_ns)
+        start_ns = self.backend.now_ns()
+        wall = time.perf_counter()
+        status, reason = "aborted", "interrupted"
+        try:
+            while True:
+                self._tick()
+                if self.root.status in (Status.SUCCESS, Status.FAILURE):
+                    status, reason = self._verdict()
+                    break
+                if self.backend.now_ns() - start_ns >= self.time_limit_ns:
+                    self.root.stop(Status.INVALID)     # halt whatever runs (BT.CPP halt)
+                    status, reason = "timeout", f"mission time limit of {self.time_limit_ns * 1e-9:g} s"
+                    break
+        except BaseException:
+            self._safe_landing()   # Ctrl-C or a bug: land first, then let it propagate
+            raise
+        finally:
+            wall = time.perf_counter() - wall
+        self._safe_landing()
+        return self._result(status, reason, start_ns, wall)
+
+    # One tick ----------------------------------------------------------------------------
+    def _tick(self) -> None:
+        backend = self.backend
+        obs = backend.drone.read()
+        cobot = backend.cobot.read()
+        storage = py_trees.blackboard.Blackboard
+        storage.set(OBSERVATION_KEY.replace("@", "/"), obs)
+        storage.set(COBOT_STATUS_KEY.replace("@", "/"), cobot)
+        storage.set(COMMAND_KEY.replace("@", "/"), None)
+        if self.odometry is not None:
+            step = self.odometry.update(obs.frame, obs.navdata.altitude_m)
+            if step is not None:
+                x, y = self.context.odometry_position or (0.0, 0.0)
+                self.context.odometry_position = (x + step.dx, y + step.dy)
+        self.tree.tick()
+        issued = storage.get(COMMAND_KEY.replace("@", "/"))
+        command, source = issued if issued is not None else (VelocityCommand.hover(), "runner")
+        backend.drone.send(command)
+        truth = backend.truth()
+        if truth is not None:
+            self._track(truth)
+        tick = Tick(self.ticks, backend.now_ns(), obs, cobot, command, source, self.root, self.context, truth)
+        for observer in self.observers:
+            observer(tick)
+        self.ticks += 1
+        backend.advance()
+
+    def _track(self, truth) -> None:
+        xy = (truth.drone.x, truth.drone.y)
+        if self._last_xy is not None:
+            self._path += math.dist(xy, self._last_xy)
+        self._last_xy = xy
+        if self._target_truth is None and self.target in self.context.sightings:
+            self._target_truth = xy
+
+    def _verdict(self) -> tuple[str, str]:
+        if self.root.status == Status.FAILURE:
+            leaf = failing_leaf(self.root)
+            why = f"{leaf.name}: {leaf.feedback_message}" if leaf is not None and leaf.feedback_message else (
+                leaf.name if leaf is not None else "the tree failed")
+            return "failed", why
+        if _searches(self.root, self.target) and self.target not in self.context.sightings:
+            return "not_found", "target not found"
+        return "succeeded", "mission complete"
+
+    def _safe_landing(self) -> None:
+        """Make sure the drone ends on the ground: land and wait (simulated time) for it."""
+        drone = self.backend.drone
+        if drone.read().navdata.state == FlightState.LANDED:
+            return
+        drone.land()
+        if self.backend.kind != "sim":
+            return
+        deadline = self.backend.now_ns() + int(LANDING_GRACE_S * 1e9)
+        while drone.read().navdata.state != FlightState.LANDED and self.backend.now_ns() < deadline:
+            drone.send(VelocityCommand.hover())
+            self.backend.advance()
+
+    def _result(self, status: str, reason: str, start_ns: int, wall: float) -> MissionResult:
+        landing = self.backend.landing()
+        mission_s = (self.backend.now_ns() - start_ns) * 1e-9
+        sighting = self.context.sightings.get(self.target)
+        landed = self.backend.drone.read().navdata.state == FlightState.LANDED
+        if status == "succeeded" and landing is not None and landing.surface != "cobot" and \
+                any(type(n).__name__ == "CoBotNavigate" for n in self.root.iterate()):
+            status, reason = "failed", "landed on the floor, not on the CoBot"
+        if status == "succeeded" and sighting is not None:
+            reason = "target found" + (", landed on the CoBot" if landing and landing.surface == "cobot" else "")
+        return MissionResult(
+            status=status, reason=reason, found=sighting is not None,
+            target_seen_px=(sighting.u, sighting.v) if sighting else None,
+            target_seen_s=(sighting.stamp_ns - start_ns) * 1e-9 if sighting else None,
+            target_seen_m=self._target_truth,
+            centred=self.target in self.context.centred,
+            landed=landed,
+            landed_on_cobot=(landing.surface == "cobot") if landing is not None else None,
+            landing_error_m=landing.pad_error_m if landing is not None else None,
+            mission_time_s=mission_s, ticks=self.ticks, wall_time_s=wall,
+            real_time_factor=mission_s / wall if wall > 0 else math.inf,
+            path_length_m=self._path if self._last_xy is not None else None,
+            tree_status=self.root.status.value,
+            commands_conflicting=self.context.commands_conflicting,
+            events=[{"t_s": (e.stamp_ns - start_ns) * 1e-9, "level": e.level, "node": e.node, "text": e.text}
+                    for e in self.context.events])

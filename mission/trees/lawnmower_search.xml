@@ -1,0 +1,84 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<root BTCPP_format="4" main_tree_to_execute="MainTree">
+    <BehaviorTree ID="MainTree">
+        <Sequence name="CoBotSearch">
+            <CoBotNavigate name="DriveToSearchArea" goal="office"/>
+            <TakeOff altitude="1.0"/>
+            <ForceSuccess name="SearchOnce">
+                <Sequence name="FindTarget">
+                    <ReactiveFallback name="SearchTarget">
+                        <MarkerVisible name="TargetVisible" marker="target"/>
+                        <ForceFailure name="LawnmowerPatternUnfound">
+                            <FollowPattern name="LawnmowerPattern" pattern="lawnmower" width="1.6" length="2.4" spacing="0.4"/>
+                        </ForceFailure>
+                    </ReactiveFallback>
+                    <CentreOnMarker name="CentreOnTarget" marker="target"/>
+                    <Hover name="HoverOverTarget" duration="2.0"/>
+                </Sequence>
+            </ForceSuccess>
+            <Sequence name="ReturnHome">
+                <Fallback name="FindHome">
+                    <ReactiveFallback name="ReverseUntilHome">
+                        <MarkerVisible name="HomeVisible" marker="home"/>
+                        <ForceFailure name="ReverseTrajectoryUnfound">
+                            <ReverseTrajectory/>
+                        </ForceFailure>
+                    </ReactiveFallback>
+                    <ReactiveFallback name="SearchForHome">
+                        <MarkerVisible name="HomeVisible" marker="home"/>
+                        <ForceFailure name="LookForHomeUnfound">
+                            <FollowPattern name="LookForHome" pattern="expanding_square" step="0.3" legs="8"/>
+                        </ForceFailure>
+                    </ReactiveFallback>
+                </Fallback>
+                <CentreOnMarker name="CentreOnHome" marker="home"/>
+                <Land/>
+            </Sequence>
+        </Sequence>
+    </BehaviorTree>
+    <TreeNodesModel>
+        <Action ID="CentreOnMarker">
+            <input_port name="marker" type="std::string">marker name from the mission config</input_port>
+            <input_port name="threshold_px" type="double" default="50.0">success radius around the image centre</input_port>
+            <input_port name="hold_frames" type="int" default="3">consecutive frames within the threshold</input_port>
+            <input_port name="lost_timeout" type="double" default="2.0">seconds without the marker before failing</input_port>
+            <description>Fly over the named marker's centre by P control on its pixel error (paper eq. 1-4).</description>
+        </Action>
+        <Action ID="CoBotNavigate">
+            <input_port name="goal" type="std::string">place on the CoBot's map</input_port>
+            <description>Drive the CoBot to a named place of its map, carrying the landed drone.</description>
+        </Action>
+        <Action ID="FollowPattern">
+            <input_port name="pattern" type="std::string">registered pattern name</input_port>
+            <input_port name="distance" type="double" default="0.0">forward: metres ahead</input_port>
+            <input_port name="side" type="double" default="0.0">square: side in metres</input_port>
+            <input_port name="width" type="double" default="0.0">lawnmower: width across the rows (m)</input_port>
+            <input_port name="length" type="double" default="0.0">lawnmower: row length (m)</input_port>
+            <input_port name="spacing" type="double" default="0.0">lawnmower: distance between rows (m)</input_port>
+            <input_port name="step" type="double" default="0.0">expanding_square: first leg length (m)</input_port>
+            <input_port name="legs" type="int" default="0">expanding_square: number of legs</input_port>
+            <input_port name="turn" type="std::string" default="left">left (counter-clockwise) or right</input_port>
+            <input_port name="points" type="std::string" default="">waypoints: 'x,y; x,y' body-frame metres from the start</input_port>
+            <input_port name="offset_px" type="double" default="100.0">imagined marker's distance from the image centre</input_port>
+            <description>Fly a registered search pattern's legs one after another.</description>
+        </Action>
+        <Action ID="Hover">
+            <input_port name="duration" type="double">seconds</input_port>
+            <description>Hold position (zero command) for `duration` seconds of mission time.</description>
+        </Action>
+        <Action ID="Land">
+            <description>Land on whatever is below.</description>
+        </Action>
+        <Condition ID="MarkerVisible">
+            <input_port name="marker" type="std::string">marker name from the mission config</input_port>
+            <description>Is the named marker in this tick's frame?</description>
+        </Condition>
+        <Action ID="ReverseTrajectory">
+            <description>Fly the recorded trajectory backwards: the paper's way home (section 4.3).</description>
+        </Action>
+        <Action ID="TakeOff">
+            <input_port name="altitude" type="double" default="1.0">metres above the surface below</input_port>
+            <description>Take off and climb to `altitude` above what is below.</description>
+        </Action>
+    </TreeNodesModel>
+</root>
