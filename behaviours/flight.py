@@ -6,7 +6,7 @@ from py_trees.common import Status
 
 from behaviours.base import Port
 from behaviours.mission_leaf import MissionLeaf
-from control import VelocityCommand
+from control import Trajectory, VelocityCommand
 from robots.interfaces import FlightState
 
 ALTITUDE_TOLERANCE_M = 0.1
@@ -30,6 +30,10 @@ class TakeOff(MissionLeaf):
         if self.observation.navdata.state == FlightState.LANDED:
             self.context.drone.takeoff()
             self.log(f"taking off to {self._target:.2f} m")
+            # The take-off point is the start of the trajectory and of visual odometry.
+            self.context.trajectory = Trajectory()
+            if self.context.odometry_position is not None:
+                self.context.odometry_position = (0.0, 0.0)
 
     def update(self) -> Status:
         nav = self.observation.navdata
@@ -74,18 +78,30 @@ class Land(MissionLeaf):
 
 
 class Hover(MissionLeaf):
-    """Hold position (zero command) for `duration` seconds of mission time.
+    """Hover for `duration` seconds of mission time, optionally holding over a marker.
 
-    Ports: duration (s). RUNNING until the time has passed, then SUCCESS."""
+    Ports: duration (s); marker (optional): while that marker is in view the drone keeps
+    the paper's P control on it, as the paper's drone "hovers above the marker"; out of
+    view, or with no marker, it sends the hover command (the firmware holds on its optical
+    flow). RUNNING until the time has passed, then SUCCESS."""
 
-    PORTS = (Port("duration", float, description="seconds", minimum=0.0),)
+    PORTS = (Port("duration", float, description="seconds", minimum=0.0),
+             Port("marker", str, "", "hold over this marker while it is in view (optional)"))
 
     def initialise(self) -> None:
         self._end = self.now() + int(self.port("duration") * 1e9)
+        self._controller = self.context.make_controller()
 
     def update(self) -> Status:
         if self.now() >= self._end:
             return Status.SUCCESS
-        self.command(VelocityCommand.hover())
+        marker = self.port("marker")
+        found = self.detect(marker) if marker and self.observation.frame is not None else None
+        if found is not None:
+            command = self._controller.command((found.u, found.v), self.context.frame_period_s,
+                                               self.observation.navdata.altitude_m)
+            self.command(command)
+        else:
+            self.command(VelocityCommand.hover())
         self.feedback_message = f"hovering, {(self._end - self.now()) * 1e-9:.1f} s left"
         return Status.RUNNING

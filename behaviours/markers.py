@@ -40,15 +40,18 @@ class CentreOnMarker(MissionLeaf):
     Ports: marker, threshold_px (default 50, the paper's), hold_frames (consecutive frames
     inside the threshold, default 3), lost_timeout (s, default 2.0). Reads @observation;
     writes one command per tick and records it in the trajectory. RUNNING while centring,
-    SUCCESS once the marker stayed within the threshold for hold_frames frames, FAILURE
-    when the marker has been out of view for longer than lost_timeout (the drone hovers
-    while it is lost)."""
+    SUCCESS once the marker stayed within the threshold for hold_frames frames (and, with
+    descend_to, the drone is within 5 cm of that altitude: centring on the way down
+    leaves the firmware's blind landing less time to drift), FAILURE when the marker has
+    been out of view for longer than lost_timeout (the drone hovers while it is lost)."""
 
     PORTS = (
         Port("marker", str, description="marker name from the mission config"),
         Port("threshold_px", float, 50.0, "success radius around the image centre", minimum=0.0),
         Port("hold_frames", int, 3, "consecutive frames within the threshold", minimum=1),
         Port("lost_timeout", float, 2.0, "seconds without the marker before failing", minimum=0.0),
+        Port("descend_to", float, 0.0, "also descend to this altitude (m) while centring; 0 = hold",
+             minimum=0.0),
     )
 
     def initialise(self) -> None:
@@ -76,12 +79,21 @@ class CentreOnMarker(MissionLeaf):
         threshold = self.port("threshold_px")
         error = ((found.u - 320.0) ** 2 + (found.v - 180.0) ** 2) ** 0.5
         self._inside = self._inside + 1 if error <= threshold else 0
+        descend_to = self.port("descend_to")
+        climb = 0.0
+        if descend_to > 0:
+            climb = max(-0.5, min(0.5, 1.5 * (descend_to - nav.altitude_m)))
+            if abs(descend_to - nav.altitude_m) > 0.05:
+                self._inside = min(self._inside, self.port("hold_frames") - 1)
         if self._inside >= self.port("hold_frames"):
             self.context.centred.setdefault(marker, self.now())
             self.feedback_message = f"centred on {marker} ({error:.0f} px)"
             self.log(f"centred on {marker!r} after {(self.now() - self._start) * 1e-9:.2f} s")
             self.command(VelocityCommand.hover())
             return Status.SUCCESS
-        self.command(self._controller.command((found.u, found.v), dt, nav.altitude_m))
+        command = self._controller.command((found.u, found.v), dt, nav.altitude_m)
+        if climb:
+            command = VelocityCommand(command.vx, command.vy, climb, command.yaw_rate)
+        self.command(command)
         self.feedback_message = f"centring on {marker}: {error:.0f} px"
         return Status.RUNNING

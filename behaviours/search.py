@@ -19,6 +19,8 @@ class _ImaginedFlight(MissionLeaf):
         self._executor = PatternExecutor(legs, self.context.speed, close_on=self.context.close_legs_on)
         self._controller = self.context.make_controller()
         self._origin = self.context.odometry_position
+        self._leg_index = -1
+        self._leg_start: tuple[float, float] | None = None
 
     def _fly(self) -> Status:
         dt = self.context.frame_period_s
@@ -27,12 +29,31 @@ class _ImaginedFlight(MissionLeaf):
         if target is None:
             self.feedback_message = f"{self._executor.state.leg_count} leg(s) flown"
             return Status.SUCCESS
+        target = self._hold_track(target, nav.altitude_m)
         command = self._controller.command(target, dt, nav.altitude_m, imagined=True)
         self.command(command)
         st = self._executor.state
         self.feedback_message = (f"leg {st.leg_index + 1}/{st.leg_count} {st.phase} "
                                  f"{st.elapsed_s:.1f}/{st.leg_duration_s:.1f} s")
         return Status.RUNNING
+
+    def _hold_track(self, target: tuple[float, float], altitude_m: float) -> tuple[float, float]:
+        """With visual odometry, shift the imagined marker sideways by the cross-track
+        drift (in pixels at this altitude), so the P law steers back onto the leg's line."""
+        position = self.context.odometry_position
+        leg = self._executor.current_leg
+        if self.context.close_legs_on != "odometry" or position is None or leg is None:
+            return target
+        if self._executor.state.leg_index != self._leg_index:
+            self._leg_index = self._executor.state.leg_index
+            self._leg_start = position
+        ux, uy = leg.unit
+        dx, dy = position[0] - self._leg_start[0], position[1] - self._leg_start[1]
+        cross = -uy * dx + ux * dy              # metres to the left of the leg's line
+        shift = cross * 700.0 / max(altitude_m, 0.2)
+        # Steer right of here by `cross`: body (uy, -ux) * cross, i.e. image (+ux, -uy) * shift
+        # (image u = -body left, v = -body forward).
+        return (target[0] + shift * ux, target[1] - shift * uy)
 
     def _measured(self) -> tuple[float, float] | None:
         """Visual-odometry displacement since this flight started, when legs close on it."""
@@ -138,20 +159,56 @@ class FollowPattern(_ImaginedFlight):
 
 
 class ReverseTrajectory(MissionLeaf):
-    """Fly the recorded trajectory backwards: the paper's way home (section 4.3).
+    """Fly back to where the trajectory started: the paper's way home (section 4.3).
 
-    No ports. Plays the mission trajectory (everything FlyLeg, FollowPattern and
-    CentreOnMarker flew, hovers left out) in reverse order with every command negated.
-    RUNNING while flying back, SUCCESS at the start of the record. When halted (the home
-    marker came into view) the trajectory keeps only the part not yet flown back, so it
-    still describes the way from home to here."""
+    No ports. With the paper's open-loop legs (config close_legs_on: time) it plays the
+    mission trajectory (everything FlyLeg, FollowPattern and CentreOnMarker flew, hovers
+    left out) in reverse order with every command negated, corrected for the firmware's
+    hover braking (Trajectory.reversed_braking). With close_legs_on: odometry it flies
+    toward an imagined marker placed where visual odometry says the start is, so drift
+    is corrected on the way. RUNNING while flying back, SUCCESS at the start. When halted
+    (the home marker came into view) the trajectory keeps only the part not yet flown
+    back, so it still describes the way from home to here."""
+
+    HOME_FRAMES = 5   # frames within the controller's threshold of the estimated start
 
     def initialise(self) -> None:
         self._record = self.context.trajectory.without_hover()
-        self._player = SegmentPlayer(self._record.reversed())
-        self.log(f"reversing {self._record.duration_s:.1f} s of trajectory")
+        self._player = SegmentPlayer(self._record.reversed_braking(self.context.speed))
+        self._controller = self.context.make_controller()
+        self._near = 0
+        self._use_odometry = (self.context.close_legs_on == "odometry"
+                              and self.context.odometry_position is not None)
+        self.log(f"reversing {self._record.duration_s:.1f} s of trajectory"
+                 + (" on visual odometry" if self._use_odometry else ""))
 
     def update(self) -> Status:
+        if self._use_odometry:
+            return self._home_on_odometry()
+        return self._replay()
+
+    def _home_on_odometry(self) -> Status:
+        fwd, left = self.context.odometry_position
+        nav = self.observation.navdata
+        altitude = max(nav.altitude_m, 0.2)
+        # The start, seen from here: behind by `fwd` (image down), right by `left` (image right).
+        focal = 700.0
+        target = (320.0 + left * focal / altitude, 180.0 + fwd * focal / altitude)
+        distance_px = ((target[0] - 320.0) ** 2 + (target[1] - 180.0) ** 2) ** 0.5
+        limit = 100.0   # fly the way back at the paper's imagined-marker speed, no faster
+        if distance_px > limit:
+            scale = limit / distance_px
+            target = (320.0 + (target[0] - 320.0) * scale, 180.0 + (target[1] - 180.0) * scale)
+        self._near = self._near + 1 if self._controller.within_threshold(target) else 0
+        if self._near >= self.HOME_FRAMES:
+            self.context.trajectory = Trajectory()
+            self.feedback_message = "over the start (visual odometry)"
+            return Status.SUCCESS
+        self.command(self._controller.command(target, self.context.frame_period_s, nav.altitude_m), record=False)
+        self.feedback_message = f"start is {fwd:+.2f} m forward, {left:+.2f} m left (odometry)"
+        return Status.RUNNING
+
+    def _replay(self) -> Status:
         command = self._player.step(self.context.frame_period_s)
         if command is None:
             self.context.trajectory = Trajectory()
@@ -163,4 +220,5 @@ class ReverseTrajectory(MissionLeaf):
         return Status.RUNNING
 
     def halt(self) -> None:
-        self.context.trajectory = self._record.truncated(self._player.played_s)
+        if not self._use_odometry:
+            self.context.trajectory = self._record.truncated(self._player.played_s)

@@ -110,6 +110,10 @@ class Trajectory:
         state = [[0.0, 0.0], [0.0, 0.0]]    # per axis: (tilt speed p, velocity v)
         for seg in self._segments:
             t = seg.duration_s
+            if seg.command.is_hover:         # the firmware brakes: everything decays
+                brake = math.exp(-t / speed.hover_tau)
+                state = [[p * brake, v * brake] for p, v in state]
+                continue
             for axis, command in enumerate((seg.command.vx, seg.command.vy)):
                 target = speed.steady_speed(command)
                 p0, v0 = state[axis]
@@ -129,18 +133,18 @@ class Trajectory:
         lost and the last one lengthened by what the way back will lose (each projected on
         the segment's direction). Horizontal motion without yaw; other records reverse
         exactly (reversed())."""
-        rev = [seg for seg in self.reversed().segments]
+        rev = list(self.without_hover().reversed().segments)
         if not rev or any(seg.command.yaw_rate or seg.command.vz for seg in rev):
             return Trajectory(rev)
         lag = speed.brake_shortfall_s
-        # The outbound flight stopped short by lag x v_f: the first reversed segments (which
-        # head back) fly that much less. The way back will stop short by lag x v_r: the last
-        # ones fly that much more. Two segments absorb any direction when they are not
-        # parallel; otherwise the part along the one segment is absorbed.
+        # The outbound flight stopped short by lag x v_f (v_f: its velocity when the hover
+        # began): the first long reversed segments, which head back, fly that much less.
+        # The way back will stop short by lag x v_r: the last long ones fly that much more.
         v_f = self.end_velocity(speed)
-        rev = _absorb(rev, (0, 1), (lag * v_f[0], lag * v_f[1]), speed)
+        rev = _absorb(rev, _long_segments(rev, range(len(rev))), (lag * v_f[0], lag * v_f[1]), speed, lag)
         v_r = Trajectory(rev).end_velocity(speed)
-        rev = _absorb(rev, (len(rev) - 1, len(rev) - 2), (lag * v_r[0], lag * v_r[1]), speed)
+        rev = _absorb(rev, _long_segments(rev, range(len(rev) - 1, -1, -1)), (lag * v_r[0], lag * v_r[1]),
+                      speed, lag)
         return Trajectory(rev)
 
     def without_hover(self) -> "Trajectory":
@@ -212,12 +216,18 @@ class Trajectory:
         return (float(end[0]), float(end[1]))
 
 
-def _absorb(segments: list[Segment], indices: tuple[int, int], displacement: tuple[float, float],
-            speed: SpeedModel) -> list[Segment]:
+def _long_segments(segments: Sequence[Segment], order: Iterable[int], min_s: float = 1.0) -> list[int]:
+    """The first two indices (in `order`) of segments long enough to reach speed."""
+    return [i for i in order if segments[i].duration_s >= min_s][:2]
+
+
+def _absorb(segments: list[Segment], indices: Sequence[int], displacement: tuple[float, float],
+            speed: SpeedModel, lag_s: float) -> list[Segment]:
     """Change the durations of segments[indices] so the flight moves `displacement` more
-    (steady-state speeds, least squares; durations never go below zero)."""
-    picked = [i for i in dict.fromkeys(indices) if 0 <= i < len(segments)]
-    if not picked:
+    (steady-state speeds, least squares). A correction is never more than twice the
+    braking lag, and durations never go below zero."""
+    picked = list(dict.fromkeys(i for i in indices if 0 <= i < len(segments)))
+    if not picked or lag_s <= 0.0:
         return segments
     columns = np.array([[speed.steady_speed(segments[i].command.vx) for i in picked],
                         [speed.steady_speed(segments[i].command.vy) for i in picked]])
@@ -226,7 +236,8 @@ def _absorb(segments: list[Segment], indices: tuple[int, int], displacement: tup
     deltas, *_ = np.linalg.lstsq(columns, np.asarray(displacement, float), rcond=None)
     out = list(segments)
     for i, delta in zip(picked, deltas):
-        out[i] = Segment(out[i].command, max(0.0, out[i].duration_s + float(delta)))
+        delta = max(-2.0 * lag_s, min(2.0 * lag_s, float(delta)))
+        out[i] = Segment(out[i].command, max(0.0, out[i].duration_s + delta))
     return out
 
 

@@ -13,9 +13,11 @@ from py_trees.behaviour import Behaviour
 
 from behaviours import (CentreOnMarker, CoBotNavigate, FlyLeg, FollowPattern, Hover, Land, MarkerVisible,
                         ReverseTrajectory, TakeOff)
-from mission.bt import Fallback, ForceFailure, ForceSuccess, ReactiveFallback, Sequence
+from mission.bt import Fallback, ForceFailure, ForceSuccess, ReactiveFallback, RetryUntilSuccessful, Sequence
 
 HOVER_OVER_TARGET_S = 2.0
+LANDING_HOLD_FRAMES = 15     # half a second within the threshold over the pad
+LANDING_APPROACH_M = 0.6     # altitude over the pad to centre at before landing
 # If the reversed trajectory ends without the pad in view, look around for it.
 HOME_SEARCH = {"pattern": "expanding_square", "step": 0.3, "legs": 8}
 
@@ -36,14 +38,22 @@ def pattern_node(pattern: str, **params) -> Behaviour:
 
 def find_and_hover(pattern: Behaviour, marker: str = "target") -> Behaviour:
     return Sequence([until_found(marker, pattern), CentreOnMarker(name="CentreOnTarget", marker=marker),
-                     Hover(name="HoverOverTarget", duration=HOVER_OVER_TARGET_S)], name="FindTarget")
+                     Hover(name="HoverOverTarget", duration=HOVER_OVER_TARGET_S, marker=marker)],
+                    name="FindTarget")
 
 
 def return_home_and_land(home: str = "home") -> Behaviour:
     way_home = Fallback([until_found(home, ReverseTrajectory(name="ReverseTrajectory"), name="ReverseUntilHome"),
                          until_found(home, FollowPattern(name="LookForHome", **HOME_SEARCH), name="SearchForHome")],
                         name="FindHome")
-    return Sequence([way_home, CentreOnMarker(name="CentreOnHome", marker=home), Land(name="Land")],
+    # Settle over the pad on the way down before landing: still, not passing through,
+    # and low, so the firmware's blind landing has little time to drift. A lost pad
+    # (a gust) is looked for again rather than failing the mission.
+    approach = Sequence([way_home,
+                         CentreOnMarker(name="CentreOnHome", marker=home, threshold_px=30.0,
+                                        hold_frames=LANDING_HOLD_FRAMES, descend_to=LANDING_APPROACH_M)],
+                        name="FindAndCentreOnHome")
+    return Sequence([RetryUntilSuccessful(approach, name="RetryHome", num_attempts=3), Land(name="Land")],
                     name="ReturnHome")
 
 

@@ -49,7 +49,8 @@ def tree_path(name_or_path: str) -> Path:
 def speed_model(profile: PlatformProfile) -> SpeedModel:
     d = profile.dynamics
     return SpeedModel(gain=d.velocity_gain_mps, max_tilt=d.max_tilt_rad, drag=d.velocity_drag_per_s,
-                      tilt_tau=d.tilt_tau_s, max_yaw_rate=d.max_yaw_rate_rad_s, max_climb=d.max_climb_mps)
+                      tilt_tau=d.tilt_tau_s, max_yaw_rate=d.max_yaw_rate_rad_s, max_climb=d.max_climb_mps,
+                      hover_tau=d.hover_tau_s)
 
 
 @dataclass

@@ -176,9 +176,11 @@ class MissionRunner:
         storage.set(COMMAND_KEY.replace("@", "/"), None)
         if self.odometry is not None:
             step = self.odometry.update(obs.frame, obs.navdata.altitude_m)
-            if step is not None:
-                x, y = self.context.odometry_position or (0.0, 0.0)
-                self.context.odometry_position = (x + step.dx, y + step.dy)
+            x, y = self.context.odometry_position or (0.0, 0.0)
+            # Only in level flight: climbing off the deck changes the scale every frame.
+            if step is not None and obs.navdata.state == FlightState.FLYING:
+                x, y = x + step.dx, y + step.dy
+            self.context.odometry_position = (x, y)
         self.tree.tick()
         issued = storage.get(COMMAND_KEY.replace("@", "/"))
         command, source = issued if issued is not None else (VelocityCommand.hover(), "runner")

@@ -11,7 +11,7 @@
                     </ForceFailure>
                 </ReactiveFallback>
                 <CentreOnMarker name="CentreOnTarget" marker="target"/>
-                <Hover name="HoverOverTarget" duration="2.0"/>
+                <Hover name="HoverOverTarget" duration="2.0" marker="target"/>
             </Sequence>
             <Land/>
         </Sequence>
@@ -22,6 +22,7 @@
             <input_port name="threshold_px" type="double" default="50.0">success radius around the image centre</input_port>
             <input_port name="hold_frames" type="int" default="3">consecutive frames within the threshold</input_port>
             <input_port name="lost_timeout" type="double" default="2.0">seconds without the marker before failing</input_port>
+            <input_port name="descend_to" type="double" default="0.0">also descend to this altitude (m) while centring; 0 = hold</input_port>
             <description>Fly over the named marker's centre by P control on its pixel error (paper eq. 1-4).</description>
         </Action>
         <Action ID="FlyLeg">
@@ -33,7 +34,8 @@
         </Action>
         <Action ID="Hover">
             <input_port name="duration" type="double">seconds</input_port>
-            <description>Hold position (zero command) for `duration` seconds of mission time.</description>
+            <input_port name="marker" type="std::string" default="">hold over this marker while it is in view (optional)</input_port>
+            <description>Hover for `duration` seconds of mission time, optionally holding over a marker.</description>
         </Action>
         <Action ID="Land">
             <description>Land on whatever is below.</description>

@@ -13,25 +13,29 @@
                         </ForceFailure>
                     </ReactiveFallback>
                     <CentreOnMarker name="CentreOnTarget" marker="target"/>
-                    <Hover name="HoverOverTarget" duration="2.0"/>
+                    <Hover name="HoverOverTarget" duration="2.0" marker="target"/>
                 </Sequence>
             </ForceSuccess>
             <Sequence name="ReturnHome">
-                <Fallback name="FindHome">
-                    <ReactiveFallback name="ReverseUntilHome">
-                        <MarkerVisible name="HomeVisible" marker="home"/>
-                        <ForceFailure name="ReverseTrajectoryUnfound">
-                            <ReverseTrajectory/>
-                        </ForceFailure>
-                    </ReactiveFallback>
-                    <ReactiveFallback name="SearchForHome">
-                        <MarkerVisible name="HomeVisible" marker="home"/>
-                        <ForceFailure name="LookForHomeUnfound">
-                            <FollowPattern name="LookForHome" pattern="expanding_square" step="0.3" legs="8"/>
-                        </ForceFailure>
-                    </ReactiveFallback>
-                </Fallback>
-                <CentreOnMarker name="CentreOnHome" marker="home"/>
+                <RetryUntilSuccessful name="RetryHome" num_attempts="3">
+                    <Sequence name="FindAndCentreOnHome">
+                        <Fallback name="FindHome">
+                            <ReactiveFallback name="ReverseUntilHome">
+                                <MarkerVisible name="HomeVisible" marker="home"/>
+                                <ForceFailure name="ReverseTrajectoryUnfound">
+                                    <ReverseTrajectory/>
+                                </ForceFailure>
+                            </ReactiveFallback>
+                            <ReactiveFallback name="SearchForHome">
+                                <MarkerVisible name="HomeVisible" marker="home"/>
+                                <ForceFailure name="LookForHomeUnfound">
+                                    <FollowPattern name="LookForHome" pattern="expanding_square" step="0.3" legs="8"/>
+                                </ForceFailure>
+                            </ReactiveFallback>
+                        </Fallback>
+                        <CentreOnMarker name="CentreOnHome" marker="home" threshold_px="30.0" hold_frames="15" descend_to="0.6"/>
+                    </Sequence>
+                </RetryUntilSuccessful>
                 <Land/>
             </Sequence>
         </Sequence>
@@ -42,6 +46,7 @@
             <input_port name="threshold_px" type="double" default="50.0">success radius around the image centre</input_port>
             <input_port name="hold_frames" type="int" default="3">consecutive frames within the threshold</input_port>
             <input_port name="lost_timeout" type="double" default="2.0">seconds without the marker before failing</input_port>
+            <input_port name="descend_to" type="double" default="0.0">also descend to this altitude (m) while centring; 0 = hold</input_port>
             <description>Fly over the named marker's centre by P control on its pixel error (paper eq. 1-4).</description>
         </Action>
         <Action ID="CoBotNavigate">
@@ -64,7 +69,8 @@
         </Action>
         <Action ID="Hover">
             <input_port name="duration" type="double">seconds</input_port>
-            <description>Hold position (zero command) for `duration` seconds of mission time.</description>
+            <input_port name="marker" type="std::string" default="">hold over this marker while it is in view (optional)</input_port>
+            <description>Hover for `duration` seconds of mission time, optionally holding over a marker.</description>
         </Action>
         <Action ID="Land">
             <description>Land on whatever is below.</description>
@@ -74,7 +80,7 @@
             <description>Is the named marker in this tick's frame?</description>
         </Condition>
         <Action ID="ReverseTrajectory">
-            <description>Fly the recorded trajectory backwards: the paper's way home (section 4.3).</description>
+            <description>Fly back to where the trajectory started: the paper's way home (section 4.3).</description>
         </Action>
         <Action ID="TakeOff">
             <input_port name="altitude" type="double" default="1.0">metres above the surface below</input_port>
