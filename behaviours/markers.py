@@ -8,6 +8,8 @@ from behaviours.base import Port
 from behaviours.mission_leaf import MissionLeaf
 from control import VelocityCommand
 
+REFERENCE_ALTITUDE_M = 1.0     # the altitude the paper flew and tuned k = 0.0005 at
+
 
 class MarkerVisible(MissionLeaf):
     """Is the named marker in this tick's frame?
@@ -91,7 +93,14 @@ class CentreOnMarker(MissionLeaf):
             self.log(f"centred on {marker!r} after {(self.now() - self._start) * 1e-9:.2f} s")
             self.command(VelocityCommand.hover())
             return Status.SUCCESS
-        command = self._controller.command((found.u, found.v), dt, nav.altitude_m)
+        aim = (found.u, found.v)
+        if descend_to > 0 and nav.altitude_m < REFERENCE_ALTITUDE_M:
+            # Pixels per metre grow as the drone descends, and so would the P law's gain
+            # until it oscillates: feed the error as it would look from the reference
+            # altitude the paper's k was tuned at.
+            scale = max(nav.altitude_m, 0.1) / REFERENCE_ALTITUDE_M
+            aim = (320.0 + (found.u - 320.0) * scale, 180.0 + (found.v - 180.0) * scale)
+        command = self._controller.command(aim, dt, nav.altitude_m)
         if climb:
             command = VelocityCommand(command.vx, command.vy, climb, command.yaw_rate)
         self.command(command)

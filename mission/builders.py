@@ -17,7 +17,7 @@ from mission.bt import Fallback, ForceFailure, ForceSuccess, ReactiveFallback, R
 
 HOVER_OVER_TARGET_S = 2.0
 LANDING_HOLD_FRAMES = 15     # half a second within the threshold over the pad
-LANDING_APPROACH_M = 0.6     # altitude over the pad to centre at before landing
+LANDING_APPROACH_M = 0.45    # altitude over the pad to centre at before landing
 # If the reversed trajectory ends without the pad in view, look around for it.
 HOME_SEARCH = {"pattern": "expanding_square", "step": 0.3, "legs": 8}
 

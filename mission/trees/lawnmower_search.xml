@@ -33,7 +33,7 @@
                                 </ForceFailure>
                             </ReactiveFallback>
                         </Fallback>
-                        <CentreOnMarker name="CentreOnHome" marker="home" threshold_px="30.0" hold_frames="15" descend_to="0.6"/>
+                        <CentreOnMarker name="CentreOnHome" marker="home" threshold_px="30.0" hold_frames="15" descend_to="0.45"/>
                     </Sequence>
                 </RetryUntilSuccessful>
                 <Land/>
