@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import zlib
 
 import cv2
 import numpy as np
@@ -52,7 +53,7 @@ def test_nominal_colours_have_expected_hsv():
 @pytest.mark.parametrize("kind", sy.FLOOR_KINDS)
 @pytest.mark.parametrize("colour", sorted(NOMINAL))
 def test_centre_within_1px_without_noise(kind, colour):
-    rng = np.random.default_rng(hash((kind, colour)) & 0xFFFF)
+    rng = np.random.default_rng(zlib.crc32(f"{kind}-{colour}".encode()))
     det = ColourDetector("m", colour)
     for _ in range(4):
         centre = (float(rng.uniform(60, 580)), float(rng.uniform(60, 300)))
