@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/cosearch demo --out runs/demo
+	$(VENV)/bin/cosearch run --out runs/demo
 
 test: $(STAMP)
 	$(PY) -m pytest -q

@@ -91,8 +91,7 @@ class CentreOnMarker(MissionLeaf):
             self.context.centred.setdefault(marker, self.now())
             self.feedback_message = f"centred on {marker} ({error:.0f} px)"
             self.log(f"centred on {marker!r} after {(self.now() - self._start) * 1e-9:.2f} s")
-            self.command(VelocityCommand.hover())
-            return Status.SUCCESS
+            return Status.SUCCESS      # no command: the next node (or the runner's hover) flies
         aim = (found.u, found.v)
         if descend_to > 0 and nav.altitude_m < REFERENCE_ALTITUDE_M:
             # Pixels per metre grow as the drone descends, and so would the P law's gain

@@ -89,7 +89,7 @@ def forward_return_land(distance: float = 3.0, altitude: float = 1.0) -> Behavio
                      return_home_and_land()], name="ForwardReturnLand")
 
 
-def square_search(side: float = 1.5, place: str = "office") -> Behaviour:
+def square_search(side: float = 2.0, place: str = "office") -> Behaviour:
     return cobot_search(place, "square", side=side)
 
 
@@ -98,7 +98,7 @@ def lawnmower_search(width: float = 1.6, length: float = 2.4, spacing: float = 0
     return cobot_search(place, "lawnmower", width=width, length=length, spacing=spacing)
 
 
-def expanding_square_search(step: float = 0.4, legs: int = 10, place: str = "office") -> Behaviour:
+def expanding_square_search(step: float = 0.6, legs: int = 9, place: str = "office") -> Behaviour:
     return cobot_search(place, "expanding_square", step=step, legs=legs)
 
 

@@ -62,6 +62,19 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--distance", type=float, default=2.0, help="metres to fly forward")
     demo.add_argument("--out", type=Path, default=Path("runs/demo"), help="folder for the PNGs")
 
+    run = sub.add_parser("run", help="fly a mission in the simulator and print the result")
+    run.add_argument("tree", nargs="?", default="cobot_search",
+                     help="bundled tree name or BehaviorTree.CPP v4 XML file (default cobot_search)")
+    run.add_argument("--world", default="office", help="bundled world name or world YAML (default office)")
+    run.add_argument("--seed", type=_seed, default=0)
+    run.add_argument("--noise", choices=NOISE_LEVELS, default="nominal")
+    run.add_argument("--controller", choices=("paper", "improved"), default=None,
+                     help="controller preset (default: the config's, paper)")
+    run.add_argument("--config", type=Path, default=None, help="mission config YAML (default: bundled)")
+    run.add_argument("--profile", default=None, help="platform profile (default: the config's)")
+    run.add_argument("--out", type=Path, default=None, help="run folder (default runs/<timestamp>)")
+    run.add_argument("--json", action="store_true", help="print the result as one JSON object")
+
     detect = sub.add_parser("detect", help="detect named markers in an image (for tuning thresholds)")
     detect.add_argument("image", type=Path, help="a BGR image file (PNG, JPEG, ...)")
     detect.add_argument("--marker", action="append", required=True, metavar="NAME=SPEC",
@@ -98,6 +111,8 @@ def main(argv: list[str] | None = None) -> int:
             return EXIT_USAGE
         if args.command == "demo":
             return _demo(args)
+        if args.command == "run":
+            return _run(args)
         if args.command == "detect":
             return _detect(args)
         if args.command == "tree":
@@ -124,6 +139,54 @@ def _check_png(path: Path) -> None:
         raise UsageError(f"cosearch: --out {path}: expected a .png file name")
     if path.exists() and path.is_dir():
         raise UsageError(f"cosearch: --out {path}: is a directory, expected a .png file name")
+
+
+def _run(args: argparse.Namespace) -> int:
+    import json
+    import time as _time
+
+    from mission.config import load_config
+    from mission.missions import sim_mission, tree_path
+    from mission.plots import save_plan
+    from mission.worlds import resolve_world
+    from mission.xml import TreeError
+
+    config = load_config(args.config)
+    world = resolve_world(args.world)
+    try:
+        tree = str(tree_path(args.tree))
+        mission = sim_mission(tree, world, seed=args.seed, noise=args.noise, controller=args.controller,
+                              config=config, profile=args.profile)
+    except TreeError as exc:
+        raise UsageError(f"cosearch: {exc}") from None
+    path: list[tuple[float, float]] = []
+    mission.runner.observers.append(lambda tick: path.append((tick.truth.drone.x, tick.truth.drone.y)))
+    result = mission.run()
+    out = args.out or Path("runs") / _time.strftime("%Y%m%d-%H%M%S")
+    out.mkdir(parents=True, exist_ok=True)
+    summary = {"tree": tree, "world": world.name, "seed": args.seed, "noise": args.noise,
+               "controller": mission.config.controller, "close_legs_on": mission.config.close_legs_on,
+               "landed_on_cobot": result.landed_on_cobot, **result.to_dict()}
+    (out / "result.json").write_text(json.dumps(summary, indent=2) + "\n")
+    landing = mission.sim.landing
+    save_plan(world, mission.sim.scene.floor, out / "trajectory.png", path_xy=path,
+              landing=(landing.x, landing.y) if landing else None,
+              title=f"{Path(tree).stem} in '{world.name}', seed {args.seed}: {result.status}")
+    if args.json:
+        print(json.dumps(summary))
+        return result.exit_code
+    err = f"{result.landing_error_m * 100:.1f} cm from the pad centre" if result.landing_error_m is not None else "-"
+    seen = (f"at {result.target_seen_s:.1f} s, pixel ({result.target_seen_px[0]:.0f}, {result.target_seen_px[1]:.0f})"
+            if result.found else "never")
+    print(f"cosearch run: {Path(tree).stem} in {world.name}, seed {args.seed}, noise {args.noise}, "
+          f"controller {mission.config.controller}, legs closed on {mission.config.close_legs_on}")
+    print(f"  result        {result.status}: {result.reason}")
+    print(f"  target seen   {seen}")
+    print(f"  landed        {'on the CoBot' if result.landed_on_cobot else 'on the floor' if result.landed else 'no'}, {err}")
+    print(f"  mission time  {result.mission_time_s:.1f} s in {result.ticks} ticks "
+          f"({result.wall_time_s:.1f} s wall, {result.real_time_factor:.0f}x real time)")
+    print(f"  run folder    {out}/ (result.json, trajectory.png)")
+    return result.exit_code
 
 
 def marker_spec(text: str) -> tuple[str, dict]:

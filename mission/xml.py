@@ -123,7 +123,7 @@ def _read(path_or_text: str | Path) -> tuple[str, str | bytes]:
         with path.open("rb") as handle:
             data = handle.read(MAX_BYTES + 1)
     except OSError as exc:
-        raise TreeError(f"{source}: line 0: cannot read the file ({exc.strerror or exc})") from None
+        raise TreeError(f"{source}: cannot read the file ({exc.strerror or exc})") from None
     if len(data) > MAX_BYTES:
         raise TreeError(f"{source}: line 1: the file is larger than the {MAX_BYTES} byte limit")
     return source, data

@@ -5,6 +5,6 @@ markers:
   home: {colour: blue}       # the landing pad on the CoBot
 profile: ardrone2
 controller: paper            # paper (eq. 1-4 as published) | improved (PID, tuned for the ARDrone)
-close_legs_on: time          # time (the paper: speed x travel time) | odometry (visual odometry)
+close_legs_on: odometry      # odometry (visual odometry closes legs and the way home) | time (the paper: speed x travel time)
 limits:
   mission_time_s: 300

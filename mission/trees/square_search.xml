@@ -9,7 +9,7 @@
                     <ReactiveFallback name="SearchTarget">
                         <MarkerVisible name="TargetVisible" marker="target"/>
                         <ForceFailure name="SquarePatternUnfound">
-                            <FollowPattern name="SquarePattern" pattern="square" side="1.5"/>
+                            <FollowPattern name="SquarePattern" pattern="square" side="2.0"/>
                         </ForceFailure>
                     </ReactiveFallback>
                     <CentreOnMarker name="CentreOnTarget" marker="target"/>

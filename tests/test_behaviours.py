@@ -1,0 +1,144 @@
+"""Mission leaves and the runner on the simulator: statuses, ports, one command per tick,
+safe ends (issue 4)."""
+
+from __future__ import annotations
+
+import pytest
+from py_trees.common import Status
+
+from behaviours import (CentreOnMarker, CoBotNavigate, FlyLeg, FollowPattern, Hover, Land, MarkerVisible,
+                        TakeOff, register_mission_leaves)
+from behaviours.base import PortError
+from mission.bt import Sequence
+from mission.builders import BUNDLED
+from mission.missions import mission_registry, sim_mission, tree_names, tree_path
+from mission.registry import default_registry
+from mission.xml import TreeError, export_tree, load_tree, tree_nodes_model
+from robots.interfaces import FlightState
+
+
+def run(tree, world, **kw):
+    mission = sim_mission(tree, world, **kw)
+    return mission, mission.run()
+
+
+def test_bundled_trees_equal_their_builders_exports():
+    registry = mission_registry()
+    assert set(tree_names()) == set(BUNDLED)
+    for name, builder in BUNDLED.items():
+        text = tree_path(name).read_text()
+        assert text == export_tree(builder(), registry), name
+        # and they load back to the same export (round trip)
+        assert export_tree(load_tree(tree_path(name), registry), registry) == text
+
+
+def test_every_mission_leaf_is_in_the_palette():
+    model = tree_nodes_model(register_mission_leaves(default_registry()))
+    for leaf in ("CoBotNavigate", "TakeOff", "FlyLeg", "FollowPattern", "MarkerVisible", "CentreOnMarker",
+                 "Hover", "ReverseTrajectory", "Land"):
+        assert f'ID="{leaf}"' in model
+    assert '<Condition ID="MarkerVisible">' in model
+
+
+@pytest.mark.parametrize("make,message", [
+    (lambda: FlyLeg(direction="forward", distance=1.0, duration=2.0), "exactly one of 'distance' or 'duration'"),
+    (lambda: FlyLeg(direction="forward"), "exactly one of 'distance' or 'duration'"),
+    (lambda: FlyLeg(direction="sideways", distance=1.0), "port 'direction'"),
+    (lambda: FlyLeg(direction="forward", distance="far"), "expects a number"),
+    (lambda: FollowPattern(pattern="square"), "side"),
+    (lambda: FollowPattern(pattern="square", side=1.0, step=0.5), "no parameter 'step'"),
+    (lambda: CentreOnMarker(), "'marker'"),
+    (lambda: Hover(duration=-1.0), "at least"),
+])
+def test_bad_ports_fail_when_the_tree_is_built(make, message):
+    with pytest.raises(PortError, match=message):
+        make()
+
+
+def test_bad_ports_in_xml_name_file_and_line(tmp_path):
+    path = tmp_path / "bad.xml"
+    path.write_text('<root BTCPP_format="4"><BehaviorTree ID="T"><Sequence>\n'
+                    '<FlyLeg direction="forward" distance="1" duration="2"/>\n'
+                    '</Sequence></BehaviorTree></root>')
+    with pytest.raises(TreeError, match=r"bad.xml: line 2: .*exactly one of 'distance' or 'duration'"):
+        load_tree(path, mission_registry())
+
+
+def test_cobot_navigate_fails_for_an_unknown_place():
+    mission, result = run(Sequence([CoBotNavigate(goal="kitchen")]), "office", noise="none")
+    assert result.status == "failed" and "could not reach 'kitchen'" in result.reason
+
+
+def test_cobot_navigate_refuses_while_the_drone_flies():
+    tree = Sequence([TakeOff(), CoBotNavigate(goal="office"), Land()])
+    mission, result = run(tree, "office", noise="none")
+    assert result.status == "failed" and "not landed" in result.reason
+    assert result.landed        # the runner still brought it down
+    assert mission.sim.cobot.read().state.value == "idle"
+
+
+def test_take_off_hover_land():
+    tree = Sequence([TakeOff(altitude=1.0), Hover(duration=2.0), Land()])
+    mission, result = run(tree, "paper", noise="none")
+    assert result.status == "succeeded" and result.landed_on_cobot
+    assert result.landing_error_m == pytest.approx(0.0, abs=1e-6)   # no drift at noise none
+    assert 6.0 < result.mission_time_s < 12.0
+
+
+def test_runner_sends_hover_when_no_leaf_commands_and_one_command_per_tick():
+    sources = []
+    mission = sim_mission(Sequence([TakeOff(), FlyLeg(direction="forward", duration=1.0), Land()]), "paper",
+                          noise="none")
+    mission.runner.observers.append(lambda tick: sources.append(tick.source))
+    result = mission.run()
+    assert result.status == "succeeded"
+    assert "runner" in sources and "FlyLeg" in sources
+    assert mission.sim.drone.commands_sent == result.ticks      # exactly one per tick
+    assert result.commands_conflicting == 0
+
+
+def test_marker_visible_keeps_its_answer_over_a_dropped_frame():
+    from behaviours.context import OBSERVATION_KEY
+    import py_trees
+    mission = sim_mission(Sequence([TakeOff(), Hover(duration=0.5)]), "centre", noise="none")
+    node = MarkerVisible(marker="target")
+    node.setup(context=mission.context, now_ns=mission.sim.clock.time_of)
+    sim = mission.sim
+    sim.drone.takeoff()
+    while sim.drone.state != FlightState.FLYING:
+        sim.step()
+    obs = sim.drone.read()
+    py_trees.blackboard.Blackboard.set(OBSERVATION_KEY.replace("@", "/"), obs)
+    node.now_ns = lambda: sim.now_ns
+    assert node.update() == Status.SUCCESS
+    dropped = type(obs)(frame=None, stamp_ns=obs.stamp_ns + 1, navdata=obs.navdata)
+    py_trees.blackboard.Blackboard.set(OBSERVATION_KEY.replace("@", "/"), dropped)
+    assert node.update() == Status.SUCCESS
+
+
+def test_centre_on_marker_fails_when_the_marker_stays_lost():
+    tree = Sequence([TakeOff(), CentreOnMarker(marker="target", lost_timeout=1.0)])
+    mission, result = run(tree, "paper", noise="none")     # the target is 2 m away: never seen
+    assert result.status == "failed" and "target lost for 1.0 s" in result.reason
+    assert result.landed
+
+
+def test_time_limit_halts_and_lands():
+    from mission.config import load_config
+    config = load_config().with_overrides(mission_time_s=12.0)
+    tree = Sequence([TakeOff(), FlyLeg(direction="forward", duration=60.0), Land()])
+    mission, result = run(tree, "paper", noise="none", config=config)
+    assert result.status == "timeout" and result.landed
+    assert 12.0 <= result.mission_time_s < 12.0 + 15.0
+
+
+def test_exception_in_a_tick_lands_first_then_propagates():
+    mission = sim_mission(Sequence([TakeOff(), Hover(duration=30.0)]), "paper", noise="none")
+
+    def explode(tick):
+        if tick.index == 150:
+            raise RuntimeError("boom")
+    mission.runner.observers.append(explode)
+    with pytest.raises(RuntimeError, match="boom"):
+        mission.run()
+    assert mission.sim.drone.read().navdata.state == FlightState.LANDED
