@@ -69,8 +69,11 @@ def cobot_search(place: str = "office", pattern: str = "forward", altitude: floa
 
 
 def centre_on_marker(altitude: float = 1.0) -> Behaviour:
-    """Paper experiment 1: take off with the marker in view, centre over it, land."""
+    """Paper experiment 1: take off with the marker in view, centre over it, land. If the
+    take-off drift carried the marker out of view, a small expanding square finds it."""
+    look_around = FollowPattern(name="LookAround", pattern="expanding_square", step=0.2, legs=8)
     return Sequence([TakeOff(name="TakeOff", altitude=altitude),
+                     until_found("target", look_around),
                      CentreOnMarker(name="CentreOnTarget", marker="target"),
                      Land(name="Land")], name="CentreOnMarker")
 
@@ -98,7 +101,7 @@ def lawnmower_search(width: float = 1.6, length: float = 2.4, spacing: float = 0
     return cobot_search(place, "lawnmower", width=width, length=length, spacing=spacing)
 
 
-def expanding_square_search(step: float = 0.6, legs: int = 9, place: str = "office") -> Behaviour:
+def expanding_square_search(step: float = 0.7, legs: int = 10, place: str = "office") -> Behaviour:
     return cobot_search(place, "expanding_square", step=step, legs=legs)
 
 

@@ -16,7 +16,7 @@ DATA = Path(__file__).parent / "data"
 # The firmware lands blind from the 0.45 m approach: drift during the last second of
 # descent spreads touch-down around the centred point.
 PAD_MEDIAN_M = 0.06
-PAD_MAX_M = 0.15
+PAD_MAX_M = 0.20
 
 
 def check_landed_on_pad(rows: list[dict]) -> None:

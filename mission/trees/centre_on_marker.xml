@@ -3,6 +3,12 @@
     <BehaviorTree ID="MainTree">
         <Sequence name="CentreOnMarker">
             <TakeOff altitude="1.0"/>
+            <ReactiveFallback name="SearchTarget">
+                <MarkerVisible name="TargetVisible" marker="target"/>
+                <ForceFailure name="LookAroundUnfound">
+                    <FollowPattern name="LookAround" pattern="expanding_square" step="0.2" legs="8"/>
+                </ForceFailure>
+            </ReactiveFallback>
             <CentreOnMarker name="CentreOnTarget" marker="target"/>
             <Land/>
         </Sequence>
@@ -16,9 +22,27 @@
             <input_port name="descend_to" type="double" default="0.0">also descend to this altitude (m) while centring; 0 = hold</input_port>
             <description>Fly over the named marker's centre by P control on its pixel error (paper eq. 1-4).</description>
         </Action>
+        <Action ID="FollowPattern">
+            <input_port name="pattern" type="std::string">registered pattern name</input_port>
+            <input_port name="distance" type="double" default="0.0">forward: metres ahead</input_port>
+            <input_port name="side" type="double" default="0.0">square: side in metres</input_port>
+            <input_port name="width" type="double" default="0.0">lawnmower: width across the rows (m)</input_port>
+            <input_port name="length" type="double" default="0.0">lawnmower: row length (m)</input_port>
+            <input_port name="spacing" type="double" default="0.0">lawnmower: distance between rows (m)</input_port>
+            <input_port name="step" type="double" default="0.0">expanding_square: first leg length (m)</input_port>
+            <input_port name="legs" type="int" default="0">expanding_square: number of legs</input_port>
+            <input_port name="turn" type="std::string" default="left">left (counter-clockwise) or right</input_port>
+            <input_port name="points" type="std::string" default="">waypoints: 'x,y; x,y' body-frame metres from the start</input_port>
+            <input_port name="offset_px" type="double" default="100.0">imagined marker's distance from the image centre</input_port>
+            <description>Fly a registered search pattern's legs one after another.</description>
+        </Action>
         <Action ID="Land">
             <description>Land on whatever is below.</description>
         </Action>
+        <Condition ID="MarkerVisible">
+            <input_port name="marker" type="std::string">marker name from the mission config</input_port>
+            <description>Is the named marker in this tick's frame?</description>
+        </Condition>
         <Action ID="TakeOff">
             <input_port name="altitude" type="double" default="1.0">metres above the surface below</input_port>
             <description>Take off and climb to `altitude` above what is below.</description>

@@ -9,7 +9,7 @@
                     <ReactiveFallback name="SearchTarget">
                         <MarkerVisible name="TargetVisible" marker="target"/>
                         <ForceFailure name="ExpandingSquarePatternUnfound">
-                            <FollowPattern name="ExpandingSquarePattern" pattern="expanding_square" step="0.6" legs="9"/>
+                            <FollowPattern name="ExpandingSquarePattern" pattern="expanding_square" step="0.7" legs="10"/>
                         </ForceFailure>
                     </ReactiveFallback>
                     <CentreOnMarker name="CentreOnTarget" marker="target"/>

@@ -1,0 +1,74 @@
+"""MCAP logging and replay speed (issue 5), on one seeded `forward_search` mission in the
+`paper` world with nominal noise (640x360 noisy frames: the worst case for compression).
+
+Targets (one core): recording every topic with the raw bgr8 frame and zstd chunks <= 3 ms
+per tick; the whole simulated mission with logging >= 5x real time, i.e. <= 200 ms of wall
+time per simulated second; replay >= 300 ticks/s, i.e. <= 3.33 ms per tick.
+
+Per-tick costs are medians over 30-tick windows of the mean, so the chunk flushes (every
+~3 ticks at 2 MB chunks) count; a median of single ticks would hide them."""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from logs.recorder import mission_recorder
+from logs.replay import check
+from mission.missions import sim_mission
+from mission.worlds import resolve_world
+from robots.sim.simulator import Scene
+
+TREE, WORLD, SEED = "forward_search", "paper", 1
+WINDOW = 30
+
+
+def _windows(samples: list[float]) -> float:
+    means = [float(np.mean(samples[i:i + WINDOW])) for i in range(0, len(samples) - WINDOW + 1, WINDOW)]
+    return float(np.median(means)) * 1e3
+
+
+def run() -> list[dict]:
+    cv2.setNumThreads(1)
+    scene = Scene.build(resolve_world(WORLD))
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "bench.mcap"
+        mission = sim_mission(TREE, scene, seed=SEED, noise="nominal")
+        recorder = mission_recorder(mission, path)
+        per_tick: list[float] = []
+
+        def timed(tick) -> None:
+            t0 = time.perf_counter()
+            recorder(tick)
+            per_tick.append(time.perf_counter() - t0)
+
+        mission.runner.observers.append(timed)
+        t0 = time.perf_counter()
+        try:
+            result = mission.run()
+            recorder.write_result(result.to_dict())
+        finally:
+            recorder.close()
+        wall = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        report = check(path)
+        replay = time.perf_counter() - t0
+        assert report.identical, report.summary()
+    ticks = len(per_tick)
+    return [
+        {"name": "logs: record one tick (all topics, raw bgr8, zstd)", "median_ms": _windows(per_tick),
+         "target_ms": 3.0, "frames": ticks},
+        {"name": f"logs: mission with logging, per simulated s ({result.mission_time_s / wall:.1f}x real time)",
+         "median_ms": wall / result.mission_time_s * 1e3, "target_ms": 200.0, "frames": ticks},
+        {"name": f"logs: replay one tick ({report.ticks / replay:.0f} ticks/s)",
+         "median_ms": replay / report.ticks * 1e3, "target_ms": 1e3 / 300, "frames": report.ticks},
+    ]
+
+
+if __name__ == "__main__":
+    for row in run():
+        print(row)

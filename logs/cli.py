@@ -1,0 +1,163 @@
+"""The log commands of the `cosearch` CLI (mission/cli.py wires them in):
+
+    cosearch replay LOG [--tree OTHER.xml]     exit 0 identical, 1 diverged, 2 bad file
+    cosearch log info LOG [--json]
+    cosearch log export LOG --video out.mp4
+
+A bad file or argument is one sentence on stderr and exit 2, never a traceback."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import TextIO
+
+import numpy as np
+
+from logs.reader import LogError, McapLog
+
+EXIT_USAGE = 2
+
+
+def add_log_commands(subparsers: argparse._SubParsersAction, parser_class: type[argparse.ArgumentParser]) -> None:
+    """Add `replay` and `log {info,export}` to the `cosearch` subcommands."""
+    replay = subparsers.add_parser("replay", help="re-run a logged mission's tree on its log and compare, bit for bit")
+    replay.add_argument("log", type=Path, help="an .mcap written by cosearch run")
+    replay.add_argument("--tree", type=Path, help="replay this tree XML instead of the one attached to the log")
+    log = subparsers.add_parser("log", help="look at a mission log (MCAP)")
+    actions = log.add_subparsers(dest="log_command", metavar="ACTION", parser_class=parser_class)
+    info = actions.add_parser("info", help="duration, ticks, topics, metadata, result, truncation")
+    info.add_argument("log", type=Path)
+    info.add_argument("--json", action="store_true", help="print it as JSON")
+    export = actions.add_parser("export", help="the camera with the detections drawn, as a video")
+    export.add_argument("log", type=Path)
+    export.add_argument("--video", type=Path, required=True, help="the .mp4 to write")
+
+
+def run_log_command(args: argparse.Namespace, out: TextIO | None = None, err: TextIO | None = None) -> int:
+    """Run `replay` or `log ...` from parsed arguments; returns the exit code."""
+    out = out or sys.stdout
+    err = err or sys.stderr
+    from mission.xml import TreeError
+    from robots.schema import ConfigError
+
+    try:
+        if args.command == "replay":
+            return _replay(args, out)
+        if args.command == "log":
+            if args.log_command == "info":
+                return _info(args, out)
+            if args.log_command == "export":
+                return _export(args, out)
+            print("cosearch log: expected an action, info or export (see --help)", file=err)
+            return EXIT_USAGE
+        print(f"cosearch: not a log command: {args.command}", file=err)
+        return EXIT_USAGE
+    except (LogError, TreeError, ConfigError) as exc:
+        print(f"cosearch: {exc}", file=err)
+        return EXIT_USAGE
+
+
+def _replay(args: argparse.Namespace, out: TextIO) -> int:
+    from logs.replay import check
+
+    if args.tree is not None and not args.tree.is_file():
+        raise LogError(f"--tree {args.tree}: no such file")
+    report = check(args.log, args.tree)
+    print(report.summary(), file=out)
+    for note in report.notes:
+        print(f"  note: {note}", file=out)
+    return 0 if report.identical else 1
+
+
+def _info(args: argparse.Namespace, out: TextIO) -> int:
+    with McapLog(args.log) as log:
+        info = log.info()
+    if args.json:
+        print(json.dumps(info.to_dict(), indent=2), file=out)
+        return 0
+    state = "truncated: " + "; ".join(n for n in info.notes if n.startswith("cut short")) if info.truncated else (
+        "complete, indexed" if info.indexed else "complete (no index)")
+    print(f"{info.path}: {info.size_bytes / 1e6:.1f} MB, {state}", file=out)
+    print(f"  {info.ticks} ticks over {info.duration_s:.2f} s of mission time"
+          + ("" if info.replayable else " (light mode: not replayable)"), file=out)
+    print("  topics:", file=out)
+    for topic, count in info.topics.items():
+        print(f"    {topic:<26} {count:>6}  {info.schemas.get(topic, '')}", file=out)
+    run = info.metadata.get("cosearch.run", {})
+    if run:
+        print("  run:", file=out)
+        for key in sorted(run):
+            if key != "packages":
+                print(f"    {key}: {run[key]}", file=out)
+    print(f"  attachments: {', '.join(info.attachments) or 'none'}", file=out)
+    if info.result is not None:
+        r = info.result
+        print(f"  result: {r.get('status')} ({r.get('reason')})"
+              + (f", {r['mission_time_s']:.1f} s, {r['ticks']} ticks" if isinstance(r.get("mission_time_s"), float)
+                 else ""), file=out)
+    else:
+        print("  result: none (the run did not finish writing its log)", file=out)
+    for note in info.notes:
+        if not note.startswith("cut short"):
+            print(f"  note: {note}", file=out)
+    return 0
+
+
+def _export(args: argparse.Namespace, out: TextIO) -> int:
+    import cv2
+
+    from logs.reader import REPLAY_TOPICS
+    from logs import messages as m
+    from perception.annotate import draw_detections
+
+    video: Path = args.video
+    if video.suffix.lower() != ".mp4":
+        raise LogError(f"--video {video}: expected an .mp4 file name")
+    video.parent.mkdir(parents=True, exist_ok=True)
+    frames = 0
+    last: np.ndarray | None = None
+    with McapLog(args.log) as log:
+        fps = _frame_rate(log)
+        writer = None
+        try:
+            for tick in log.ticks(REPLAY_TOPICS + [m.DETECTIONS, m.IMAGE_PREVIEW]):
+                frame = tick.frame
+                if frame is None and tick.preview is not None:
+                    frame = cv2.imdecode(np.frombuffer(tick.preview, np.uint8), cv2.IMREAD_COLOR)
+                if frame is not None:
+                    if frame.ndim == 2:
+                        frame = cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR)
+                    last = draw_detections(frame, [d for found in tick.detections.values() for d in found])
+                if last is None:
+                    continue
+                if writer is None:
+                    h, w = last.shape[:2]
+                    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"mp4v"), fps, (w, h))
+                    if not writer.isOpened():
+                        raise LogError(f"--video {video}: OpenCV cannot write an mp4v video there")
+                # A dropped (or, in light mode, unlogged) frame repeats the last one, so the
+                # video keeps mission time.
+                writer.write(last)
+                frames += 1
+        finally:
+            if writer is not None:
+                writer.release()
+    if frames == 0:
+        raise LogError(f"{args.log}: the log holds no camera frames to export")
+    print(f"wrote {video} ({frames} frames at {fps:g} fps)", file=out)
+    return 0
+
+
+def _frame_rate(log: McapLog) -> float:
+    """The camera rate from the attached platform profile (30 fps if there is none)."""
+    import yaml
+
+    try:
+        profile = yaml.safe_load(log.attachments().get("profile.yaml", b"").decode("utf-8")) or {}
+        rate = float(profile["camera"]["frame_rate"])
+    except (KeyError, TypeError, ValueError, yaml.YAMLError):
+        return 30.0
+    return rate if 1.0 <= rate <= 240.0 else 30.0

@@ -1,0 +1,253 @@
+"""The log format: topic names, our JSON Schemas (titled `cosearch.<Type>`) and the
+conversions between the program's types and the JSON messages, both ways.
+
+Everything the tree reads from the world is in these messages, exactly: JSON floats are
+written with `repr` (Python's `json` does this) so they read back bit-identical, enums as
+their string values, tuples as lists. Foxglove's own types (RawImage, ImageAnnotations,
+FrameTransforms, CameraCalibration, Log) are protobuf and built in `logs.recorder`.
+
+FORMAT_VERSION names this layout of topics and fields; a reader that meets a newer major
+version says so instead of misreading it."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from typing import Any
+
+from control import VelocityCommand
+from perception import Detection
+from robots.interfaces import CoBotState, CoBotStatus, FlightState, NavData, Pose2D
+from robots.sim.camera import CameraPose
+from robots.sim.simulator import GroundTruth
+
+FORMAT_VERSION = "1.0"
+
+# Topics ------------------------------------------------------------------------------
+IMAGE = "/camera/image"
+IMAGE_PREVIEW = "/camera/image/compressed"     # light mode only (JPEG previews)
+CALIBRATION = "/camera/calibration"
+DETECTIONS = "/perception/detections"
+ANNOTATIONS = "/perception/annotations"
+CMD_VEL = "/control/cmd_vel"
+BT_STATUS = "/bt/status"                       # written last in a tick: the tick is complete
+NAVDATA = "/drone/navdata"
+COBOT = "/cobot/status"
+TF = "/tf"
+TRUTH = "/sim/truth"
+LOG = "/log"
+
+# Frame ids (tf tree: world -> cobot, world -> drone -> camera).
+WORLD_FRAME = "world"
+DRONE_FRAME = "drone"
+COBOT_FRAME = "cobot"
+CAMERA_FRAME = "camera"
+
+# What happened to the tick's frame (NavData.frame).
+FRAME_LOGGED = "logged"          # raw, bit-exact on /camera/image
+FRAME_DROPPED = "dropped"        # the video dropped it: the tree saw None
+FRAME_NOT_LOGGED = "not_logged"  # light mode: the tree saw a frame the log does not hold
+
+_NUM = {"type": "number"}
+_INT = {"type": "integer"}
+_STR = {"type": "string"}
+
+
+def _obj(title: str | None, props: dict[str, Any], description: str = "") -> dict[str, Any]:
+    schema: dict[str, Any] = {"type": "object", "properties": props, "required": list(props)}
+    if title:
+        schema = {"title": title, **schema}
+    if description:
+        schema["description"] = description
+    return schema
+
+
+def _nullable(schema: dict[str, Any]) -> dict[str, Any]:
+    return {"anyOf": [schema, {"type": "null"}]}
+
+
+_DETECTION = _obj(None, {
+    "marker": _STR, "u": _NUM, "v": _NUM, "area": _NUM,
+    "bbox": {"type": "array", "items": _INT, "minItems": 4, "maxItems": 4},
+    "confidence": _NUM, "kind": {"enum": ["colour", "aruco", "apriltag"]},
+    "tag_id": _nullable(_INT),
+    "corners": _nullable({"type": "array", "items": {"type": "array", "items": _NUM}}),
+    "yaw": _nullable(_NUM),
+})
+
+SCHEMAS: dict[str, dict[str, Any]] = {
+    "cosearch.Detections": _obj("cosearch.Detections", {
+        "tick": _INT, "stamp_ns": _INT, "frame_stamp_ns": _INT,
+        "markers": {"type": "object", "additionalProperties": {"type": "array", "items": _DETECTION}},
+        "detections": {"type": "array", "items": _DETECTION},
+    }, "Every configured marker's detections in the tick's frame (best first), and all of them flat."),
+    "cosearch.VelocityCommand": _obj("cosearch.VelocityCommand", {
+        "tick": _INT, "vx": _NUM, "vy": _NUM, "vz": _NUM, "yaw_rate": _NUM,
+        "source": _STR, "hover": {"type": "boolean"},
+    }, "The one normalised body-frame command of the tick and the node that issued it."),
+    "cosearch.TreeStatus": _obj("cosearch.TreeStatus", {
+        "tick": _INT, "root_status": _STR,
+        "nodes": {"type": "array", "items": _obj(None, {
+            "path": _STR, "name": _STR, "type": _STR, "status": _STR, "feedback": _STR})},
+        "running": {"type": "array", "items": _STR},
+        "running_leaf": _STR,
+    }, "Every node's status after the tick (pre-order), and the running path from the root."),
+    "cosearch.NavData": _obj("cosearch.NavData", {
+        "tick": _INT, "frame_stamp_ns": _INT, "frame": {"enum": [FRAME_LOGGED, FRAME_DROPPED, FRAME_NOT_LOGGED]},
+        "altitude_m": _NUM, "battery_pct": _NUM, "state": {"enum": [s.value for s in FlightState]},
+        "velocity": _nullable({"type": "array", "items": _NUM}),
+        "attitude": _nullable({"type": "array", "items": _NUM}),
+    }, "The drone's navdata as the tree read it, the frame's capture stamp and whether the frame was dropped."),
+    "cosearch.CoBotStatus": _obj("cosearch.CoBotStatus", {
+        "tick": _INT, "place": _nullable(_STR), "x": _NUM, "y": _NUM, "theta": _NUM,
+        "state": {"enum": [s.value for s in CoBotState]},
+    }, "The CoBot as the tree read it."),
+    "cosearch.GroundTruth": _obj("cosearch.GroundTruth", {
+        "tick": _INT, "stamp_ns": _INT,
+        "drone": _obj(None, {k: _NUM for k in ("x", "y", "z", "yaw", "pitch", "roll")}),
+        "drone_velocity": {"type": "array", "items": _NUM},
+        "cobot": _obj(None, {"x": _NUM, "y": _NUM, "theta": _NUM}),
+    }, "Simulation only: where everything really was (never read by the controller)."),
+}
+
+TOPIC_SCHEMAS = {
+    DETECTIONS: "cosearch.Detections", CMD_VEL: "cosearch.VelocityCommand", BT_STATUS: "cosearch.TreeStatus",
+    NAVDATA: "cosearch.NavData", COBOT: "cosearch.CoBotStatus", TRUTH: "cosearch.GroundTruth",
+}
+
+
+def dumps(message: dict[str, Any]) -> bytes:
+    """Compact JSON; floats by repr, so they round-trip bit-exactly."""
+    return json.dumps(message, separators=(",", ":")).encode("utf-8")
+
+
+# Typed records the reader returns ------------------------------------------------------
+@dataclass(frozen=True)
+class NodeStatus:
+    """One behaviour-tree node after a tick."""
+
+    path: str          # names from the root, "/"-joined; "#2" marks a repeated sibling name
+    name: str
+    type: str
+    status: str        # SUCCESS | FAILURE | RUNNING | INVALID
+    feedback: str
+
+
+@dataclass(frozen=True)
+class TreeStatus:
+    tick: int
+    root_status: str
+    nodes: tuple[NodeStatus, ...]
+    running: tuple[str, ...]
+
+    def by_path(self) -> dict[str, NodeStatus]:
+        return {n.path: n for n in self.nodes}
+
+
+# Tree -----------------------------------------------------------------------------------
+def tree_nodes(root: Any) -> list[tuple[str, Any]]:
+    """(path, node) for every node in pre-order. Paths identify a node across two builds
+    of similar trees (the recorded one and an edited one) better than positions do."""
+    out: list[tuple[str, Any]] = []
+
+    def walk(node: Any, path: str) -> None:
+        out.append((path, node))
+        seen: dict[str, int] = {}
+        for child in node.children:
+            seen[child.name] = seen.get(child.name, 0) + 1
+            suffix = f"#{seen[child.name]}" if seen[child.name] > 1 else ""
+            walk(child, f"{path}/{child.name}{suffix}")
+
+    walk(root, root.name)
+    return out
+
+
+def tree_status_message(tick: int, root: Any) -> dict[str, Any]:
+    nodes = []
+    for path, node in tree_nodes(root):
+        nodes.append({"path": path, "name": node.name, "type": type(node).__name__,
+                      "status": node.status.name, "feedback": str(node.feedback_message or "")})
+    running: list[str] = []
+    node = root
+    while node is not None and node.status.name == "RUNNING":
+        running.append(node.name)
+        node = next((c for c in node.children if c.status.name == "RUNNING"), None)
+    return {"tick": tick, "root_status": root.status.name, "nodes": nodes, "running": running,
+            "running_leaf": running[-1] if running else ""}
+
+
+def parse_tree_status(data: dict[str, Any]) -> TreeStatus:
+    return TreeStatus(int(data["tick"]), str(data["root_status"]),
+                      tuple(NodeStatus(n["path"], n["name"], n["type"], n["status"], n["feedback"])
+                            for n in data["nodes"]),
+                      tuple(data["running"]))
+
+
+# Command --------------------------------------------------------------------------------
+def command_message(tick: int, command: VelocityCommand, source: str) -> dict[str, Any]:
+    return {"tick": tick, "vx": command.vx, "vy": command.vy, "vz": command.vz, "yaw_rate": command.yaw_rate,
+            "source": source, "hover": command.is_hover}
+
+
+def parse_command(data: dict[str, Any]) -> tuple[VelocityCommand, str]:
+    # Values were saturated when first built; building again is the identity on them.
+    return (VelocityCommand(float(data["vx"]), float(data["vy"]), float(data["vz"]), float(data["yaw_rate"])),
+            str(data["source"]))
+
+
+# NavData --------------------------------------------------------------------------------
+def _floats(values: Any) -> list[float] | None:
+    return None if values is None else [float(v) for v in values]
+
+
+def navdata_message(tick: int, nav: NavData, frame_stamp_ns: int, frame: str) -> dict[str, Any]:
+    return {"tick": tick, "frame_stamp_ns": int(frame_stamp_ns), "frame": frame,
+            "altitude_m": float(nav.altitude_m), "battery_pct": float(nav.battery_pct), "state": nav.state.value,
+            "velocity": _floats(nav.velocity), "attitude": _floats(nav.attitude)}
+
+
+def parse_navdata(data: dict[str, Any]) -> NavData:
+    vel, att = data["velocity"], data["attitude"]
+    return NavData(altitude_m=float(data["altitude_m"]), battery_pct=float(data["battery_pct"]),
+                   state=FlightState(data["state"]),
+                   velocity=None if vel is None else tuple(float(v) for v in vel),
+                   attitude=None if att is None else tuple(float(v) for v in att))
+
+
+# CoBot ----------------------------------------------------------------------------------
+def cobot_message(tick: int, status: CoBotStatus) -> dict[str, Any]:
+    return {"tick": tick, "place": status.place, "x": float(status.pose.x), "y": float(status.pose.y),
+            "theta": float(status.pose.theta), "state": status.state.value}
+
+
+def parse_cobot(data: dict[str, Any]) -> CoBotStatus:
+    return CoBotStatus(place=data["place"], pose=Pose2D(float(data["x"]), float(data["y"]), float(data["theta"])),
+                       state=CoBotState(data["state"]))
+
+
+# Detections -----------------------------------------------------------------------------
+def detections_message(tick: int, stamp_ns: int, frame_stamp_ns: int,
+                       found: dict[str, tuple[Detection, ...]]) -> dict[str, Any]:
+    markers = {name: [d.to_dict() for d in dets] for name, dets in found.items()}
+    return {"tick": tick, "stamp_ns": stamp_ns, "frame_stamp_ns": int(frame_stamp_ns), "markers": markers,
+            "detections": [d for dets in markers.values() for d in dets]}
+
+
+def parse_detections(data: dict[str, Any]) -> dict[str, tuple[Detection, ...]]:
+    return {name: tuple(Detection.from_dict(d) for d in dets) for name, dets in data["markers"].items()}
+
+
+# Ground truth ---------------------------------------------------------------------------
+def truth_message(tick: int, truth: GroundTruth) -> dict[str, Any]:
+    d = truth.drone
+    return {"tick": tick, "stamp_ns": int(truth.stamp_ns),
+            "drone": {"x": float(d.x), "y": float(d.y), "z": float(d.z), "yaw": float(d.yaw),
+                      "pitch": float(d.pitch), "roll": float(d.roll)},
+            "drone_velocity": [float(v) for v in truth.drone_velocity],
+            "cobot": {"x": float(truth.cobot.x), "y": float(truth.cobot.y), "theta": float(truth.cobot.theta)}}
+
+
+def parse_truth(data: dict[str, Any]) -> GroundTruth:
+    d, c = data["drone"], data["cobot"]
+    return GroundTruth(int(data["stamp_ns"]), CameraPose(d["x"], d["y"], d["z"], d["yaw"], d["pitch"], d["roll"]),
+                       tuple(float(v) for v in data["drone_velocity"]), Pose2D(c["x"], c["y"], c["theta"]))

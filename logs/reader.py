@@ -1,0 +1,472 @@
+"""Reading cosearch MCAP logs back: ticks as typed objects, metadata, attachments, and a
+summary (`log_info`), built on the `mcap` package.
+
+Every file gets its own reader and fresh decoder factories (protobuf + JSON): mcap's
+protobuf factory caches message classes by schema id, and ids are per file.
+
+Chunk CRCs are always checked. A damaged file is a `LogError` (a ValueError with one
+sentence), never half-read silently. A file cut short by a killed process (no summary,
+no footer) is read up to its last complete record: the indexed reader is tried first,
+and when the footer is missing the file is streamed, stopping before the first record
+that does not fit in the file; `truncated` says so, and ticks only count when complete
+(their /bt/status, written last, is in the file)."""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import struct
+import zlib
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Optional
+
+import numpy as np
+from mcap.decoder import DecoderFactory
+from mcap.exceptions import EndOfFile, McapError
+from mcap.opcode import Opcode
+from mcap.reader import NonSeekingReader, make_reader
+from mcap.records import Attachment, Metadata, Schema
+from mcap.data_stream import ReadDataStream
+from mcap.stream_reader import StreamReader
+from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
+
+from logs import messages as m
+from perception import Detection
+from robots.interfaces import CoBotStatus, NavData, Observation
+from control import VelocityCommand
+
+MAGIC = b"\x89MCAP0\r\n"
+_FOOTER_LEN = 1 + 8 + 8 + 8 + 4     # opcode, length, summary_start, summary_offset_start, crc
+
+
+# What a replay reads: what the tree saw, what it did (the rest is for people).
+REPLAY_TOPICS = [m.IMAGE, m.NAVDATA, m.COBOT, m.CMD_VEL, m.BT_STATUS]
+
+
+class LogError(ValueError):
+    """A log that cannot be read as asked: missing, not MCAP, damaged, or not replayable."""
+
+
+class JsonDecoderFactory(DecoderFactory):
+    """Decodes our JSON channels (message encoding "json") to dicts."""
+
+    def decoder_for(self, message_encoding: str, schema: Optional[Schema]) -> Optional[Callable[[bytes], Any]]:
+        return json.loads if message_encoding == "json" else None
+
+
+def decoder_factories() -> list[DecoderFactory]:
+    """Fresh factories, one set per file."""
+    return [ProtobufDecoderFactory(), JsonDecoderFactory()]
+
+
+@dataclass(frozen=True)
+class LoggedTick:
+    """One tick as the log holds it: what the tree saw and what it did."""
+
+    index: int
+    stamp_ns: int                      # mission clock of the tick (the messages' log_time)
+    frame: np.ndarray | None           # the exact frame (BGR uint8) or None (dropped or not logged)
+    frame_state: str                   # logged | dropped | not_logged (light mode)
+    frame_stamp_ns: int                # the observation's stamp (capture time of the frame)
+    navdata: NavData
+    cobot_status: CoBotStatus
+    command: VelocityCommand
+    source: str                        # the node that issued the command ("runner": hover)
+    tree_status: m.TreeStatus
+    detections: dict[str, tuple[Detection, ...]]
+    truth: Any = None                  # robots.sim.simulator.GroundTruth in simulation
+    events: tuple[tuple[int, str, str], ...] = ()     # (level, node, text) of /log
+    preview: bytes | None = None       # light mode JPEG
+
+    @property
+    def observation(self) -> Observation:
+        """The Observation the tree read on this tick (for a replay drone)."""
+        return Observation(self.frame, self.frame_stamp_ns, self.navdata)
+
+
+@dataclass
+class LogInfo:
+    path: str
+    size_bytes: int
+    indexed: bool                       # summary + footer present (a cleanly closed file)
+    truncated: bool                     # cut short: read up to its last complete record
+    ticks: int                          # complete ticks in the file
+    start_ns: int | None
+    end_ns: int | None
+    topics: dict[str, int]              # topic -> messages
+    schemas: dict[str, str]             # topic -> schema name
+    metadata: dict[str, dict[str, str]]
+    attachments: list[str]
+    result: dict[str, Any] | None = None
+    replayable: bool = True
+    incomplete_ticks: int = 0           # trailing ticks with part of their messages (truncated)
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def duration_s(self) -> float:
+        if self.start_ns is None or self.end_ns is None:
+            return 0.0
+        return (self.end_ns - self.start_ns) * 1e-9
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"path": self.path, "size_bytes": self.size_bytes, "indexed": self.indexed,
+                "truncated": self.truncated, "ticks": self.ticks, "duration_s": self.duration_s,
+                "topics": self.topics, "schemas": self.schemas, "metadata": self.metadata,
+                "attachments": self.attachments, "result": self.result, "replayable": self.replayable,
+                "incomplete_ticks": self.incomplete_ticks, "notes": self.notes}
+
+
+def _describe(exc: BaseException) -> str:
+    text = str(exc).strip().rstrip(".") or type(exc).__name__
+    return text.splitlines()[0]
+
+
+class _Bounded(io.RawIOBase):
+    """The first `limit` bytes of a file: the salvageable part of a truncated log."""
+
+    def __init__(self, handle: Any, limit: int) -> None:
+        self._handle, self._left = handle, limit
+
+    def readable(self) -> bool:
+        return True
+
+    def read(self, size: int = -1) -> bytes:
+        if size is None or size < 0 or size > self._left:
+            size = self._left
+        data = self._handle.read(size)
+        self._left -= len(data)
+        return data
+
+    def readinto(self, buffer: Any) -> int:
+        data = self.read(len(buffer))
+        buffer[:len(data)] = data
+        return len(data)
+
+
+def _walk(path: str | Path) -> Iterator[tuple[int, int, int]]:
+    """(offset, opcode, length) of every top-level record that fits in the file, up to and
+    including the footer. Reads record headers only (seeking), so it is cheap on large
+    files. A chunk still being written when the process died has a placeholder length that
+    runs past the end of the file: the walk stops before it."""
+    size = os.path.getsize(path)
+    with open(path, "rb") as f:
+        if f.read(8) != MAGIC:
+            raise LogError(f"{path}: not an MCAP file (bad magic)")
+        offset = 8
+        while offset + 9 <= size:
+            f.seek(offset)
+            opcode, length = struct.unpack("<BQ", f.read(9))
+            if offset + 9 + length > size:
+                return
+            yield offset, opcode, length
+            offset += 9 + length
+            if opcode == Opcode.FOOTER:
+                return
+
+
+def complete_prefix(path: str | Path) -> tuple[int, bool]:
+    """(bytes up to the end of the last record that fits in the file, footer seen)."""
+    end, footer = 8, False
+    for offset, opcode, length in _walk(path):
+        end = offset + 9 + length
+        footer = opcode == Opcode.FOOTER
+    return end, footer
+
+
+class McapLog:
+    """One open log file. Use as a context manager, or call `close()`."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        if not self.path.exists():
+            raise LogError(f"{self.path}: no such file")
+        if self.path.is_dir():
+            raise LogError(f"{self.path}: is a directory, expected an .mcap file")
+        self.size = self.path.stat().st_size
+        self._handles: list[Any] = []
+        with open(self.path, "rb") as handle:
+            if handle.read(8) != MAGIC:
+                raise LogError(f"{self.path}: not an MCAP file (bad magic)")
+        self.summary = None
+        self.indexed = False
+        self.truncated = False
+        self.end = self.size
+        try:
+            self.summary = make_reader(self._seek0(), validate_crcs=True).get_summary()
+            self.indexed = self.summary is not None
+        except Exception:   # noqa: BLE001 - no readable footer: see whether it was cut short
+            self.summary = None
+        if not self.indexed:
+            self.end, footer = complete_prefix(self.path)
+            self.truncated = not footer
+            if footer:
+                # A footer without a summary (not what we write): stream it all.
+                self.end = self.size
+        self.incomplete_ticks = 0
+
+    def _seek0(self) -> Any:
+        """A new handle at the start: every query reads on its own, so two can interleave."""
+        handle = open(self.path, "rb")
+        self._handles.append(handle)
+        return handle
+
+    def close(self) -> None:
+        for handle in self._handles:
+            handle.close()
+        self._handles.clear()
+
+    def __enter__(self) -> "McapLog":
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+    # Records ------------------------------------------------------------------------------
+    def _stream(self) -> Any:
+        return _Bounded(self._seek0(), self.end) if self.truncated else self._seek0()
+
+    def _damaged(self, exc: BaseException) -> LogError:
+        return LogError(f"{self.path}: the log is damaged and was not read ({_describe(exc)})")
+
+    def _decoded(self, topics: list[str] | None = None) -> Iterator[tuple[Any, Any, Any]]:
+        """(channel, message, decoded) in file order, which is log-time order: the recorder
+        writes ticks in clock order (and the heap merge of log_time_order costs ~10 %)."""
+        try:
+            if self.indexed:
+                reader = make_reader(self._seek0(), validate_crcs=True, decoder_factories=decoder_factories())
+                for _schema, channel, message, decoded in reader.iter_decoded_messages(topics, log_time_order=False):
+                    yield channel, message, decoded
+            else:
+                reader = NonSeekingReader(self._stream(), validate_crcs=True, decoder_factories=decoder_factories())
+                try:
+                    for _schema, channel, message, decoded in reader.iter_decoded_messages(topics,
+                                                                                           log_time_order=False):
+                        yield channel, message, decoded
+                except EndOfFile:
+                    pass     # the end of the complete part of a truncated file
+        except LogError:
+            raise
+        except (McapError, ValueError, struct.error, MemoryError, Exception) as exc:  # noqa: BLE001
+            # CRCValidationError is a ValueError; zstd errors and cut records land here too.
+            raise self._damaged(exc) from None
+
+    def _records(self) -> Iterator[Any]:
+        """Top-level records (chunks not opened) of the data section."""
+        reader = StreamReader(self._stream(), emit_chunks=True, validate_crcs=False)
+        try:
+            yield from reader.records
+        except EndOfFile:
+            return
+        except Exception as exc:   # noqa: BLE001
+            raise self._damaged(exc) from None
+
+    def metadata(self) -> dict[str, dict[str, str]]:
+        """name -> fields of every metadata record (a later record of a name wins)."""
+        out: dict[str, dict[str, str]] = {}
+        try:
+            if self.indexed:
+                for record in make_reader(self._seek0()).iter_metadata():
+                    out[record.name] = dict(record.metadata)
+                return out
+        except Exception as exc:   # noqa: BLE001
+            raise self._damaged(exc) from None
+        for record in self._records():
+            if isinstance(record, Metadata):
+                out[record.name] = dict(record.metadata)
+        return out
+
+    def attachments(self) -> dict[str, bytes]:
+        """name -> content, every attachment's CRC checked (mcap's reader skips the CRC, so
+        the records are read here)."""
+        out: dict[str, bytes] = {}
+        with open(self.path, "rb") as f:
+            for offset, opcode, length in _walk(self.path):
+                if opcode == Opcode.DATA_END:
+                    break
+                if opcode != Opcode.ATTACHMENT:
+                    continue
+                f.seek(offset + 9)
+                body = f.read(length)
+                try:
+                    record = Attachment.read(ReadDataStream(io.BytesIO(body)))
+                except Exception as exc:   # noqa: BLE001
+                    raise self._damaged(exc) from None
+                (crc,) = struct.unpack_from("<I", body, length - 4)
+                if crc != 0 and crc != zlib.crc32(body[:-4]):
+                    raise LogError(f"{self.path}: the log is damaged: attachment {record.name!r} fails its CRC check")
+                out[record.name] = bytes(record.data)
+        return out
+
+    # Ticks --------------------------------------------------------------------------------
+    def ticks(self, topics: list[str] | None = None) -> Iterator[LoggedTick]:
+        """Every complete tick, in order. Raises LogError on a damaged chunk.
+
+        topics: decode only these (REPLAY_TOPICS is what a replay needs); None for all."""
+        group: list[tuple[str, Any, Any]] = []
+        stamp: int | None = None
+        self.incomplete_ticks = 0
+        for channel, message, decoded in self._decoded(topics):
+            if stamp is not None and message.log_time != stamp:
+                tick = self._assemble(stamp, group)
+                if tick is not None:
+                    yield tick
+                group = []
+            stamp = message.log_time
+            group.append((channel.topic, decoded, message))
+        if group and stamp is not None:
+            tick = self._assemble(stamp, group)
+            if tick is not None:
+                yield tick
+
+    def _assemble(self, stamp: int, group: list[tuple[str, Any, Any]]) -> LoggedTick | None:
+        by_topic: dict[str, Any] = {}
+        events = []
+        for topic, decoded, _message in group:
+            if topic == m.LOG:
+                events.append((int(decoded.level), decoded.name, decoded.message))
+            else:
+                by_topic[topic] = decoded
+        needed = (m.BT_STATUS, m.CMD_VEL, m.NAVDATA, m.COBOT)
+        if any(t not in by_topic for t in needed):
+            # Only the last tick of a cut file can lack its status; count, do not guess.
+            self.incomplete_ticks += 1
+            return None
+        nav = by_topic[m.NAVDATA]
+        frame = None
+        image = by_topic.get(m.IMAGE)
+        if image is not None:
+            frame = _frame(image)
+        command, source = m.parse_command(by_topic[m.CMD_VEL])
+        det = by_topic.get(m.DETECTIONS)
+        truth = by_topic.get(m.TRUTH)
+        preview = by_topic.get(m.IMAGE_PREVIEW)
+        frame_state = nav["frame"]
+        return LoggedTick(
+            index=int(by_topic[m.BT_STATUS]["tick"]), stamp_ns=stamp, frame=frame,
+            frame_state=frame_state if (frame is not None or frame_state != m.FRAME_LOGGED) else m.FRAME_NOT_LOGGED,
+            frame_stamp_ns=int(nav["frame_stamp_ns"]), navdata=m.parse_navdata(nav),
+            cobot_status=m.parse_cobot(by_topic[m.COBOT]), command=command, source=source,
+            tree_status=m.parse_tree_status(by_topic[m.BT_STATUS]),
+            detections=m.parse_detections(det) if det is not None else {},
+            truth=m.parse_truth(truth) if truth is not None else None, events=tuple(events),
+            preview=bytes(preview.data) if preview is not None else None)
+
+    # Summary ------------------------------------------------------------------------------
+    def info(self) -> LogInfo:
+        """Counts from the summary when the file is indexed; a full pass (which also checks
+        every chunk's CRC) when it was cut short."""
+        meta = self.metadata()
+        attachments = sorted(self.attachments())
+        topics: dict[str, int] = {}
+        schemas: dict[str, str] = {}
+        notes: list[str] = []
+        start = end = None
+        ticks = 0
+        if self.indexed and self.summary is not None and self.summary.statistics is not None:
+            stats = self.summary.statistics
+            for cid, count in stats.channel_message_counts.items():
+                channel = self.summary.channels[cid]
+                topics[channel.topic] = count
+                schema = self.summary.schemas.get(channel.schema_id)
+                schemas[channel.topic] = schema.name if schema else ""
+            ticks = topics.get(m.BT_STATUS, 0)
+            start, end = (stats.message_start_time, stats.message_end_time) if stats.message_count else (None, None)
+        else:
+            for t in self.ticks():
+                ticks += 1
+                start = t.stamp_ns if start is None else start
+                end = t.stamp_ns
+            topics, schemas = self._count_topics()
+            if self.truncated:
+                notes.append(f"cut short at byte {self.end} of {self.size}: {ticks} complete ticks survived")
+        run = meta.get("cosearch.run", {})
+        version = run.get("format_version")
+        if version is not None and version.split(".")[0] != m.FORMAT_VERSION.split(".")[0]:
+            notes.append(f"written in log format {version} by cosearch {run.get('cosearch_version', '?')}; "
+                         f"this version reads format {m.FORMAT_VERSION}")
+        result = None
+        if "cosearch.result" in meta:
+            result = {k: _json_or_text(v) for k, v in meta["cosearch.result"].items()}
+        return LogInfo(path=str(self.path), size_bytes=self.size, indexed=self.indexed, truncated=self.truncated,
+                       ticks=ticks, start_ns=start, end_ns=end, topics=dict(sorted(topics.items())),
+                       schemas=dict(sorted(schemas.items())), metadata=meta, attachments=attachments, result=result,
+                       replayable=run.get("replayable", "true") == "true", incomplete_ticks=self.incomplete_ticks,
+                       notes=notes)
+
+    def _count_topics(self) -> tuple[dict[str, int], dict[str, str]]:
+        topics: dict[str, int] = {}
+        schemas: dict[str, str] = {}
+        reader = NonSeekingReader(self._stream(), validate_crcs=True)
+        try:
+            for schema, channel, _message in reader.iter_messages(log_time_order=False):
+                topics[channel.topic] = topics.get(channel.topic, 0) + 1
+                schemas[channel.topic] = schema.name if schema is not None else ""
+        except EndOfFile:
+            pass
+        except Exception as exc:   # noqa: BLE001
+            raise self._damaged(exc) from None
+        return topics, schemas
+
+    def verify(self) -> None:
+        """Read every record with every CRC (chunks, data section, attachments): LogError if
+        any fails. The indexed tick reader checks chunk CRCs only; this is the full check."""
+        try:
+            reader = StreamReader(self._stream(), validate_crcs=True)
+            for _ in reader.records:
+                pass
+        except EndOfFile:
+            if not self.truncated:
+                raise LogError(f"{self.path}: the log is damaged: it ends before its footer") from None
+        except Exception as exc:   # noqa: BLE001
+            raise self._damaged(exc) from None
+        self.attachments()
+
+
+def _frame(image: Any) -> np.ndarray:
+    channels = {"bgr8": 3, "rgb8": 3, "bgra8": 4, "mono8": 1}.get(image.encoding)
+    if channels is None:
+        raise LogError(f"unsupported image encoding {image.encoding!r} on {m.IMAGE}")
+    data = np.frombuffer(image.data, np.uint8)
+    if image.step != image.width * channels or data.size != image.height * image.step:
+        raise LogError(f"{m.IMAGE}: image data does not match its {image.width}x{image.height} size")
+    shape = (image.height, image.width) if channels == 1 else (image.height, image.width, channels)
+    # Read-only, no copy (a copy costs ~0.1 ms a tick): nothing in the tree writes into its
+    # frame, and one that did would fail loudly here rather than diverge silently.
+    return data.reshape(shape)
+
+
+def _json_or_text(value: str) -> Any:
+    try:
+        return json.loads(value)
+    except ValueError:
+        return value
+
+
+# Functions over a path -------------------------------------------------------------------
+def read_ticks(path: str | Path, topics: list[str] | None = None) -> Iterator[LoggedTick]:
+    """Every complete tick of a log, in order."""
+    with McapLog(path) as log:
+        yield from log.ticks(topics)
+
+
+def read_metadata(path: str | Path) -> dict[str, dict[str, str]]:
+    with McapLog(path) as log:
+        return log.metadata()
+
+
+def read_attachments(path: str | Path) -> dict[str, bytes]:
+    with McapLog(path) as log:
+        return log.attachments()
+
+
+def log_info(path: str | Path) -> LogInfo:
+    with McapLog(path) as log:
+        return log.info()
+
+
+def verify(path: str | Path) -> None:
+    with McapLog(path) as log:
+        log.verify()

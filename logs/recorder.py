@@ -1,0 +1,441 @@
+"""Every tick to MCAP: `McapRecorder` is a `MissionRunner` observer that writes what the
+tree saw and did, with foxglove-sdk's MCAP writer, so a person can watch it in Foxglove and
+`logs.replay` can feed it back through the tree.
+
+One long-lived `foxglove.Context` per recording: channels belong to it, and a collected
+context silently closes its channels, so the recorder holds it for its whole life (and a
+live WebSocket server, `live_server`, shares it to stream the same channels).
+
+log_time of every message is the mission clock of the tick (int ns, `Tick.stamp_ns`), and
+every Foxglove `timestamp` equals it, so all messages of one tick share one time and the
+reader groups them back by it. `/bt/status` is written last in each tick: a tick whose
+status is in the file is complete (that matters when a killed process cut the file).
+
+The file always ends as a valid, indexed MCAP: `close()` (also from `__exit__`, and from
+`record_mission`'s `finally`) finishes the writer on success, failure, exception and
+Ctrl-C. Close it explicitly: relying on garbage collection closes it too, but late."""
+
+from __future__ import annotations
+
+import datetime as _dt
+import importlib.metadata
+import json
+import math
+import subprocess
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import cv2
+import foxglove
+import numpy as np
+from foxglove import Channel, Context
+from foxglove.channels import (
+    CameraCalibrationChannel,
+    CompressedImageChannel,
+    FrameTransformsChannel,
+    ImageAnnotationsChannel,
+    LogChannel,
+    RawImageChannel,
+)
+from foxglove.mcap import MCAPCompression, MCAPWriteOptions
+from foxglove.messages import (
+    CameraCalibration,
+    CircleAnnotation,
+    Color,
+    CompressedImage,
+    FrameTransform,
+    FrameTransforms,
+    ImageAnnotations,
+    Log,
+    LogLevel,
+    Point2,
+    PointsAnnotation,
+    PointsAnnotationType,
+    Quaternion,
+    RawImage,
+    TextAnnotation,
+    Timestamp,
+    Vector3,
+)
+
+from logs import messages as m
+from perception import Vision
+from robots.profiles import CameraIntrinsics
+
+RUN_METADATA = "cosearch.run"
+RESULT_METADATA = "cosearch.result"
+PACKAGES = ("cosearch", "foxglove-sdk", "mcap", "mcap-protobuf-support", "protobuf", "numpy",
+            "opencv-python-headless", "py-trees", "PyYAML")
+
+# zstd level 1: the simulator's noisy frames compress to ~540 kB either way (level 3 saves
+# 1.5 %) and level 1 is twice as fast; one compression thread, as the 3 ms target is per core.
+CHUNK_SIZE = 2 * 1024 * 1024
+ZSTD_LEVEL = 1
+
+# The bottom camera in the drone's FLU body frame: optical axis (z) down, image right (x)
+# = drone right (-y), image down (y) = drone backward (-x); a 180 deg turn about (1,-1,0).
+_CAMERA_IN_DRONE = Quaternion(x=math.sqrt(0.5), y=-math.sqrt(0.5), z=0.0, w=0.0)
+_OUTLINE = Color(r=1.0, g=1.0, b=0.0, a=1.0)
+_LABEL = Color(r=1.0, g=1.0, b=1.0, a=1.0)
+_LABEL_BG = Color(r=0.0, g=0.0, b=0.0, a=0.7)
+_LOG_LEVELS = {"debug": LogLevel.Debug, "info": LogLevel.Info, "warning": LogLevel.Warning,
+               "error": LogLevel.Error, "fatal": LogLevel.Fatal}
+
+
+@dataclass(frozen=True)
+class LightMode:
+    """Smaller logs for long sweeps, not replayable: raw frames only every `frame_every`
+    ticks, or (`jpeg_quality` set) JPEG previews on /camera/image/compressed instead of raw
+    frames. Flagged `replayable=false` (and `light=...`) in the `cosearch.run` metadata."""
+
+    frame_every: int = 10
+    jpeg_quality: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.frame_every < 1:
+            raise ValueError(f"LightMode.frame_every must be >= 1, got {self.frame_every}")
+        if self.jpeg_quality is not None and not 1 <= self.jpeg_quality <= 100:
+            raise ValueError(f"LightMode.jpeg_quality must be 1..100, got {self.jpeg_quality}")
+
+    def describe(self) -> str:
+        what = f"jpeg q{self.jpeg_quality}" if self.jpeg_quality is not None else "raw"
+        return f"{what} frames every {self.frame_every} ticks"
+
+
+def _stamp(ns: int) -> Timestamp:
+    return Timestamp(ns // 1_000_000_000, ns % 1_000_000_000)
+
+
+def _yaw_pitch_roll_quaternion(yaw: float, pitch: float, roll: float) -> Quaternion:
+    """ZYX (yaw about z, then pitch about y, then roll about x), FLU: positive pitch is nose
+    down and positive roll left side up, as robots.sim.camera.CameraPose."""
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    return Quaternion(x=sr * cp * cy - cr * sp * sy, y=cr * sp * cy + sr * cp * sy,
+                      z=cr * cp * sy - sr * sp * cy, w=cr * cp * cy + sr * sp * sy)
+
+
+def git_describe(where: str | Path | None = None) -> tuple[str, str]:
+    """(sha, dirty) of the checkout holding this package: "unknown" when it is not one
+    (an installed wheel) or git is missing; dirty is "true"/"false"/"unknown"."""
+    folder = Path(where) if where is not None else Path(__file__).resolve().parent.parent
+    try:
+        sha = subprocess.run(["git", "rev-parse", "HEAD"], cwd=folder, capture_output=True, text=True,
+                             timeout=5, check=True).stdout.strip()
+        status = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=folder,
+                                capture_output=True, text=True, timeout=5, check=True).stdout
+    except (OSError, subprocess.SubprocessError):
+        return "unknown", "unknown"
+    return (sha or "unknown"), ("true" if status.strip() else "false")
+
+
+def package_versions() -> dict[str, str]:
+    out = {}
+    for name in PACKAGES:
+        try:
+            out[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            out[name] = "not installed"
+    return out
+
+
+def run_metadata(**fields: Any) -> dict[str, str]:
+    """The `cosearch.run` record: given fields (seed, world, ...) plus version, git state,
+    start time, format version and package versions; every value a string (MCAP metadata)."""
+    sha, dirty = git_describe()
+    versions = package_versions()
+    base = {"cosearch_version": versions["cosearch"], "format_version": m.FORMAT_VERSION,
+            "git_sha": sha, "git_dirty": dirty,
+            "start_time": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+            "packages": json.dumps(versions, sort_keys=True)}
+    for key, value in fields.items():
+        base[key] = value if isinstance(value, str) else json.dumps(value)
+    return base
+
+
+class McapRecorder:
+    """A runner observer writing every tick to one MCAP file (and to a live view).
+
+    path: the .mcap to create (its folder is made; an existing file is an error), or None
+        to log only to sinks attached later (`live_server`).
+    metadata: string fields of the `cosearch.run` record (seed, world, profile, ...);
+        version, git, start time, packages and `replayable` are added.
+    attachments: name -> content (bytes or text), e.g. mission.xml, world.yaml, config.yaml.
+    calibration: the camera intrinsics, written once on /camera/calibration.
+    vision: detectors for the ticks whose frame the tree did not look at (the tree's own
+        Vision must not be asked: that would change its one-frame cache, and with it what
+        the tree sees on a stamp collision, between recording and replay).
+    light: a LightMode (smaller, not replayable), or None for the lossless log.
+    """
+
+    def __init__(self, path: str | Path | None, metadata: Mapping[str, Any] | None = None,
+                 attachments: Mapping[str, bytes | str] | None = None, *,
+                 calibration: CameraIntrinsics | None = None, vision: Vision | None = None,
+                 light: LightMode | None = None, context: Context | None = None) -> None:
+        self.path = Path(path) if path is not None else None
+        self.light = light
+        self.vision = vision
+        self.calibration = calibration
+        self.context = context or Context()       # held for the recorder's whole life
+        self.ticks = 0
+        self.closed = False
+        self._events_seen = 0
+        self._server: Any = None
+        self._writer = None
+        if self.path is not None:
+            if self.path.exists():
+                raise FileExistsError(f"{self.path}: a log already exists there (logs are never overwritten)")
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            options = MCAPWriteOptions(compression=MCAPCompression.Zstd, compression_level=ZSTD_LEVEL,
+                                       compression_threads=0, chunk_size=CHUNK_SIZE)
+            self._writer = foxglove.open_mcap(self.path, context=self.context, writer_options=options)
+        ctx = self.context
+        self._image = RawImageChannel(m.IMAGE, context=ctx)
+        self._preview = CompressedImageChannel(m.IMAGE_PREVIEW, context=ctx) if light and light.jpeg_quality else None
+        self._calibration = CameraCalibrationChannel(m.CALIBRATION, context=ctx)
+        self._annotations = ImageAnnotationsChannel(m.ANNOTATIONS, context=ctx)
+        self._tf = FrameTransformsChannel(m.TF, context=ctx)
+        self._log = LogChannel(m.LOG, context=ctx)
+        self._json = {topic: Channel(topic, schema=m.SCHEMAS[name], message_encoding="json", context=ctx)
+                      for topic, name in m.TOPIC_SCHEMAS.items()}
+        self.metadata = {**run_metadata(**dict(metadata or {})), "replayable": "false" if light else "true",
+                         "light": light.describe() if light else "false", "clock": str((metadata or {}).get(
+                             "clock", "sim"))}
+        if self._writer is not None:
+            self._writer.write_metadata(RUN_METADATA, self.metadata)
+            now = time.time_ns()
+            for name, content in (attachments or {}).items():
+                data = content.encode("utf-8") if isinstance(content, str) else bytes(content)
+                media = "application/xml" if name.endswith(".xml") else (
+                    "application/yaml" if name.endswith((".yaml", ".yml")) else "application/octet-stream")
+                self._writer.attach(log_time=0, create_time=now, name=name, media_type=media, data=data)
+
+    # Context manager / lifetime ------------------------------------------------------------
+    def __enter__(self) -> "McapRecorder":
+        return self
+
+    def __exit__(self, exc_type: Any, exc: Any, tb: Any) -> None:
+        if exc_type is not None and not self.closed:
+            reason = "interrupted" if exc_type is KeyboardInterrupt else f"{exc_type.__name__}: {exc}"
+            self.write_result({"status": "aborted", "reason": reason, "ticks": self.ticks})
+        self.close()
+
+    def write_result(self, result: Mapping[str, Any]) -> None:
+        """The mission's result as the `cosearch.result` metadata (values are JSON text)."""
+        if self._writer is not None and not self.closed:
+            self._writer.write_metadata(RESULT_METADATA, {k: json.dumps(v) for k, v in result.items()})
+
+    def close(self) -> None:
+        """Finish the file (summary, indexes, footer) and stop a live server. Idempotent."""
+        if self.closed:
+            return
+        self.closed = True
+        try:
+            if self._writer is not None:
+                self._writer.close()
+        finally:
+            if self._server is not None:
+                self._server.stop()
+                self._server = None
+
+    def live_server(self, host: str = "127.0.0.1", port: int = 8765) -> Any:
+        """Stream this recording's channels to the Foxglove app (WebSocket, loopback by
+        default); stopped by `close()`. Returns foxglove's WebSocketServer (`.port`)."""
+        self._server = live_server(host, port, context=self.context)
+        return self._server
+
+    # One tick -------------------------------------------------------------------------------
+    def __call__(self, tick: Any) -> None:
+        if self.closed:
+            raise RuntimeError("McapRecorder: the recording is closed")
+        t = tick.stamp_ns
+        i = tick.index
+        obs = tick.observation
+        if self.ticks == 0 and self.calibration is not None:
+            self._write_calibration(t)
+        frame = obs.frame
+        frame_state = m.FRAME_DROPPED if frame is None else m.FRAME_LOGGED
+        if frame is not None:
+            if self.light is None or i % self.light.frame_every == 0:
+                self._write_frame(frame, t)
+            if self.light is not None:
+                frame_state = m.FRAME_NOT_LOGGED
+        found = self._detections(tick)
+        self._json[m.DETECTIONS].log(m.dumps(m.detections_message(i, t, obs.stamp_ns, found)), log_time=t)
+        self._annotations.log(self._annotate(found, t), log_time=t)
+        self._json[m.CMD_VEL].log(m.dumps(m.command_message(i, tick.command, tick.source)), log_time=t)
+        self._json[m.NAVDATA].log(m.dumps(m.navdata_message(i, obs.navdata, obs.stamp_ns, frame_state)), log_time=t)
+        self._json[m.COBOT].log(m.dumps(m.cobot_message(i, tick.cobot_status)), log_time=t)
+        if tick.truth is not None:
+            self._json[m.TRUTH].log(m.dumps(m.truth_message(i, tick.truth)), log_time=t)
+            self._tf.log(self._transforms(tick.truth, t), log_time=t)
+        self._write_events(tick.context, t)
+        self._json[m.BT_STATUS].log(m.dumps(m.tree_status_message(i, tick.root)), log_time=t)   # last: complete
+        self.ticks += 1
+
+    def _write_frame(self, frame: np.ndarray, t: int) -> None:
+        if self.light is not None and self.light.jpeg_quality is not None:
+            ok, jpeg = cv2.imencode(".jpg", frame, [cv2.IMWRITE_JPEG_QUALITY, self.light.jpeg_quality])
+            if ok:
+                self._preview.log(CompressedImage(timestamp=_stamp(t), frame_id=m.CAMERA_FRAME, data=jpeg.tobytes(),
+                                                  format="jpeg"), log_time=t)
+            return
+        height, width = frame.shape[:2]
+        channels = 1 if frame.ndim == 2 else frame.shape[2]
+        encoding = {1: "mono8", 3: "bgr8", 4: "bgra8"}[channels]
+        self._image.log(RawImage(timestamp=_stamp(t), frame_id=m.CAMERA_FRAME, width=width, height=height,
+                                 encoding=encoding, step=width * channels, data=frame.tobytes()), log_time=t)
+
+    def _detections(self, tick: Any) -> dict[str, tuple]:
+        obs = tick.observation
+        vision = tick.context.vision
+        # The tree's cached result when it looked at this frame (the usual case) ...
+        if getattr(vision, "_stamp", None) == obs.stamp_ns and getattr(vision, "_result", None) is not None:
+            return vision._result
+        # ... otherwise our own detectors, so the tree's cache stays as the tree left it.
+        if self.vision is not None:
+            return self.vision.detect(obs.frame, obs.stamp_ns)
+        return {}
+
+    def _annotate(self, found: dict[str, tuple], t: int) -> ImageAnnotations:
+        circles, points, texts = [], [], []
+        ts = _stamp(t)
+        for dets in found.values():
+            for d in dets:
+                if d.corners is not None:
+                    points.append(PointsAnnotation(timestamp=ts, type=PointsAnnotationType.LineLoop, thickness=2.0,
+                                                   outline_color=_OUTLINE,
+                                                   points=[Point2(x=u, y=v) for u, v in d.corners]))
+                else:
+                    circles.append(CircleAnnotation(timestamp=ts, position=Point2(x=d.u, y=d.v),
+                                                    diameter=float(max(8, max(d.bbox[2], d.bbox[3]))), thickness=2.0,
+                                                    outline_color=_OUTLINE))
+                label = f"{d.marker} ({d.u:.0f}, {d.v:.0f})" + (f" id {d.tag_id}" if d.tag_id is not None else "")
+                texts.append(TextAnnotation(timestamp=ts, position=Point2(x=d.u + 12.0, y=d.v - 12.0), text=label,
+                                            font_size=14.0, text_color=_LABEL, background_color=_LABEL_BG))
+        return ImageAnnotations(circles=circles, points=points, texts=texts)
+
+    def _transforms(self, truth: Any, t: int) -> FrameTransforms:
+        ts = _stamp(t)
+        d, c = truth.drone, truth.cobot
+        return FrameTransforms(transforms=[
+            FrameTransform(timestamp=ts, parent_frame_id=m.WORLD_FRAME, child_frame_id=m.COBOT_FRAME,
+                           translation=Vector3(x=c.x, y=c.y, z=0.0),
+                           rotation=_yaw_pitch_roll_quaternion(c.theta, 0.0, 0.0)),
+            FrameTransform(timestamp=ts, parent_frame_id=m.WORLD_FRAME, child_frame_id=m.DRONE_FRAME,
+                           translation=Vector3(x=d.x, y=d.y, z=d.z),
+                           rotation=_yaw_pitch_roll_quaternion(d.yaw, d.pitch, d.roll)),
+            FrameTransform(timestamp=ts, parent_frame_id=m.DRONE_FRAME, child_frame_id=m.CAMERA_FRAME,
+                           translation=Vector3(x=0.0, y=0.0, z=0.0), rotation=_CAMERA_IN_DRONE),
+        ])
+
+    def _write_calibration(self, t: int) -> None:
+        c = self.calibration
+        assert c is not None
+        self._calibration.log(CameraCalibration(
+            timestamp=_stamp(t), frame_id=m.CAMERA_FRAME, width=c.width, height=c.height,
+            distortion_model="plumb_bob", D=[0.0] * 5,
+            K=[c.fx, 0.0, c.cx, 0.0, c.fy, c.cy, 0.0, 0.0, 1.0],
+            R=[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+            P=[c.fx, 0.0, c.cx, 0.0, 0.0, c.fy, c.cy, 0.0, 0.0, 0.0, 1.0, 0.0]), log_time=t)
+
+    def _write_events(self, context: Any, t: int) -> None:
+        events = getattr(context, "events", None) or []
+        for event in events[self._events_seen:]:
+            self._log.log(Log(timestamp=_stamp(t), level=_LOG_LEVELS.get(event.level, LogLevel.Unknown),
+                              message=event.text, name=event.node), log_time=t)
+        self._events_seen = len(events)
+
+
+def live_server(host: str = "127.0.0.1", port: int = 8765, *, context: Context | None = None) -> Any:
+    """foxglove-sdk's WebSocket server on `context` (a recorder's, so the same channels
+    stream live), bound to loopback unless told otherwise. port 0 picks a free port.
+    Returns the server; `.port` is the bound port, `.stop()` stops it."""
+    return foxglove.start_server(name="cosearch", host=host, port=port, context=context)
+
+
+# Wiring into a simulated mission ---------------------------------------------------------
+def _config_yaml(config: Any) -> str:
+    """The mission config as used: the file as read when it says what was flown, else the
+    effective values (overrides such as --controller applied) as YAML."""
+    import yaml
+
+    from mission.config import parse_config     # lazy: mission imports logs, not the reverse
+
+    if config.text:
+        try:
+            parsed = parse_config(yaml.safe_load(config.text), config.source)
+            same = all(getattr(parsed, k) == getattr(config, k)
+                       for k in ("markers", "profile", "controller", "close_legs_on", "mission_time_s"))
+        except Exception:   # noqa: BLE001 - any doubt: write the effective values
+            same = False
+        if same:
+            return config.text
+    data = {"markers": config.markers, "profile": config.profile, "controller": config.controller,
+            "close_legs_on": config.close_legs_on, "limits": {"mission_time_s": config.mission_time_s}}
+    return f"# effective mission config (from {config.source}, with overrides)\n" + yaml.safe_dump(data, sort_keys=False)
+
+
+def _profile_yaml(name_or_path: str) -> str | None:
+    from robots.profiles import profile_names
+
+    from importlib import resources
+    if name_or_path in profile_names():
+        return (resources.files("robots") / "platforms" / f"{name_or_path}.yaml").read_text(encoding="utf-8")
+    path = Path(name_or_path)
+    return path.read_text(encoding="utf-8") if path.is_file() else None
+
+
+def mission_attachments(mission: Any) -> dict[str, str]:
+    """mission.xml, config.yaml, profile.yaml (so the replay needs no bundled file) and
+    world.yaml when the world came from a file."""
+    out = {"mission.xml": mission.tree_xml, "config.yaml": _config_yaml(mission.config)}
+    profile = _profile_yaml(mission.config.profile)
+    if profile is not None:
+        out["profile.yaml"] = profile
+    source = Path(mission.world.source)
+    if source.is_file():
+        out["world.yaml"] = source.read_text(encoding="utf-8")
+    return out
+
+
+def mission_recorder(mission: Any, path: str | Path | None, *, light: LightMode | None = None,
+                     **metadata: Any) -> McapRecorder:
+    """A recorder for a `mission.missions.SimMission`, with its metadata and attachments;
+    not yet wired: add it to `mission.runner.observers` (or use `record_mission`)."""
+    sim = mission.sim
+    fields = {"seed": str(sim.seed), "world": mission.world.name, "world_source": mission.world.source,
+              "profile": mission.profile.name, "controller": mission.config.controller, "noise": sim.noise,
+              "clock": "sim", "close_legs_on": mission.config.close_legs_on,
+              "mission_time_s": repr(mission.config.mission_time_s), "tree": getattr(mission.root, "name", "")}
+    fields.update({k: v if isinstance(v, str) else json.dumps(v) for k, v in metadata.items()})
+    return McapRecorder(path, fields, mission_attachments(mission), calibration=mission.profile.camera,
+                        vision=Vision(mission.config.markers), light=light)
+
+
+def record_mission(mission: Any, path: str | Path | None, *, light: LightMode | None = None, live: bool = False,
+                   live_host: str = "127.0.0.1", live_port: int = 8765, **metadata: Any) -> Any:
+    """Run a SimMission with every tick recorded to `path`; returns its MissionResult.
+    With `live`, the same channels also stream to Foxglove (path None: live only).
+
+    The recorder is always closed (a valid indexed MCAP) and the result, or why the run
+    stopped, is written as `cosearch.result`, whatever happens; exceptions propagate."""
+    recorder = mission_recorder(mission, path, light=light, **metadata)
+    mission.runner.observers.append(recorder)
+    try:
+        if live:
+            recorder.live_server(live_host, live_port)
+        result = mission.run()
+        recorder.write_result(result.to_dict())
+        return result
+    except BaseException as exc:
+        reason = "interrupted" if isinstance(exc, KeyboardInterrupt) else f"{type(exc).__name__}: {exc}"
+        recorder.write_result({"status": "aborted", "reason": reason, "ticks": recorder.ticks})
+        raise
+    finally:
+        mission.runner.observers.remove(recorder)
+        recorder.close()

@@ -1,0 +1,238 @@
+"""Recording seeded simulator missions to MCAP and replaying them: the file is valid and
+indexed with Foxglove's schema names, frames are bit-exact, replay is identical, an edited
+tree diverges at the right tick, and a run that raises still leaves a valid log."""
+
+from __future__ import annotations
+
+import os
+import re
+import socket
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+from logs import messages as m
+from logs.reader import REPLAY_TOPICS, LogError, McapLog, decoder_factories, log_info, read_metadata
+from logs.recorder import LightMode, McapRecorder, live_server, record_mission
+from logs.replay import check
+from logs.testing import assert_replays
+from mission.missions import sim_mission
+from mission.worlds import resolve_world
+from robots.sim.simulator import Scene
+
+TREE, WORLD, SEED = "centre_on_marker", "centre", 4
+
+FOXGLOVE_SCHEMAS = {"foxglove.RawImage", "foxglove.ImageAnnotations", "foxglove.FrameTransforms",
+                    "foxglove.CameraCalibration", "foxglove.Log"}
+OUR_SCHEMAS = {"cosearch.Detections", "cosearch.VelocityCommand", "cosearch.TreeStatus", "cosearch.NavData",
+               "cosearch.CoBotStatus", "cosearch.GroundTruth"}
+
+
+@pytest.fixture(scope="module")
+def scene() -> Scene:
+    return Scene.build(resolve_world(WORLD))
+
+
+class Seen:
+    """What the tree saw and did, captured live (before the recorder sees the tick)."""
+
+    def __init__(self) -> None:
+        self.frames: list[np.ndarray | None] = []
+        self.stamps: list[int] = []
+        self.commands: list[tuple] = []
+
+    def __call__(self, tick) -> None:
+        frame = tick.observation.frame
+        self.frames.append(None if frame is None else frame.copy())
+        self.stamps.append(tick.stamp_ns)
+        c = tick.command
+        self.commands.append((c.vx, c.vy, c.vz, c.yaw_rate, tick.source))
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory, scene):
+    """One whole recorded mission: (path, result, Seen)."""
+    seen = Seen()
+    path = tmp_path_factory.mktemp("logs") / "centre.mcap"
+    mission = sim_mission(TREE, scene, seed=SEED, noise="nominal", observers=[seen])
+    result = record_mission(mission, path)
+    return path, result, seen, mission.tree_xml
+
+
+def test_the_log_is_a_valid_indexed_mcap_with_foxglove_schema_names(recorded):
+    path, result, _, _ = recorded
+    with open(path, "rb") as f:
+        reader = make_reader(f, validate_crcs=True, decoder_factories=decoder_factories())
+        summary = reader.get_summary()
+        assert summary is not None and summary.chunk_indexes and summary.statistics is not None
+        assert {c.compression for c in summary.chunk_indexes} == {"zstd"}
+        names = {s.name for s in summary.schemas.values()}
+        assert FOXGLOVE_SCHEMAS <= names and OUR_SCHEMAS <= names
+        encodings = {s.name: s.encoding for s in summary.schemas.values()}
+        assert all(encodings[n] == "protobuf" for n in FOXGLOVE_SCHEMAS)
+        assert all(encodings[n] == "jsonschema" for n in OUR_SCHEMAS)
+        count = 0
+        for _schema, _channel, message, decoded in reader.iter_decoded_messages():
+            assert message.publish_time == message.log_time      # message times are the mission clock
+            stamp = getattr(decoded, "timestamp", None)
+            if stamp is not None and decoded.HasField("timestamp"):
+                assert stamp.seconds * 1_000_000_000 + stamp.nanos == message.log_time
+            count += 1
+        assert count == summary.statistics.message_count
+    info = log_info(path)
+    assert info.indexed and not info.truncated
+    assert info.ticks == result.ticks == info.topics[m.BT_STATUS] == info.topics[m.CMD_VEL]
+    assert info.topics[m.CALIBRATION] == 1
+    assert info.result is not None and info.result["status"] == result.status
+    assert set(info.attachments) >= {"mission.xml", "world.yaml", "config.yaml", "profile.yaml"}
+    run = info.metadata["cosearch.run"]
+    assert run["seed"] == str(SEED) and run["world"] == WORLD and run["noise"] == "nominal"
+    assert run["clock"] == "sim" and run["replayable"] == "true" and run["profile"] == "ardrone2"
+    assert {"cosearch_version", "git_sha", "git_dirty", "start_time", "packages", "controller"} <= set(run)
+    assert all(isinstance(v, str) for v in run.values())
+
+
+def test_frames_commands_and_stamps_are_bit_exact(recorded):
+    path, _, seen, _ = recorded
+    with McapLog(path) as log:
+        ticks = list(log.ticks(REPLAY_TOPICS))
+    assert len(ticks) == len(seen.frames)
+    dropped = 0
+    for tick, frame, stamp, command in zip(ticks, seen.frames, seen.stamps, seen.commands):
+        assert tick.stamp_ns == stamp
+        if frame is None:
+            dropped += 1
+            assert tick.frame is None and tick.frame_state == m.FRAME_DROPPED
+        else:
+            assert tick.frame.dtype == np.uint8 and tick.frame.shape == frame.shape
+            assert np.array_equal(tick.frame, frame)
+        c = tick.command
+        assert (c.vx, c.vy, c.vz, c.yaw_rate, tick.source) == command
+    assert any(f is not None for f in seen.frames)
+
+
+def test_the_recorded_mission_replays_identically(recorded):
+    path, result, _, _ = recorded
+    report = assert_replays(path)
+    assert report.ticks == result.ticks
+    assert report.summary() == f"{result.ticks} ticks replayed, identical"
+
+
+def _first_difference(a: Path, b: Path) -> int:
+    """The first tick at which two logs of the same seed differ in a command or status."""
+    with McapLog(a) as la, McapLog(b) as lb:
+        for ta, tb in zip(la.ticks(REPLAY_TOPICS), lb.ticks(REPLAY_TOPICS)):
+            assert ta.stamp_ns == tb.stamp_ns
+            if (ta.command, ta.source) != (tb.command, tb.source) or \
+                    [n.status for n in ta.tree_status.nodes] != [n.status for n in tb.tree_status.nodes]:
+                return ta.index
+    raise AssertionError("the two missions never differ")
+
+
+def test_an_edited_tree_diverges_at_the_right_tick(recorded, scene, tmp_path):
+    path, _, _, tree_xml = recorded
+    edited = re.sub(r'<CentreOnMarker (name="CentreOnTarget"[^>]*?)(\s*threshold_px="[^"]*")?\s*/>',
+                    r'<CentreOnMarker \1 threshold_px="12.0"/>', tree_xml, count=1)
+    assert edited != tree_xml
+    tree = tmp_path / "edited.xml"
+    tree.write_text(edited, encoding="utf-8")
+    # The oracle: fly the edited tree on the same seed; until the trees first behave
+    # differently the simulator sees the same commands, so the two logs agree.
+    other = tmp_path / "edited.mcap"
+    record_mission(sim_mission(str(tree), scene, seed=SEED, noise="nominal"), other)
+    expected = _first_difference(path, other)
+    report = check(path, tree)
+    print(report.summary())
+    assert not report.identical
+    assert report.first_divergence is not None and report.first_divergence.tick == expected
+    assert report.ticks == expected + 1
+    assert "CentreOnTarget" in report.first_divergence.node or report.first_divergence.what == "command"
+    with pytest.raises(AssertionError, match=f"diverged at tick {expected}"):
+        assert_replays(path, tree)
+    # And the other way round: the edited log against the original tree.
+    original = tmp_path / "original.xml"
+    original.write_text(tree_xml, encoding="utf-8")
+    assert check(other, original).first_divergence.tick == expected
+
+
+@pytest.mark.parametrize("raised", [RuntimeError, KeyboardInterrupt])
+def test_a_mission_that_raises_still_leaves_a_valid_log(tmp_path, scene, raised):
+    def boom(tick):
+        if tick.index == 25:
+            raise raised("stop here")
+
+    path = tmp_path / "raised.mcap"
+    mission = sim_mission(TREE, scene, seed=SEED, noise="nominal", observers=[boom])
+    with pytest.raises(raised):
+        record_mission(mission, path)
+    info = log_info(path)
+    assert info.indexed and not info.truncated and info.ticks == 25
+    assert info.result["status"] == "aborted"
+    assert info.result["reason"] == ("interrupted" if raised is KeyboardInterrupt else "RuntimeError: stop here")
+    assert check(path).identical
+
+
+def test_the_recorder_as_a_context_manager_closes_on_an_exception(tmp_path, scene):
+    path = tmp_path / "ctx.mcap"
+    mission = sim_mission(TREE, scene, seed=SEED, noise="none")
+    with pytest.raises(ZeroDivisionError):
+        with McapRecorder(path, {"seed": str(SEED)}, {"mission.xml": mission.tree_xml}) as recorder:
+            mission.runner.observers.append(recorder)
+            mission.runner.observers.append(lambda tick: 1 / 0 if tick.index == 3 else None)
+            mission.run()
+    info = log_info(path)
+    assert info.indexed and info.ticks == 4 and info.result["status"] == "aborted"
+
+
+def test_light_mode_is_smaller_and_flagged_not_replayable(tmp_path, scene):
+    path = tmp_path / "light.mcap"
+    result = record_mission(sim_mission(TREE, scene, seed=SEED, noise="nominal"), path,
+                            light=LightMode(frame_every=10))
+    info = log_info(path)
+    assert info.metadata["cosearch.run"]["replayable"] == "false" and not info.replayable
+    assert info.topics[m.IMAGE] <= result.ticks // 10 + 1
+    with pytest.raises(LogError, match="light mode"):
+        check(path)
+    jpeg = tmp_path / "jpeg.mcap"
+    record_mission(sim_mission(TREE, scene, seed=SEED, noise="nominal"), jpeg,
+                   light=LightMode(frame_every=1, jpeg_quality=60))
+    info = log_info(jpeg)
+    assert m.IMAGE not in info.topics and info.topics[m.IMAGE_PREVIEW] > 0
+    assert info.schemas[m.IMAGE_PREVIEW] == "foxglove.CompressedImage"
+    assert read_metadata(jpeg)["cosearch.run"]["replayable"] == "false"
+
+
+def test_live_server_streams_on_loopback_and_stops(tmp_path):
+    recorder = McapRecorder(None)
+    server = recorder.live_server(port=0)
+    port = server.port
+    assert port > 0
+    with socket.create_connection(("127.0.0.1", port), timeout=2):
+        pass
+    recorder.close()
+    with pytest.raises(OSError):
+        socket.create_connection(("127.0.0.1", port), timeout=1).close()
+    assert live_server.__defaults__[0] == "127.0.0.1"
+    # Only loopback: another address of this host does not answer.
+    server = live_server(port=0)
+    try:
+        others = {ai[4][0] for ai in socket.getaddrinfo(socket.gethostname(), None, socket.AF_INET)}
+        for address in others - {"127.0.0.1"}:
+            if address.startswith("127."):
+                continue
+            with pytest.raises(OSError):
+                socket.create_connection((address, server.port), timeout=1).close()
+    finally:
+        server.stop()
+
+
+@pytest.mark.skipif(not os.environ.get("COSEARCH_SLOW"), reason="every bundled mission: set COSEARCH_SLOW=1")
+@pytest.mark.parametrize("tree", ["centre_on_marker", "forward_search", "forward_return_land", "square_search",
+                                  "lawnmower_search", "expanding_square_search", "cobot_search"])
+def test_every_bundled_mission_records_and_replays_identically(tmp_path, tree):
+    world = {"centre_on_marker": "centre", "cobot_search": "office"}.get(tree, "paper")
+    path = tmp_path / f"{tree}.mcap"
+    record_mission(sim_mission(tree, world, seed=1, noise="nominal"), path)
+    assert_replays(path)
