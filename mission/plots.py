@@ -84,7 +84,7 @@ def save_plan(world: World, floor: TexturedPlane, out: str | Path, *, title: str
     if path_xy:
         xs, ys = zip(*path_xy)
         ax.plot(xs, ys, color="#e8590c", lw=2.2, zorder=7, label="drone path (ground truth)")
-        ax.plot(xs[0], ys[0], "^", color="#e8590c", ms=9, zorder=8, label="take-off")
+        ax.plot(xs[0], ys[0], "^", color="#e8590c", ms=9, zorder=8, label="start")
         ax.legend(loc="upper right", fontsize=9, framealpha=0.9)
     if landing is not None:
         ax.plot(*landing, "x", color="#c92a2a", ms=11, mew=2.5, zorder=9, label="landing")
