@@ -14,7 +14,8 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/cosearch run --out runs/demo
+	rm -rf runs/demo
+	$(VENV)/bin/cosearch run --out runs/demo --light 10
 
 test: $(STAMP)
 	$(PY) -m pytest -q

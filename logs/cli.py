@@ -25,12 +25,14 @@ def add_log_commands(subparsers: argparse._SubParsersAction, parser_class: type[
     """Add `replay` and `log {info,export}` to the `cosearch` subcommands."""
     replay = subparsers.add_parser("replay", help="re-run a logged mission's tree on its log and compare, bit for bit")
     replay.add_argument("log", type=Path, help="an .mcap written by cosearch run")
-    replay.add_argument("--tree", type=Path, help="replay this tree XML instead of the one attached to the log")
+    replay.add_argument("--tree", type=Path, help="replay this tree (XML file or bundled tree name) instead of "
+                                                  "the one attached to the log")
     log = subparsers.add_parser("log", help="look at a mission log (MCAP)")
     actions = log.add_subparsers(dest="log_command", metavar="ACTION", parser_class=parser_class)
     info = actions.add_parser("info", help="duration, ticks, topics, metadata, result, truncation")
     info.add_argument("log", type=Path)
     info.add_argument("--json", action="store_true", help="print it as JSON")
+    info.add_argument("--verify", action="store_true", help="also read every record and check every CRC")
     export = actions.add_parser("export", help="the camera with the detections drawn, as a video")
     export.add_argument("log", type=Path)
     export.add_argument("--video", type=Path, required=True, help="the .mp4 to write")
@@ -63,9 +65,14 @@ def run_log_command(args: argparse.Namespace, out: TextIO | None = None, err: Te
 def _replay(args: argparse.Namespace, out: TextIO) -> int:
     from logs.replay import check
 
-    if args.tree is not None and not args.tree.is_file():
-        raise LogError(f"--tree {args.tree}: no such file")
-    report = check(args.log, args.tree)
+    tree = args.tree
+    if tree is not None and not tree.is_file():
+        from mission.missions import tree_path     # a bundled tree's name; ConfigError if unknown
+
+        tree = tree_path(str(tree))
+        if not tree.is_file():
+            raise LogError(f"--tree {args.tree}: no such file")
+    report = check(args.log, tree)
     print(report.summary(), file=out)
     for note in report.notes:
         print(f"  note: {note}", file=out)
@@ -75,6 +82,9 @@ def _replay(args: argparse.Namespace, out: TextIO) -> int:
 def _info(args: argparse.Namespace, out: TextIO) -> int:
     with McapLog(args.log) as log:
         info = log.info()
+        if args.verify:
+            log.verify()                     # LogError (exit 2) if any CRC fails
+            info.notes.append("every record read, every CRC checked: ok")
     if args.json:
         print(json.dumps(info.to_dict(), indent=2), file=out)
         return 0

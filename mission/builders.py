@@ -37,7 +37,12 @@ def pattern_node(pattern: str, **params) -> Behaviour:
 
 
 def find_and_hover(pattern: Behaviour, marker: str = "target") -> Behaviour:
-    return Sequence([until_found(marker, pattern), CentreOnMarker(name="CentreOnTarget", marker=marker),
+    """Search with `pattern` until the marker is seen, centre over it and hover. A marker
+    lost while centring (a gust) is looked for close by and centred on again."""
+    look_around = FollowPattern(name="LookAroundForTarget", pattern="expanding_square", step=0.3, legs=8)
+    centre = Sequence([until_found(marker, look_around, name="ReacquireTarget"),
+                       CentreOnMarker(name="CentreOnTarget", marker=marker)], name="AcquireTarget")
+    return Sequence([until_found(marker, pattern), RetryUntilSuccessful(centre, name="RetryCentre", num_attempts=3),
                      Hover(name="HoverOverTarget", duration=HOVER_OVER_TARGET_S, marker=marker)],
                     name="FindTarget")
 

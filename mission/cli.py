@@ -74,6 +74,13 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--profile", default=None, help="platform profile (default: the config's)")
     run.add_argument("--out", type=Path, default=None, help="run folder (default runs/<timestamp>)")
     run.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    run.add_argument("--log", type=Path, default=None,
+                     help="MCAP log to write (default RUN_FOLDER/mission.mcap); lossless, replayable")
+    run.add_argument("--no-log", action="store_true", help="do not record an MCAP log")
+    run.add_argument("--light", type=int, default=None, metavar="N",
+                     help="light log: a camera frame every Nth tick only (small, not replayable)")
+    run.add_argument("--live", action="store_true",
+                     help="also stream to the Foxglove app over WebSocket on 127.0.0.1:8765")
 
     detect = sub.add_parser("detect", help="detect named markers in an image (for tuning thresholds)")
     detect.add_argument("image", type=Path, help="a BGR image file (PNG, JPEG, ...)")
@@ -86,6 +93,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     from mission.tree_cli import add_tree_commands
     add_tree_commands(sub, _Parser)
+    from logs.cli import add_log_commands
+    add_log_commands(sub, _Parser)
 
     world = sub.add_parser("world", help="look at a world file")
     wsub = world.add_subparsers(dest="world_command", metavar="ACTION", parser_class=_Parser)
@@ -115,6 +124,9 @@ def main(argv: list[str] | None = None) -> int:
             return _run(args)
         if args.command == "detect":
             return _detect(args)
+        if args.command in ("replay", "log"):
+            from logs.cli import run_log_command
+            return run_log_command(args)
         if args.command == "tree":
             from mission.missions import mission_registry
             from mission.tree_cli import run_tree_command
@@ -159,11 +171,23 @@ def _run(args: argparse.Namespace) -> int:
                               config=config, profile=args.profile)
     except TreeError as exc:
         raise UsageError(f"cosearch: {exc}") from None
-    path: list[tuple[float, float]] = []
-    mission.runner.observers.append(lambda tick: path.append((tick.truth.drone.x, tick.truth.drone.y)))
-    result = mission.run()
+    from logs.recorder import LightMode, record_mission
+
+    if args.light is not None and args.light < 1:
+        raise UsageError("cosearch run: --light: expected a frame interval N >= 1")
     out = args.out or Path("runs") / _time.strftime("%Y%m%d-%H%M%S")
     out.mkdir(parents=True, exist_ok=True)
+    log = None if args.no_log else (args.log or out / "mission.mcap")
+    if log is not None and log.exists():
+        raise UsageError(f"cosearch run: --log {log}: already exists; give another path or remove it")
+    path: list[tuple[float, float]] = []
+    mission.runner.observers.append(lambda tick: path.append((tick.truth.drone.x, tick.truth.drone.y)))
+    if log is None and not args.live:
+        result = mission.run()
+    else:
+        result = record_mission(mission, log, live=args.live,
+                                light=LightMode(args.light) if args.light else None, tree=tree,
+                                world=world.name, seed=str(args.seed), noise=args.noise)
     summary = {"tree": tree, "world": world.name, "seed": args.seed, "noise": args.noise,
                "controller": mission.config.controller, "close_legs_on": mission.config.close_legs_on,
                "landed_on_cobot": result.landed_on_cobot, **result.to_dict()}
@@ -185,7 +209,7 @@ def _run(args: argparse.Namespace) -> int:
     print(f"  landed        {'on the CoBot' if result.landed_on_cobot else 'on the floor' if result.landed else 'no'}, {err}")
     print(f"  mission time  {result.mission_time_s:.1f} s in {result.ticks} ticks "
           f"({result.wall_time_s:.1f} s wall, {result.real_time_factor:.0f}x real time)")
-    print(f"  run folder    {out}/ (result.json, trajectory.png)")
+    print(f"  run folder    {out}/ (result.json, trajectory.png{', ' + log.name if log else ''})")
     return result.exit_code
 
 

@@ -6,13 +6,13 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 
 from py_trees.behaviour import Behaviour
 
 from behaviours import MissionContext, register_mission_leaves
 from control import SpeedModel
+from mission.bundled import bundled_names, bundled_path
 from mission.config import MissionConfig, load_config
 from mission.registry import NodeRegistry, default_registry
 from mission.runner import MissionResult, MissionRunner, SimBackend, Tick
@@ -20,7 +20,6 @@ from mission.worlds import resolve_world
 from mission.xml import export_tree, load_tree
 from perception import Vision, VisualOdometry
 from robots.profiles import PlatformProfile, load_profile
-from robots.schema import ConfigError
 from robots.sim.simulator import Scene, Simulation
 from robots.sim.world import World
 
@@ -31,19 +30,12 @@ def mission_registry() -> NodeRegistry:
 
 
 def tree_names() -> list[str]:
-    folder = resources.files("mission") / "trees"
-    return sorted(p.name[:-4] for p in folder.iterdir() if p.name.endswith(".xml"))
+    return bundled_names("trees", ".xml")
 
 
 def tree_path(name_or_path: str) -> Path:
     """A bundled tree's XML file by name (`cobot_search`), or the given path."""
-    if name_or_path in tree_names():
-        return Path(str(resources.files("mission") / "trees" / f"{name_or_path}.xml"))
-    path = Path(name_or_path)
-    if path.suffix == ".xml" or path.exists():
-        return path
-    raise ConfigError(f"unknown tree {name_or_path!r} (expected one of {', '.join(tree_names())} "
-                      "or a path to a BehaviorTree.CPP v4 XML file)")
+    return bundled_path(name_or_path, "trees", ".xml", "tree", (".xml",))
 
 
 def speed_model(profile: PlatformProfile) -> SpeedModel:

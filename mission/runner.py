@@ -210,7 +210,12 @@ class MissionRunner:
             return "failed", why
         if _searches(self.root, self.target) and self.target not in self.context.sightings:
             return "not_found", "target not found"
+        if self._centres_on(self.target) and self.target not in self.context.centred:
+            return "failed", "target seen but lost before the drone centred over it"
         return "succeeded", "mission complete"
+
+    def _centres_on(self, marker: str) -> bool:
+        return any(isinstance(n, CentreOnMarker) and n.raw_port("marker") == marker for n in self.root.iterate())
 
     def _safe_landing(self) -> None:
         """Make sure the drone ends on the ground: land and wait (simulated time) for it."""

@@ -7,6 +7,7 @@ from __future__ import annotations
 import os
 import re
 import socket
+import time
 from pathlib import Path
 
 import numpy as np
@@ -212,8 +213,15 @@ def test_live_server_streams_on_loopback_and_stops(tmp_path):
     with socket.create_connection(("127.0.0.1", port), timeout=2):
         pass
     recorder.close()
-    with pytest.raises(OSError):
-        socket.create_connection(("127.0.0.1", port), timeout=1).close()
+    # stop() shuts the listener down on the SDK's own thread: allow it a moment.
+    deadline = time.monotonic() + 5.0
+    while True:
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=1).close()
+        except OSError:
+            break
+        assert time.monotonic() < deadline, "the live server still accepts connections after close()"
+        time.sleep(0.05)
     assert live_server.__defaults__[0] == "127.0.0.1"
     # Only loopback: another address of this host does not answer.
     server = live_server(port=0)

@@ -10,7 +10,17 @@
                         <FlyLeg name="ForwardLeg" direction="forward" distance="3.0"/>
                     </ForceFailure>
                 </ReactiveFallback>
-                <CentreOnMarker name="CentreOnTarget" marker="target"/>
+                <RetryUntilSuccessful name="RetryCentre" num_attempts="3">
+                    <Sequence name="AcquireTarget">
+                        <ReactiveFallback name="ReacquireTarget">
+                            <MarkerVisible name="TargetVisible" marker="target"/>
+                            <ForceFailure name="LookAroundForTargetUnfound">
+                                <FollowPattern name="LookAroundForTarget" pattern="expanding_square" step="0.3" legs="8"/>
+                            </ForceFailure>
+                        </ReactiveFallback>
+                        <CentreOnMarker name="CentreOnTarget" marker="target"/>
+                    </Sequence>
+                </RetryUntilSuccessful>
                 <Hover name="HoverOverTarget" duration="2.0" marker="target"/>
             </Sequence>
             <Land/>
@@ -31,6 +41,20 @@
             <input_port name="duration" type="double" default="0.0">seconds along the leg (or set distance)</input_port>
             <input_port name="offset_px" type="double" default="100.0">imagined marker's distance from the image centre</input_port>
             <description>Fly one leg toward an imagined marker `offset_px` from the image centre.</description>
+        </Action>
+        <Action ID="FollowPattern">
+            <input_port name="pattern" type="std::string">registered pattern name</input_port>
+            <input_port name="distance" type="double" default="0.0">forward: metres ahead</input_port>
+            <input_port name="side" type="double" default="0.0">square: side in metres</input_port>
+            <input_port name="width" type="double" default="0.0">lawnmower: width across the rows (m)</input_port>
+            <input_port name="length" type="double" default="0.0">lawnmower: row length (m)</input_port>
+            <input_port name="spacing" type="double" default="0.0">lawnmower: distance between rows (m)</input_port>
+            <input_port name="step" type="double" default="0.0">expanding_square: first leg length (m)</input_port>
+            <input_port name="legs" type="int" default="0">expanding_square: number of legs</input_port>
+            <input_port name="turn" type="std::string" default="left">left (counter-clockwise) or right</input_port>
+            <input_port name="points" type="std::string" default="">waypoints: 'x,y; x,y' body-frame metres from the start</input_port>
+            <input_port name="offset_px" type="double" default="100.0">imagined marker's distance from the image centre</input_port>
+            <description>Fly a registered search pattern's legs one after another.</description>
         </Action>
         <Action ID="Hover">
             <input_port name="duration" type="double">seconds</input_port>

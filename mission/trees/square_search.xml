@@ -12,7 +12,17 @@
                             <FollowPattern name="SquarePattern" pattern="square" side="2.0"/>
                         </ForceFailure>
                     </ReactiveFallback>
-                    <CentreOnMarker name="CentreOnTarget" marker="target"/>
+                    <RetryUntilSuccessful name="RetryCentre" num_attempts="3">
+                        <Sequence name="AcquireTarget">
+                            <ReactiveFallback name="ReacquireTarget">
+                                <MarkerVisible name="TargetVisible" marker="target"/>
+                                <ForceFailure name="LookAroundForTargetUnfound">
+                                    <FollowPattern name="LookAroundForTarget" pattern="expanding_square" step="0.3" legs="8"/>
+                                </ForceFailure>
+                            </ReactiveFallback>
+                            <CentreOnMarker name="CentreOnTarget" marker="target"/>
+                        </Sequence>
+                    </RetryUntilSuccessful>
                     <Hover name="HoverOverTarget" duration="2.0" marker="target"/>
                 </Sequence>
             </ForceSuccess>
