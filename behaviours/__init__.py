@@ -8,10 +8,10 @@ from behaviours.cobot import CoBotNavigate
 from behaviours.context import MissionContext, MissionEvent, Sighting
 from behaviours.flight import Hover, Land, TakeOff
 from behaviours.markers import CentreOnMarker, MarkerVisible
-from behaviours.search import FlyLeg, FollowPattern, ReverseTrajectory
+from behaviours.search import FlyLeg, FollowPattern, GoToLastSighting, ReverseTrajectory
 
 MISSION_LEAVES = (CoBotNavigate, TakeOff, FlyLeg, FollowPattern, MarkerVisible, CentreOnMarker, Hover,
-                  ReverseTrajectory, Land)
+                  ReverseTrajectory, GoToLastSighting, Land)
 
 
 def register_mission_leaves(registry):
@@ -21,6 +21,6 @@ def register_mission_leaves(registry):
     return registry
 
 
-__all__ = ["MISSION_LEAVES", "CentreOnMarker", "CoBotNavigate", "FlyLeg", "FollowPattern", "Hover", "Land",
+__all__ = ["MISSION_LEAVES", "CentreOnMarker", "CoBotNavigate", "FlyLeg", "FollowPattern", "GoToLastSighting", "Hover", "Land",
            "MarkerVisible", "MissionContext", "MissionEvent", "ReverseTrajectory", "Sighting", "TakeOff",
            "register_mission_leaves"]

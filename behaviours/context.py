@@ -55,6 +55,7 @@ class MissionContext:
     trajectory: Trajectory = field(default_factory=Trajectory)
     sightings: dict[str, Sighting] = field(default_factory=dict)
     centred: dict[str, int] = field(default_factory=dict)    # marker -> mission time centred
+    last_seen: dict[str, tuple[float, float]] = field(default_factory=dict)  # marker -> odometry (fwd, left) m
     events: list[MissionEvent] = field(default_factory=list)
     commands_conflicting: int = 0
 

@@ -11,6 +11,8 @@ from control import VelocityCommand
 from perception import Detection
 from robots.interfaces import CoBotStatus, Observation
 
+FOCAL_PX = 700.0   # bottom camera focal length the image-frame maths assume (DESIGN.md)
+
 
 class MissionLeaf(Leaf):
     """A Leaf that flies: helpers over the MissionContext and the blackboard."""
@@ -42,7 +44,32 @@ class MissionLeaf(Leaf):
         if found is not None and marker not in self.context.sightings:
             self.context.sightings[marker] = Sighting(marker, self.now(), found.u, found.v)
             self.log(f"first sighting of {marker!r} at ({found.u:.0f}, {found.v:.0f}) px")
+        position = self.context.odometry_position
+        if found is not None and position is not None:
+            # Where the marker is on the odometry map: here plus its offset in the image
+            # (image up = forward, image left = left), in metres at this altitude.
+            alt = max(obs.navdata.altitude_m, 0.2)
+            self.context.last_seen[marker] = (position[0] + (180.0 - found.v) * alt / FOCAL_PX,
+                                              position[1] + (320.0 - found.u) * alt / FOCAL_PX)
         return found
+
+    def fly_toward(self, point: tuple[float, float], controller, limit_px: float = 100.0) -> bool:
+        """One tick toward `point` on the odometry map by an imagined marker placed where
+        the point would appear in the image (at most `limit_px` out: the paper's speed).
+        Returns True when the point is within the controller's threshold."""
+        here = self.context.odometry_position
+        nav = self.observation.navdata
+        alt = max(nav.altitude_m, 0.2)
+        fwd, left = point[0] - here[0], point[1] - here[1]
+        target = (320.0 - left * FOCAL_PX / alt, 180.0 - fwd * FOCAL_PX / alt)
+        distance = ((target[0] - 320.0) ** 2 + (target[1] - 180.0) ** 2) ** 0.5
+        if distance > limit_px:
+            scale = limit_px / distance
+            target = (320.0 + (target[0] - 320.0) * scale, 180.0 + (target[1] - 180.0) * scale)
+        if controller.within_threshold(target):
+            return True
+        self.command(controller.command(target, self.context.frame_period_s, nav.altitude_m), record=False)
+        return False
 
     # What the tick does -----------------------------------------------------------------
     def command(self, command: VelocityCommand, record: bool = True) -> None:

@@ -9,7 +9,7 @@ from py_trees.common import Status
 
 from behaviours.base import Port, PortError, is_reference
 from behaviours.mission_leaf import MissionLeaf
-from control import Direction, Leg, PatternExecutor, SegmentPlayer, Trajectory, default_patterns
+from control import Direction, Leg, PatternExecutor, SegmentPlayer, Trajectory, VelocityCommand, default_patterns
 
 
 class _ImaginedFlight(MissionLeaf):
@@ -189,23 +189,17 @@ class ReverseTrajectory(MissionLeaf):
 
     def _home_on_odometry(self) -> Status:
         fwd, left = self.context.odometry_position
-        nav = self.observation.navdata
-        altitude = max(nav.altitude_m, 0.2)
-        # The start, seen from here: behind by `fwd` (image down), right by `left` (image right).
-        focal = 700.0
-        target = (320.0 + left * focal / altitude, 180.0 + fwd * focal / altitude)
-        distance_px = ((target[0] - 320.0) ** 2 + (target[1] - 180.0) ** 2) ** 0.5
-        limit = 100.0   # fly the way back at the paper's imagined-marker speed, no faster
-        if distance_px > limit:
-            scale = limit / distance_px
-            target = (320.0 + (target[0] - 320.0) * scale, 180.0 + (target[1] - 180.0) * scale)
-        self._near = self._near + 1 if self._controller.within_threshold(target) else 0
+        if self.fly_toward((0.0, 0.0), self._controller):
+            self._near += 1
+        else:
+            self._near = 0
         if self._near >= self.HOME_FRAMES:
             self.context.trajectory = Trajectory()
             self.feedback_message = "over the start (visual odometry)"
             return Status.SUCCESS
-        self.command(self._controller.command(target, self.context.frame_period_s, nav.altitude_m), record=False)
-        self.feedback_message = f"start is {fwd:+.2f} m forward, {left:+.2f} m left (odometry)"
+        if self._near:
+            self.command(VelocityCommand.hover(), record=False)
+        self.feedback_message = f"start is {-fwd:+.2f} m forward, {-left:+.2f} m left (odometry)"
         return Status.RUNNING
 
     def _replay(self) -> Status:
@@ -222,3 +216,28 @@ class ReverseTrajectory(MissionLeaf):
     def halt(self) -> None:
         if not self._use_odometry:
             self.context.trajectory = self._record.truncated(self._player.played_s)
+
+
+class GoToLastSighting(MissionLeaf):
+    """Fly back to where a marker was last seen, on visual odometry.
+
+    Ports: marker. Needs the mission's odometry (close_legs_on: odometry). RUNNING while
+    flying there, SUCCESS over the spot (or at once when the marker was never seen or there
+    is no odometry: there is nowhere better to look from)."""
+
+    PORTS = (Port("marker", str, description="marker name from the mission config"),)
+
+    def initialise(self) -> None:
+        self._controller = self.context.make_controller()
+        self._spot = self.context.last_seen.get(self.port("marker"))
+        if self._spot is not None and self.context.odometry_position is not None:
+            self.log(f"going back to where {self.port('marker')!r} was last seen")
+
+    def update(self) -> Status:
+        if self._spot is None or self.context.odometry_position is None:
+            return Status.SUCCESS
+        if self.fly_toward(self._spot, self._controller):
+            self.feedback_message = "over the last sighting"
+            return Status.SUCCESS
+        self.feedback_message = "flying to the last sighting"
+        return Status.RUNNING

@@ -11,7 +11,8 @@ from collections.abc import Callable
 
 from py_trees.behaviour import Behaviour
 
-from behaviours import (CentreOnMarker, CoBotNavigate, FlyLeg, FollowPattern, Hover, Land, MarkerVisible,
+from behaviours import (CentreOnMarker, CoBotNavigate, FlyLeg, FollowPattern, GoToLastSighting, Hover, Land,
+                        MarkerVisible,
                         ReverseTrajectory, TakeOff)
 from mission.bt import Fallback, ForceFailure, ForceSuccess, ReactiveFallback, RetryUntilSuccessful, Sequence
 
@@ -39,7 +40,9 @@ def pattern_node(pattern: str, **params) -> Behaviour:
 def find_and_hover(pattern: Behaviour, marker: str = "target") -> Behaviour:
     """Search with `pattern` until the marker is seen, centre over it and hover. A marker
     lost while centring (a gust) is looked for close by and centred on again."""
-    look_around = FollowPattern(name="LookAroundForTarget", pattern="expanding_square", step=0.3, legs=8)
+    look_around = Sequence([GoToLastSighting(name="BackToLastSighting", marker=marker),
+                            FollowPattern(name="LookAroundForTarget", pattern="expanding_square", step=0.3, legs=8)],
+                           name="LookForTarget")
     centre = Sequence([until_found(marker, look_around, name="ReacquireTarget"),
                        CentreOnMarker(name="CentreOnTarget", marker=marker)], name="AcquireTarget")
     return Sequence([until_found(marker, pattern), RetryUntilSuccessful(centre, name="RetryCentre", num_attempts=3),

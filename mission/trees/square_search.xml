@@ -16,8 +16,11 @@
                         <Sequence name="AcquireTarget">
                             <ReactiveFallback name="ReacquireTarget">
                                 <MarkerVisible name="TargetVisible" marker="target"/>
-                                <ForceFailure name="LookAroundForTargetUnfound">
-                                    <FollowPattern name="LookAroundForTarget" pattern="expanding_square" step="0.3" legs="8"/>
+                                <ForceFailure name="LookForTargetUnfound">
+                                    <Sequence name="LookForTarget">
+                                        <GoToLastSighting name="BackToLastSighting" marker="target"/>
+                                        <FollowPattern name="LookAroundForTarget" pattern="expanding_square" step="0.3" legs="8"/>
+                                    </Sequence>
                                 </ForceFailure>
                             </ReactiveFallback>
                             <CentreOnMarker name="CentreOnTarget" marker="target"/>
@@ -76,6 +79,10 @@
             <input_port name="points" type="std::string" default="">waypoints: 'x,y; x,y' body-frame metres from the start</input_port>
             <input_port name="offset_px" type="double" default="100.0">imagined marker's distance from the image centre</input_port>
             <description>Fly a registered search pattern's legs one after another.</description>
+        </Action>
+        <Action ID="GoToLastSighting">
+            <input_port name="marker" type="std::string">marker name from the mission config</input_port>
+            <description>Fly back to where a marker was last seen, on visual odometry.</description>
         </Action>
         <Action ID="Hover">
             <input_port name="duration" type="double">seconds</input_port>

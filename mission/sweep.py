@@ -1,0 +1,469 @@
+"""Monte Carlo sweeps: N seeded missions of one task, in parallel, summarised.
+
+`run_sweep(SweepSpec(...), out)` runs the trials on a process pool, appends each finished
+trial's row to `OUT/trials.csv` as it completes (so Ctrl-C keeps them), then rewrites the
+file in trial order and writes `summary.json` and `summary.png`.
+
+Seeds: trial i of a sweep with seed S flies with seed `trial_seeds(S, N)[i]`, the i-th word
+of `numpy.random.SeedSequence(S).generate_state(N)` (uint32). The list is prefix-stable:
+the first 20 seeds of a 100-trial sweep are the seeds of the 20-trial sweep with the same S.
+
+Paper metric (`paper_time_s` column), the time comparable to the paper's section 6 table:
+- centre: the CentreOnMarker time for the target, from its first tick to centred (the
+  "centred on 'target' after X s" event);
+- forward: from the start of the forward leg (the tick after TakeOff succeeded) to the
+  drone centred over the target;
+- forward-return: from the start of the forward leg to landed (the end of the mission);
+- cobot or a tree file: not defined (empty).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import platform
+import re
+import signal
+import subprocess
+import sys
+from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+PAPER_CONFIG = Path(__file__).with_name("configs") / "paper.yaml"
+
+# task -> (tree, default world, config: None = bundled default, "paper" = configs/paper.yaml)
+TASKS: dict[str, tuple[str, str, str | None]] = {
+    "centre": ("centre_on_marker", "centre", "paper"),
+    "forward": ("forward_search", "paper", "paper"),
+    "forward-return": ("forward_return_land", "paper", "paper"),
+    "cobot": ("cobot_search", "office", None),
+}
+PAPER_TASKS = ("centre", "forward", "forward-return")
+CONTROLLERS = ("paper", "improved")
+KEEP_LOGS = ("failed", "all", "none")
+
+# Section 6 of the paper: 20 trials each, marker 2.0 m ahead.
+PAPER_RESULTS: dict[str, dict] = {
+    "centre": {"mean_s": 0.7, "sd_s": None, "note": "reported as 0.7 ms/s (unit ambiguous in the paper)"},
+    "forward": {"mean_s": 9.40, "sd_s": 0.82, "note": "forward search and hover"},
+    "forward-return": {"mean_s": 16.25, "sd_s": 3.55, "note": "forward search, return and land"},
+}
+
+CSV_FIELDS = ("trial", "seed", "success", "status", "reason", "target_seen_s", "paper_time_s",
+              "mission_time_s", "landing_error_m", "landed_on_cobot", "path_length_m", "ticks", "log")
+
+
+class SweepError(ValueError):
+    """A bad sweep request (unknown task, missing file); the message is one sentence."""
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    task: str                          # a TASKS key or a tree XML path
+    trials: int = 20
+    seed: int = 0
+    controller: str = "paper"
+    noise: str = "nominal"
+    world: str | None = None           # default: the task's world (office for a tree file)
+    config: str | None = None          # default: the task's config
+    keep_logs: str = "failed"
+
+    @property
+    def tree(self) -> str:
+        return TASKS[self.task][0] if self.task in TASKS else self.task
+
+    @property
+    def world_name(self) -> str:
+        return self.world or (TASKS[self.task][1] if self.task in TASKS else "office")
+
+    @property
+    def config_path(self) -> str | None:
+        if self.config is not None:
+            return self.config
+        kind = TASKS[self.task][2] if self.task in TASKS else None
+        return str(PAPER_CONFIG) if kind == "paper" else None
+
+
+@dataclass
+class SweepResult:
+    spec: SweepSpec
+    out: Path
+    rows: list[dict]
+    summary: dict
+    interrupted: bool = False
+    versions: dict = field(default_factory=dict)
+
+
+def trial_seeds(seed: int, n: int) -> list[int]:
+    """The per-trial seeds of a sweep with seed `seed` (prefix-stable in `n`)."""
+    if n <= 0:
+        return []
+    return [int(s) for s in np.random.SeedSequence(seed).generate_state(n, dtype=np.uint32)]
+
+
+def validate(spec: SweepSpec) -> None:
+    """Raise SweepError (one sentence) for a request that cannot run."""
+    from mission.missions import mission_registry, tree_path
+    from mission.worlds import resolve_world
+    from mission.xml import load_tree
+
+    if spec.trials < 1:
+        raise SweepError(f"--trials: expected at least 1, got {spec.trials}")
+    if spec.controller not in CONTROLLERS:
+        raise SweepError(f"--controller: expected paper or improved, got {spec.controller!r}")
+    if spec.keep_logs not in KEEP_LOGS:
+        raise SweepError(f"--keep-logs: expected failed, all or none, got {spec.keep_logs!r}")
+    if spec.task not in TASKS and not spec.task.endswith(".xml"):
+        raise SweepError(f"--task {spec.task!r}: expected {', '.join(TASKS)} or a tree .xml file")
+    if spec.task not in TASKS and not Path(spec.task).is_file():
+        raise SweepError(f"--task {spec.task}: no such tree file")
+    if spec.config is not None and not Path(spec.config).is_file():
+        raise SweepError(f"--config {spec.config}: no such file")
+    try:
+        load_tree(tree_path(spec.tree), mission_registry())
+        resolve_world(spec.world_name)
+        _config(spec.config_path)
+    except Exception as exc:  # TreeError, ConfigError, ...: keep it to one line
+        raise SweepError(str(exc).splitlines()[0] if str(exc) else type(exc).__name__) from None
+
+
+# ---------------------------------------------------------------- one trial (in a worker)
+
+@lru_cache(maxsize=4)
+def _scene(world: str):
+    from mission.worlds import resolve_world
+    from robots.sim.simulator import Scene
+    return Scene.build(resolve_world(world))
+
+
+@lru_cache(maxsize=4)
+def _config(path: str | None):
+    from mission.config import load_config
+    return load_config(path)
+
+
+_CENTRED = re.compile(r"centred on 'target' after ([0-9.]+) s")
+
+
+def paper_time(task: str, result, leg_start_s: float | None) -> float | None:
+    """The time comparable to the paper's number for this task (see the module docstring)."""
+    if result.status != "succeeded":
+        return None
+    if task == "centre":
+        for e in result.events:
+            m = _CENTRED.search(e["text"])
+            if m:
+                return float(m.group(1))
+        return None
+    if leg_start_s is None:
+        return None
+    if task == "forward":
+        for e in result.events:
+            if _CENTRED.search(e["text"]):
+                return e["t_s"] - leg_start_s
+        return None
+    if task == "forward-return":
+        return result.mission_time_s - leg_start_s if result.landed else None
+    return None
+
+
+def _mission(spec: SweepSpec, seed: int):
+    from mission.missions import sim_mission
+    return sim_mission(spec.tree, _scene(spec.world_name), seed=seed, noise=spec.noise,
+                       controller=spec.controller, config=_config(spec.config_path))
+
+
+def run_trial(spec: SweepSpec, index: int, seed: int, log_dir: str | None) -> dict:
+    """Fly one trial; returns its trials.csv row (plus `wall_time_s`, not written to the CSV)."""
+    from logs.recorder import record_mission
+
+    mission = _mission(spec, seed)
+    takeoff = [n for n in mission.root.iterate() if type(n).__name__ == "TakeOff"]
+    marks: dict[str, float] = {}
+
+    def watch(tick) -> None:
+        marks.setdefault("t0", tick.stamp_ns * 1e-9)
+        if "leg" not in marks and takeoff and takeoff[0].status.value == "SUCCESS":
+            marks["leg"] = tick.stamp_ns * 1e-9 - marks["t0"]
+
+    mission.runner.observers.append(watch)
+    log = None
+    if spec.keep_logs == "all" and log_dir:
+        log = Path(log_dir) / f"seed-{seed}.mcap"
+        result = record_mission(mission, log, **_metadata(spec, seed))
+    else:
+        result = mission.run()
+    if result.status != "succeeded" and spec.keep_logs == "failed" and log_dir:
+        # Deterministic: the same seed flies the same mission again, this time recorded.
+        log = Path(log_dir) / f"seed-{seed}.mcap"
+        record_mission(_mission(spec, seed), log, **_metadata(spec, seed))
+    return {
+        "trial": index, "seed": seed, "success": result.status == "succeeded", "status": result.status,
+        "reason": result.reason, "target_seen_s": result.target_seen_s,
+        "paper_time_s": paper_time(spec.task, result, marks.get("leg")),
+        "mission_time_s": result.mission_time_s, "landing_error_m": result.landing_error_m,
+        "landed_on_cobot": result.landed_on_cobot, "path_length_m": result.path_length_m,
+        "ticks": result.ticks, "log": str(log) if log else "", "wall_time_s": result.wall_time_s,
+    }
+
+
+def _metadata(spec: SweepSpec, seed: int) -> dict:
+    return {"tree": spec.tree, "world": spec.world_name, "seed": str(seed), "noise": spec.noise,
+            "controller": spec.controller, "sweep_task": spec.task, "sweep_seed": str(spec.seed)}
+
+
+def _worker_init() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)   # the parent handles Ctrl-C
+
+
+def _job(args: tuple) -> dict:
+    return run_trial(*args)
+
+
+# ---------------------------------------------------------------- statistics and files
+
+def stats(values: list[float]) -> dict:
+    v = np.asarray([x for x in values if x is not None and math.isfinite(x)], dtype=float)
+    if v.size == 0:
+        return {"n": 0, "mean": None, "sd": None, "median": None, "p95": None, "min": None, "max": None}
+    return {"n": int(v.size), "mean": float(v.mean()), "sd": float(v.std(ddof=1)) if v.size > 1 else 0.0,
+            "median": float(np.median(v)), "p95": float(np.percentile(v, 95)),
+            "min": float(v.min()), "max": float(v.max())}
+
+
+def summarise(spec: SweepSpec, rows: list[dict]) -> dict:
+    """Success rate over the finished trials; times and errors over the successful ones."""
+    ok = [r for r in rows if r["success"]]
+    return {
+        "task": spec.task, "tree": spec.tree, "world": spec.world_name, "controller": spec.controller,
+        "noise": spec.noise, "config": spec.config_path or "<bundled default>", "sweep_seed": spec.seed,
+        "trials_requested": spec.trials, "trials_done": len(rows), "successes": len(ok),
+        "success_rate": len(ok) / len(rows) if rows else None,
+        "seeds": [r["seed"] for r in rows],
+        "mission_time_s": stats([r["mission_time_s"] for r in ok]),
+        "paper_time_s": stats([r["paper_time_s"] for r in ok]),
+        "target_seen_s": stats([r["target_seen_s"] for r in ok]),
+        "landing_error_m": stats([r["landing_error_m"] for r in ok]),
+        "path_length_m": stats([r["path_length_m"] for r in ok]),
+        "statuses": {s: sum(1 for r in rows if r["status"] == s) for s in sorted({r["status"] for r in rows})},
+    }
+
+
+def _csv_value(v) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, float):
+        return repr(round(v, 6))
+    return str(v)
+
+
+def write_rows(path: Path, rows: list[dict], append: bool = False) -> None:
+    new = not append or not path.exists()
+    with path.open("a" if append else "w", newline="") as f:
+        w = csv.writer(f)
+        if new:
+            w.writerow(CSV_FIELDS)
+        for r in rows:
+            w.writerow([_csv_value(r.get(k)) for k in CSV_FIELDS])
+        f.flush()
+
+
+def read_rows(path: Path) -> list[dict]:
+    with Path(path).open(newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def save_plot(summary: dict, rows: list[dict], path: Path) -> Path:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
+
+    ok = [r for r in rows if r["success"]]
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    panels = [("mission_time_s", "mission time (s)", 1.0), ("landing_error_m", "landing error (cm)", 100.0)]
+    for ax, (key, label, scale) in zip(axes, panels):
+        values = [r[key] * scale for r in ok if r[key] is not None]
+        if values:
+            ax.hist(values, bins=min(20, max(5, len(values) // 2)), color="tab:blue", edgecolor="white")
+            s = summary[key]
+            ax.axvline(s["median"] * scale, color="tab:orange", label=f"median {s['median'] * scale:.2f}")
+            ax.axvline(s["p95"] * scale, color="tab:red", linestyle="--", label=f"p95 {s['p95'] * scale:.2f}")
+            ax.legend()
+        else:
+            ax.text(0.5, 0.5, "no successful trials" if not ok else "not measured", ha="center",
+                    va="center", transform=ax.transAxes)
+        ax.set_xlabel(label)
+        ax.set_ylabel("trials")
+        ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+    rate = summary["success_rate"]
+    fig.suptitle(f"{summary['task']} ({summary['controller']} controller, {summary['world']}): "
+                 f"{summary['successes']}/{summary['trials_done']} succeeded"
+                 + (f" ({rate:.0%})" if rate is not None else "") + f", sweep seed {summary['sweep_seed']}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def versions() -> dict:
+    from importlib import metadata
+
+    def ver(name: str) -> str:
+        try:
+            return metadata.version(name)
+        except metadata.PackageNotFoundError:
+            return "?"
+
+    try:
+        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                                cwd=Path(__file__).parent, timeout=5).stdout.strip() or "?"
+        dirty = subprocess.run(["git", "status", "--porcelain"], capture_output=True, text=True,
+                               cwd=Path(__file__).parent, timeout=5).stdout.strip()
+        commit += "+dirty" if dirty else ""
+    except (OSError, subprocess.SubprocessError):
+        commit = "?"
+    return {"cosearch": ver("cosearch"), "git": commit, "python": platform.python_version(),
+            "numpy": np.__version__, "opencv": ver("opencv-python") if ver("opencv-python") != "?" else
+            ver("opencv-python-headless"), "py_trees": ver("py_trees")}
+
+
+# ---------------------------------------------------------------- the sweep
+
+def run_sweep(spec: SweepSpec, out: Path, *, jobs: int | None = None,
+              on_trial: Callable[[dict, int, int], None] | None = None) -> SweepResult:
+    """Run the sweep into `out`; `on_trial(row, done, total)` after every trial.
+    On KeyboardInterrupt the finished rows are kept and summarised (`interrupted=True`)."""
+    validate(spec)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    log_dir = out / "logs" if spec.keep_logs != "none" else None
+    if log_dir is not None:
+        log_dir.mkdir(exist_ok=True)
+    seeds = trial_seeds(spec.seed, spec.trials)
+    csv_path = out / "trials.csv"
+    write_rows(csv_path, [])                 # header; rows are appended as trials finish
+    jobs = max(1, min(jobs or os.cpu_count() or 1, spec.trials))
+    rows: list[dict] = []
+    interrupted = False
+    work = [(spec, i, s, str(log_dir) if log_dir else None) for i, s in enumerate(seeds)]
+
+    def done(row: dict) -> None:
+        rows.append(row)
+        write_rows(csv_path, [row], append=True)
+        if on_trial:
+            on_trial(row, len(rows), spec.trials)
+
+    try:
+        if jobs == 1:
+            for w in work:
+                done(_job(w))
+        else:
+            import multiprocessing
+            ctx = multiprocessing.get_context("fork" if sys.platform.startswith("linux") else "spawn")
+            pool = ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_worker_init)
+            try:
+                pending = {pool.submit(_job, w) for w in work}
+                while pending:
+                    finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                    for f in finished:
+                        done(f.result())
+            except BaseException:
+                for p in list(getattr(pool, "_processes", {}).values()):   # our workers only
+                    p.terminate()
+                pool.shutdown(wait=False, cancel_futures=True)
+                raise
+            pool.shutdown()
+    except KeyboardInterrupt:
+        interrupted = True
+    rows.sort(key=lambda r: r["trial"])
+    write_rows(csv_path, rows)
+    summary = summarise(spec, rows)
+    summary["interrupted"] = interrupted
+    summary["jobs"] = jobs
+    summary["versions"] = versions()
+    summary["wall_time_s"] = stats([r["wall_time_s"] for r in rows])
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    save_plot(summary, rows, out / "summary.png")
+    if log_dir is not None and not any(log_dir.iterdir()):
+        log_dir.rmdir()
+    return SweepResult(spec, out, rows, summary, interrupted, summary["versions"])
+
+
+def run_paper(trials: int, seed: int, out: Path, *, jobs: int | None = None, noise: str = "nominal",
+              keep_logs: str = "failed", on_trial: Callable[[str, dict, int, int], None] | None = None,
+              ) -> tuple[list[SweepResult], bool]:
+    """The paper's three experiments with both controllers, paper-faithful config."""
+    results = []
+    for task in PAPER_TASKS:
+        for controller in CONTROLLERS:
+            spec = SweepSpec(task, trials=trials, seed=seed, controller=controller, noise=noise,
+                             config=str(PAPER_CONFIG), keep_logs=keep_logs)
+            label = f"{task}/{controller}"
+            cb = (lambda row, d, n, label=label: on_trial(label, row, d, n)) if on_trial else None
+            result = run_sweep(spec, Path(out) / f"{task}-{controller}", jobs=jobs, on_trial=cb)
+            results.append(result)
+            if result.interrupted:
+                return results, True
+    table = paper_table(results)
+    (Path(out) / "paper_table.md").write_text(table + "\n")
+    (Path(out) / "summary.json").write_text(json.dumps(
+        {"trials": trials, "sweep_seed": seed, "seeds": trial_seeds(seed, trials), "noise": noise,
+         "config": str(PAPER_CONFIG), "versions": versions(),
+         "sweeps": [{k: r.summary[k] for k in ("task", "controller", "success_rate", "trials_done",
+                                                "paper_time_s", "mission_time_s", "landing_error_m")}
+                    for r in results]}, indent=2) + "\n")
+    return results, False
+
+
+def _f(v: float | None, digits: int = 2) -> str:
+    return "-" if v is None else f"{v:.{digits}f}"
+
+
+def paper_table(results: list[SweepResult]) -> str:
+    """Markdown: the paper's numbers beside ours, one row per task and controller."""
+    lines = ["| experiment | controller | success | paper mean (s) | paper sd (s) | ours mean (s) | ours sd (s) "
+             "| ours median (s) | ours p95 (s) | mission time mean (s) | landing error median (cm) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in results:
+        s, p = r.summary, PAPER_RESULTS.get(r.spec.task, {})
+        t, m, e = s["paper_time_s"], s["mission_time_s"], s["landing_error_m"]
+        lines.append(f"| {r.spec.task} | {r.spec.controller} | {s['successes']}/{s['trials_done']} "
+                     f"| {_f(p.get('mean_s'))}{'*' if r.spec.task == 'centre' else ''} | {_f(p.get('sd_s'))} "
+                     f"| {_f(t['mean'])} | {_f(t['sd'])} | {_f(t['median'])} | {_f(t['p95'])} "
+                     f"| {_f(m['mean'])} | {_f(e['median'] * 100 if e['median'] is not None else None, 1)} |")
+    return "\n".join(lines)
+
+
+def summary_lines(summary: dict) -> list[str]:
+    """The printed summary table of one sweep."""
+    def row(name: str, s: dict, scale: float = 1.0, unit: str = "s") -> str:
+        if not s["n"]:
+            return f"  {name:<18} -"
+        return (f"  {name:<18} mean {s['mean'] * scale:7.2f} {unit}  sd {s['sd'] * scale:6.2f}  "
+                f"median {s['median'] * scale:7.2f}  p95 {s['p95'] * scale:7.2f}  (n={s['n']})")
+
+    rate = summary["success_rate"]
+    out = [f"  success rate       {summary['successes']}/{summary['trials_done']}"
+           + (f" ({rate:.0%})" if rate is not None else "")
+           + ("" if summary["statuses"].keys() <= {"succeeded"} else
+              "  [" + ", ".join(f"{k} {v}" for k, v in summary["statuses"].items()) + "]"),
+           row("mission time", summary["mission_time_s"])]
+    if summary["paper_time_s"]["n"]:
+        out.append(row("paper metric", summary["paper_time_s"]))
+    e = summary["landing_error_m"]
+    out.append(f"  landing error      median {e['median'] * 100:.1f} cm  p95 {e['p95'] * 100:.1f} cm"
+               if e["n"] else "  landing error      -")
+    return out
+
+
+__all__ = ["SweepSpec", "SweepResult", "SweepError", "TASKS", "PAPER_TASKS", "PAPER_RESULTS", "trial_seeds",
+           "run_sweep", "run_paper", "paper_table", "summary_lines", "summarise", "stats", "read_rows",
+           "run_trial", "validate"]

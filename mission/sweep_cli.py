@@ -1,0 +1,184 @@
+"""`cosearch sweep`: Monte Carlo trials of one task, or the paper's table (`--paper`).
+
+Wire into mission/cli.py:
+    from mission.sweep_cli import add_sweep_command
+    add_sweep_command(sub, _Parser)
+    ...
+    if args.command == "sweep":
+        from mission.sweep_cli import run_sweep_command
+        return run_sweep_command(args)
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+from robots.profiles import NOISE_LEVELS
+
+EXIT_USAGE = 2
+
+
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
+    return value
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {value}")
+    return value
+
+
+def add_sweep_command(subparsers, parser_class) -> argparse.ArgumentParser:
+    sweep = subparsers.add_parser("sweep", help="run N seeded missions of a task in parallel and summarise")
+    sweep.add_argument("--task", default=None,
+                       help="centre, forward, forward-return, cobot or a tree .xml file (default forward-return)")
+    sweep.add_argument("--paper", action="store_true",
+                       help="the paper's three experiments with both controllers, beside the paper's numbers")
+    sweep.add_argument("--trials", type=_count, default=20, help="number of trials (default 20)")
+    sweep.add_argument("--seed", type=_seed, default=0, help="sweep seed; trial seeds derive from it (default 0)")
+    sweep.add_argument("--jobs", type=_count, default=None, help="worker processes (default: the core count)")
+    sweep.add_argument("--controller", choices=("paper", "improved"), default="paper")
+    sweep.add_argument("--noise", choices=NOISE_LEVELS, default="nominal")
+    sweep.add_argument("--world", default=None, help="world for a tree file task (default: the task's, office)")
+    sweep.add_argument("--config", type=Path, default=None,
+                       help="mission config YAML (default: configs/paper.yaml for the paper tasks, else bundled)")
+    sweep.add_argument("--out", type=Path, default=None, help="output folder (default runs/sweep-<timestamp>)")
+    sweep.add_argument("--keep-logs", choices=("failed", "all", "none"), default="failed",
+                       help="which trials keep an MCAP log in OUT/logs/ (default failed)")
+    return sweep
+
+
+def _usage(message: str) -> int:
+    print(f"cosearch sweep: {message}", file=sys.stderr)
+    return EXIT_USAGE
+
+
+class _Progress:
+    """A rich progress bar on a terminal, plain lines otherwise (CI)."""
+
+    def __init__(self, total: int, label: str) -> None:
+        self.tty = sys.stderr.isatty()
+        self.bar = None
+        if self.tty:
+            from rich.console import Console
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+            self.bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                                TimeElapsedColumn(), TextColumn("{task.fields[last]}"),
+                                console=Console(stderr=True), transient=False)
+            self.bar.start()
+        self.tasks: dict[str, int] = {}
+        self.add(label, total)
+
+    def add(self, label: str, total: int) -> None:
+        if self.bar is not None and label not in self.tasks:
+            self.tasks[label] = self.bar.add_task(label, total=total, last="")
+
+    def update(self, label: str, row: dict, done: int, total: int) -> None:
+        text = f"seed {row['seed']}: {row['status']}, {row['mission_time_s']:.1f} s"
+        if self.bar is not None:
+            self.add(label, total)
+            self.bar.update(self.tasks[label], completed=done, last=text)
+        else:
+            print(f"{label} trial {done}/{total} {text}", file=sys.stderr, flush=True)
+
+    def stop(self) -> None:
+        if self.bar is not None:
+            self.bar.stop()
+
+
+def run_sweep_command(args: argparse.Namespace) -> int:
+    from mission.sweep import (PAPER_TASKS, CONTROLLERS, SweepError, SweepSpec, paper_table, run_paper,
+                               run_sweep, summary_lines, trial_seeds, validate)
+
+    out = args.out or Path("runs") / time.strftime("sweep-%Y%m%d-%H%M%S")
+    if out.exists() and not out.is_dir():
+        return _usage(f"--out {out}: is a file, expected a folder")
+    jobs = args.jobs or os.cpu_count() or 1
+    if args.paper:
+        if args.task is not None or args.world is not None or args.config is not None:
+            return _usage("--paper runs its own tasks with configs/paper.yaml; drop --task, --world and --config")
+        for task in PAPER_TASKS:
+            for controller in CONTROLLERS:
+                try:
+                    validate(SweepSpec(task, trials=args.trials, controller=controller))
+                except SweepError as exc:
+                    return _usage(str(exc))
+        progress = _Progress(args.trials, f"{PAPER_TASKS[0]}/{CONTROLLERS[0]}")
+        try:
+            results, interrupted = run_paper(args.trials, args.seed, out, jobs=jobs, noise=args.noise,
+                                             keep_logs=args.keep_logs, on_trial=progress.update)
+        finally:
+            progress.stop()
+        print(f"cosearch sweep --paper: {args.trials} trials per experiment, sweep seed {args.seed} "
+              f"(trial seeds {trial_seeds(args.seed, min(args.trials, 3))}...), noise {args.noise}, "
+              f"configs/paper.yaml")
+        print(paper_table(results))
+        print("* the paper gives the centring time as '0.7' with an ambiguous unit (ms/s); read as seconds.")
+        if interrupted:
+            print(f"cosearch sweep: interrupted; finished trials kept in {out}/", file=sys.stderr)
+            return 130
+        print(f"  output        {out}/ (paper_table.md, summary.json, one folder per experiment)")
+        return 0 if all(r.summary["success_rate"] == 1.0 for r in results) else 1
+
+    task = args.task or "forward-return"
+    spec = SweepSpec(task, trials=args.trials, seed=args.seed, controller=args.controller, noise=args.noise,
+                     world=args.world, config=str(args.config) if args.config else None,
+                     keep_logs=args.keep_logs)
+    try:
+        validate(spec)
+    except SweepError as exc:
+        return _usage(str(exc))
+    progress = _Progress(spec.trials, task)
+    try:
+        result = run_sweep(spec, out, jobs=jobs, on_trial=lambda row, d, n: progress.update(task, row, d, n))
+    finally:
+        progress.stop()
+    s = result.summary
+    print(f"cosearch sweep: {task} ({spec.tree} in {spec.world_name}), {s['trials_done']} trials, "
+          f"sweep seed {spec.seed}, controller {spec.controller}, noise {spec.noise}, {s['jobs']} jobs")
+    for line in summary_lines(s):
+        print(line)
+    logs = [r["log"] for r in result.rows if r["log"]]
+    print(f"  output             {out}/ (trials.csv, summary.json, summary.png"
+          + (f", {len(logs)} logs in logs/" if logs else "") + ")")
+    if result.interrupted:
+        print(f"cosearch sweep: interrupted after {s['trials_done']} of {spec.trials} trials; rows kept",
+              file=sys.stderr)
+        return 130
+    return 0 if s["success_rate"] == 1.0 else 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Stand-alone entry (`python -m mission.sweep_cli`) until the lead wires it into `cosearch`."""
+    from mission.cli import UsageError, _Parser
+
+    parser = _Parser(prog="cosearch")
+    sub = parser.add_subparsers(dest="command", parser_class=_Parser)
+    add_sweep_command(sub, _Parser)
+    try:
+        args = parser.parse_args(["sweep", *(sys.argv[1:] if argv is None else argv)])
+        return run_sweep_command(args)
+    except UsageError as exc:
+        print(str(exc), file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("cosearch: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

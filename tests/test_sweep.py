@@ -1,0 +1,110 @@
+"""`cosearch sweep`: seeded Monte Carlo trials, their files, and the argument errors."""
+
+from __future__ import annotations
+
+import csv
+import json
+import statistics
+
+import pytest
+
+from mission.sweep import SweepSpec, read_rows, run_sweep, stats, trial_seeds
+from mission.sweep_cli import main
+
+WALL_COLUMNS = {"wall_time_s", "real_time_factor"}
+
+
+@pytest.fixture(scope="module")
+def centre_sweep(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sweep") / "centre"
+    code = main(["--task", "centre", "--trials", "4", "--seed", "7", "--jobs", "2", "--out", str(out)])
+    return code, out
+
+
+def test_sweep_writes_rows_summary_and_plot(centre_sweep, capsys):
+    code, out = centre_sweep
+    assert code == 0
+    rows = read_rows(out / "trials.csv")
+    assert len(rows) == 4
+    assert [int(r["trial"]) for r in rows] == [0, 1, 2, 3]
+    assert [int(r["seed"]) for r in rows] == trial_seeds(7, 4)
+    assert not WALL_COLUMNS & set(rows[0]), "wall-clock columns would make reruns differ"
+    for key in ("seed", "success", "status", "reason", "target_seen_s", "mission_time_s", "landing_error_m",
+                "path_length_m", "ticks"):
+        assert key in rows[0]
+
+    summary = json.loads((out / "summary.json").read_text())
+    ok = [r for r in rows if r["success"] == "True"]
+    assert summary["trials_done"] == 4
+    assert summary["success_rate"] == pytest.approx(len(ok) / 4)
+    times = [float(r["mission_time_s"]) for r in ok]
+    assert summary["mission_time_s"]["n"] == len(ok)
+    assert summary["mission_time_s"]["mean"] == pytest.approx(statistics.mean(times), abs=1e-5)
+    assert summary["mission_time_s"]["median"] == pytest.approx(statistics.median(times), abs=1e-5)
+    assert summary["mission_time_s"]["sd"] == pytest.approx(statistics.stdev(times), abs=1e-5)
+    assert min(times) <= summary["mission_time_s"]["p95"] <= max(times)
+    errors = [float(r["landing_error_m"]) for r in ok]
+    assert summary["landing_error_m"]["median"] == pytest.approx(statistics.median(errors), abs=1e-5)
+    # The centring time (the paper's metric for this experiment) is shorter than the mission.
+    for r in ok:
+        assert 0 < float(r["paper_time_s"]) < float(r["mission_time_s"])
+    assert (out / "summary.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_same_seed_gives_identical_rows(centre_sweep, tmp_path):
+    _, first = centre_sweep
+    again = tmp_path / "again"
+    # One process instead of two: the rows depend on the seeds only.
+    assert main(["--task", "centre", "--trials", "4", "--seed", "7", "--jobs", "1", "--out", str(again)]) == 0
+    assert (again / "trials.csv").read_text() == (first / "trials.csv").read_text()
+
+
+def test_trial_seeds_are_deterministic_and_prefix_stable():
+    assert trial_seeds(0, 5) == trial_seeds(0, 5)
+    assert trial_seeds(0, 20)[:5] == trial_seeds(0, 5)
+    assert trial_seeds(0, 5) != trial_seeds(1, 5)
+    assert len(set(trial_seeds(0, 1000))) == 1000
+    assert all(0 <= s < 2**32 for s in trial_seeds(3, 50))
+
+
+def test_interrupt_keeps_finished_rows(tmp_path):
+    seen = []
+
+    def stop_after_two(row, done, total):
+        seen.append(row)
+        if done == 2:
+            raise KeyboardInterrupt
+
+    result = run_sweep(SweepSpec("centre", trials=6, seed=1, keep_logs="none"), tmp_path, jobs=2,
+                       on_trial=stop_after_two)
+    assert result.interrupted
+    rows = read_rows(tmp_path / "trials.csv")
+    assert len(rows) == 2 == len(result.rows)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["interrupted"] and summary["trials_done"] == 2
+
+
+def test_stats_of_nothing_and_one():
+    assert stats([])["mean"] is None
+    assert stats([None, 2.0]) == {"n": 1, "mean": 2.0, "sd": 0.0, "median": 2.0, "p95": 2.0, "min": 2.0,
+                                  "max": 2.0}
+
+
+@pytest.mark.parametrize("argv", [
+    ["--task", "bogus"],
+    ["--task", "missing.xml"],
+    ["--trials", "0"],
+    ["--trials", "many"],
+    ["--seed", "-1"],
+    ["--controller", "fast"],
+    ["--keep-logs", "some"],
+    ["--noise", "loud"],
+    ["--config", "no/such.yaml", "--task", "centre"],
+    ["--paper", "--task", "centre"],
+])
+def test_bad_arguments_exit_2_with_one_line(argv, tmp_path, capsys):
+    capsys.readouterr()
+    assert main([*argv, "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("cosearch") and len(err.splitlines()) == 1, err
+    assert not (tmp_path / "out").exists()
