@@ -95,6 +95,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_tree_commands(sub, _Parser)
     from logs.cli import add_log_commands
     add_log_commands(sub, _Parser)
+    from mission.sweep_cli import add_sweep_command
+    add_sweep_command(sub, _Parser)
 
     world = sub.add_parser("world", help="look at a world file")
     wsub = world.add_subparsers(dest="world_command", metavar="ACTION", parser_class=_Parser)
@@ -124,6 +126,9 @@ def main(argv: list[str] | None = None) -> int:
             return _run(args)
         if args.command == "detect":
             return _detect(args)
+        if args.command == "sweep":
+            from mission.sweep_cli import run_sweep_command
+            return run_sweep_command(args)
         if args.command in ("replay", "log"):
             from logs.cli import run_log_command
             return run_log_command(args)

@@ -43,7 +43,10 @@ def _seed(text: str) -> int:
 
 
 def add_sweep_command(subparsers, parser_class) -> argparse.ArgumentParser:
-    sweep = subparsers.add_parser("sweep", help="run N seeded missions of a task in parallel and summarise")
+    sweep = subparsers.add_parser(
+        "sweep", help="run N seeded missions of a task in parallel and summarise",
+        description="Exit code: 0 when every trial succeeded (always 0 for a completed --paper run), "
+                    "1 when some failed, 2 for a bad argument, 130 when interrupted (finished rows kept).")
     sweep.add_argument("--task", default=None,
                        help="centre, forward, forward-return, cobot or a tree .xml file (default forward-return)")
     sweep.add_argument("--paper", action="store_true",
@@ -132,7 +135,7 @@ def run_sweep_command(args: argparse.Namespace) -> int:
             print(f"cosearch sweep: interrupted; finished trials kept in {out}/", file=sys.stderr)
             return 130
         print(f"  output        {out}/ (paper_table.md, summary.json, one folder per experiment)")
-        return 0 if all(r.summary["success_rate"] == 1.0 for r in results) else 1
+        return 0    # the table is the product; failed trials are part of it
 
     task = args.task or "forward-return"
     spec = SweepSpec(task, trials=args.trials, seed=args.seed, controller=args.controller, noise=args.noise,
