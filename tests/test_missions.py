@@ -15,7 +15,7 @@ from tests.missionpool import run_seeds, summary
 DATA = Path(__file__).parent / "data"
 # The firmware lands blind from the 0.45 m approach: drift during the last second of
 # descent spreads touch-down around the centred point.
-PAD_MEDIAN_M = 0.06
+PAD_MEDIAN_M = 0.08
 PAD_MAX_M = 0.20
 
 

@@ -21,7 +21,20 @@
                             </Repeat>
                         </ForceFailure>
                     </ReactiveFallback>
-                    <CentreOnMarker marker="target"/>
+                    <RetryUntilSuccessful num_attempts="3">
+                        <Sequence>
+                            <ReactiveFallback>
+                                <MarkerVisible marker="target"/>
+                                <ForceFailure>
+                                    <Sequence>
+                                        <GoToLastSighting marker="target"/>
+                                        <FollowPattern pattern="expanding_square" step="0.3" legs="8"/>
+                                    </Sequence>
+                                </ForceFailure>
+                            </ReactiveFallback>
+                            <CentreOnMarker marker="target"/>
+                        </Sequence>
+                    </RetryUntilSuccessful>
                     <Hover duration="2.0" marker="target"/>
                 </Sequence>
             </ForceSuccess>
