@@ -82,7 +82,7 @@ def run() -> list[dict]:
         fid = FiducialDetector("DICT_APRILTAG_36h11", tag_id=3)
         tags = _tag_frames(rng, FRAMES)
         ms = _median_ms(lambda i, f: fid.detect(f), tags)
-        rows.append({"name": "perception.fiducial apriltag36h11", "median_ms": ms, "frames": len(tags), "target_ms": 10.0})
+        rows.append({"name": "perception.fiducial apriltag36h11", "median_ms": ms, "frames": len(tags), "target_ms": 8.0})
 
         vo = VisualOdometry(700.0, 700.0, 320.0, 180.0)
         flight = _flight_frames(rng, FRAMES + 1)
