@@ -12,6 +12,7 @@ from pathlib import Path
 
 import cv2
 
+from mission.args import non_negative_int
 from robots.profiles import NOISE_LEVELS, load_profile, profile_names
 from robots.schema import ConfigError
 
@@ -40,16 +41,6 @@ def _pose(text: str) -> tuple[float, float, float, float]:
     return (values[0], values[1], values[2], values[3] if len(values) == 4 else 0.0)
 
 
-def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {value}")
-    return value
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="cosearch", description="Drone + CoBot indoor object search missions.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
@@ -57,7 +48,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo = sub.add_parser("demo", help="take off from the CoBot, fly 2 m forward, land; write PNGs")
     demo.add_argument("--world", default="paper", help="bundled world name or world YAML (default paper)")
     demo.add_argument("--profile", default="ardrone2", help=f"platform: {', '.join(profile_names())} or a YAML file")
-    demo.add_argument("--seed", type=_seed, default=0)
+    demo.add_argument("--seed", type=non_negative_int, default=0)
     demo.add_argument("--noise", choices=NOISE_LEVELS, default="nominal")
     demo.add_argument("--distance", type=float, default=2.0, help="metres to fly forward")
     demo.add_argument("--out", type=Path, default=Path("runs/demo"), help="folder for the PNGs")
@@ -66,7 +57,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("tree", nargs="?", default="cobot_search",
                      help="bundled tree name or BehaviorTree.CPP v4 XML file (default cobot_search)")
     run.add_argument("--world", default="office", help="bundled world name or world YAML (default office)")
-    run.add_argument("--seed", type=_seed, default=0)
+    run.add_argument("--seed", type=non_negative_int, default=0)
     run.add_argument("--noise", choices=NOISE_LEVELS, default="nominal")
     run.add_argument("--controller", choices=("paper", "improved"), default=None,
                      help="controller preset (default: the config's, paper)")
@@ -106,7 +97,7 @@ def build_parser() -> argparse.ArgumentParser:
     camera = wsub.add_parser("camera", help="what the bottom camera sees from a pose")
     camera.add_argument("world", help="bundled world name or world YAML")
     camera.add_argument("--pose", type=_pose, required=True, metavar="X,Y,ALT[,YAW_DEG]")
-    camera.add_argument("--seed", type=_seed, default=0)
+    camera.add_argument("--seed", type=non_negative_int, default=0)
     camera.add_argument("--noise", choices=NOISE_LEVELS, default="nominal")
     camera.add_argument("--profile", default="ardrone2")
     camera.add_argument("--out", type=Path, required=True, help="PNG to write")

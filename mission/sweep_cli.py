@@ -17,29 +17,10 @@ import sys
 import time
 from pathlib import Path
 
+from mission.args import non_negative_int, positive_int
 from robots.profiles import NOISE_LEVELS
 
 EXIT_USAGE = 2
-
-
-def _count(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
-    return value
-
-
-def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {value}")
-    return value
 
 
 def add_sweep_command(subparsers, parser_class) -> argparse.ArgumentParser:
@@ -51,9 +32,9 @@ def add_sweep_command(subparsers, parser_class) -> argparse.ArgumentParser:
                        help="centre, forward, forward-return, cobot or a tree .xml file (default forward-return)")
     sweep.add_argument("--paper", action="store_true",
                        help="the paper's three experiments with both controllers, beside the paper's numbers")
-    sweep.add_argument("--trials", type=_count, default=20, help="number of trials (default 20)")
-    sweep.add_argument("--seed", type=_seed, default=0, help="sweep seed; trial seeds derive from it (default 0)")
-    sweep.add_argument("--jobs", type=_count, default=None, help="worker processes (default: the core count)")
+    sweep.add_argument("--trials", type=positive_int, default=20, help="number of trials (default 20)")
+    sweep.add_argument("--seed", type=non_negative_int, default=0, help="sweep seed; trial seeds derive from it (default 0)")
+    sweep.add_argument("--jobs", type=positive_int, default=None, help="worker processes (default: the core count)")
     sweep.add_argument("--controller", choices=("paper", "improved"), default="paper")
     sweep.add_argument("--noise", choices=NOISE_LEVELS, default="nominal")
     sweep.add_argument("--world", default=None, help="world for a tree file task (default: the task's, office)")
