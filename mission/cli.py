@@ -176,14 +176,18 @@ def _run(args: argparse.Namespace) -> int:
     log = None if args.no_log else (args.log or out / "mission.mcap")
     if log is not None and log.exists():
         raise UsageError(f"cosearch run: --log {log}: already exists; give another path or remove it")
+    from mission.progress import MissionProgress
+
     path: list[tuple[float, float]] = []
     mission.runner.observers.append(lambda tick: path.append((tick.truth.drone.x, tick.truth.drone.y)))
-    if log is None and not args.live:
-        result = mission.run()
-    else:
-        result = record_mission(mission, log, live=args.live,
-                                light=LightMode(args.light) if args.light else None, tree=tree,
-                                world=world.name, seed=str(args.seed), noise=args.noise)
+    with MissionProgress(sys.stderr if args.json else sys.stdout) as progress:
+        mission.runner.observers.append(progress)
+        if log is None and not args.live:
+            result = mission.run()
+        else:
+            result = record_mission(mission, log, live=args.live,
+                                    light=LightMode(args.light) if args.light else None, tree=tree,
+                                    world=world.name, seed=str(args.seed), noise=args.noise)
     summary = {"tree": tree, "world": world.name, "seed": args.seed, "noise": args.noise,
                "controller": mission.config.controller, "close_legs_on": mission.config.close_legs_on,
                "landed_on_cobot": result.landed_on_cobot, **result.to_dict()}

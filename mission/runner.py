@@ -207,6 +207,8 @@ class MissionRunner:
             leaf = failing_leaf(self.root)
             why = f"{leaf.name}: {leaf.feedback_message}" if leaf is not None and leaf.feedback_message else (
                 leaf.name if leaf is not None else "the tree failed")
+            if _searches(self.root, self.target) and self.target not in self.context.sightings:
+                return "not_found", "target not found"
             return "failed", why
         if _searches(self.root, self.target) and self.target not in self.context.sightings:
             return "not_found", "target not found"

@@ -119,7 +119,8 @@ def test_marker_visible_keeps_its_answer_over_a_dropped_frame():
 def test_centre_on_marker_fails_when_the_marker_stays_lost():
     tree = Sequence([TakeOff(), CentreOnMarker(marker="target", lost_timeout=1.0)])
     mission, result = run(tree, "paper", noise="none")     # the target is 2 m away: never seen
-    assert result.status == "failed" and "target lost for 1.0 s" in result.reason
+    assert result.status == "not_found" and result.reason == "target not found"
+    assert any(e["text"] == "target lost for 1.0 s" and e["node"] == "CentreOnMarker" for e in result.events)
     assert result.landed
 
 

@@ -1,0 +1,55 @@
+"""`cosearch run`: the result a user reads, the JSON a script reads, the exit codes."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import yaml
+
+from mission.cli import main
+from mission.worlds import world_path
+
+KEYS = ("status", "reason", "found", "landed_on_cobot", "landing_error_m", "mission_time_s", "ticks",
+        "wall_time_s", "real_time_factor")
+
+
+def test_run_json_and_run_folder(tmp_path, capsys):
+    code = main(["run", "forward_return_land", "--world", "paper", "--seed", "1", "--no-log", "--json",
+                 "--out", str(tmp_path)])
+    out = capsys.readouterr().out
+    result = json.loads(out)
+    assert all(key in result for key in KEYS)
+    assert code == (0 if result["status"] == "succeeded" else 1)
+    assert json.loads((tmp_path / "result.json").read_text())["ticks"] == result["ticks"]
+    assert (tmp_path / "trajectory.png").stat().st_size > 10_000
+
+
+def test_run_prints_progress_and_result(tmp_path, capsys):
+    assert main(["run", "centre_on_marker", "--world", "centre", "--no-log", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "  t    0.0 s   TakeOff" in out            # plain progress lines off a terminal
+    assert "result        succeeded" in out and "mission time" in out
+
+
+def test_run_not_found_exits_1(tmp_path, capsys):
+    data = yaml.safe_load(world_path("paper").read_text())
+    data["markers"] = []                 # nothing to find
+    world = tmp_path / "empty.yaml"
+    world.write_text(yaml.safe_dump(data))
+    code = main(["run", "forward_search", "--world", str(world), "--no-log", "--out", str(tmp_path / "r")])
+    assert code == 1
+    assert "result        not_found: target not found" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv,expected", [
+    (["run", "nowhere_tree"], "unknown tree 'nowhere_tree'"),
+    (["run", "--world", "mars"], "unknown world 'mars'"),
+    (["run", "--controller", "pid"], "invalid choice: 'pid'"),
+    (["run", "--light", "0", "--no-log"], "--light: expected a frame interval"),
+    (["run", "--seed", "x"], "expected a non-negative integer"),
+])
+def test_run_bad_arguments(tmp_path, capsys, argv, expected):
+    assert main(argv + ["--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert expected in err and err.strip().count("\n") == 0
