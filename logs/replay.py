@@ -6,7 +6,7 @@ with what the log says the tree did.
 
 Everything needed comes from the log's attachments (mission.xml, config.yaml,
 profile.yaml), so a log replays on its own. The mission context is built exactly as
-`mission.missions.sim_mission` builds it (`build_context`, kept in step with it).
+`mission.missions.sim_mission` builds it (both call `mission.missions.build_context`).
 
 Layering note: replay needs mission/ (registry, XML loader, runner), which sits above
 logs/ in DESIGN.md; those imports are made inside the functions that need them, so
@@ -160,23 +160,6 @@ class ReplayReport:
 
 
 # Building the mission as sim_mission does -------------------------------------------------
-def build_context(config: Any, profile: Any, drone: Drone, cobot: CoBot) -> tuple[Any, Any]:
-    """(MissionContext, VisualOdometry or None) for a config and platform profile: the same
-    construction as `mission.missions.sim_mission` (speed model, frame period, controller,
-    odometry), so a replay flies the tree exactly as it was flown."""
-    from behaviours import MissionContext
-    from mission.missions import speed_model
-    from perception import Vision, VisualOdometry
-
-    context = MissionContext(drone=drone, cobot=cobot, vision=Vision(config.markers),
-                             controller=config.controller, speed=speed_model(profile),
-                             frame_period_s=1.0 / profile.camera.frame_rate,
-                             close_legs_on=config.close_legs_on)
-    cam = profile.camera
-    odometry = VisualOdometry(cam.fx, cam.fy, cam.cx, cam.cy) if config.close_legs_on == "odometry" else None
-    return context, odometry
-
-
 def _yaml(text: bytes, where: str) -> Any:
     import yaml
 
@@ -282,6 +265,8 @@ def check(path: str | Path, tree: str | Path | None = None) -> ReplayReport:
                            "so it cannot be replayed")
         root, config, profile, described = load_logged_mission(log, tree)
         backend = ReplayBackend(log.ticks(REPLAY_TOPICS))
+        from mission.missions import build_context
+
         context, odometry = build_context(config, profile, backend.drone, backend.cobot)
         comparer = _Comparer(backend)
         runner = MissionRunner(root, context, backend, time_limit_s=config.mission_time_s, odometry=odometry,

@@ -45,6 +45,20 @@ def speed_model(profile: PlatformProfile) -> SpeedModel:
                       hover_tau=d.hover_tau_s)
 
 
+def build_context(config: MissionConfig, profile: PlatformProfile, drone, cobot
+                  ) -> tuple[MissionContext, VisualOdometry | None]:
+    """The MissionContext (and visual odometry, when legs close on it) for a config and a
+    platform: one construction for simulated, replayed and real missions, so a replay flies
+    the tree exactly as it was flown."""
+    context = MissionContext(drone=drone, cobot=cobot, vision=Vision(config.markers),
+                             controller=config.controller, speed=speed_model(profile),
+                             frame_period_s=1.0 / profile.camera.frame_rate,
+                             close_legs_on=config.close_legs_on)
+    cam = profile.camera
+    odometry = VisualOdometry(cam.fx, cam.fy, cam.cx, cam.cy) if config.close_legs_on == "odometry" else None
+    return context, odometry
+
+
 @dataclass
 class SimMission:
     """One seeded mission on the simulator, ready to run."""
@@ -79,12 +93,7 @@ def sim_mission(tree: str | Path | Behaviour = "cobot_search", world: str | Worl
                                                                else resolve_world(world))
     platform = load_profile(config.profile)
     sim = Simulation(scene, platform, seed=seed, noise=noise)
-    context = MissionContext(drone=sim.drone, cobot=sim.cobot, vision=Vision(config.markers),
-                             controller=config.controller, speed=speed_model(platform),
-                             frame_period_s=1.0 / platform.camera.frame_rate,
-                             close_legs_on=config.close_legs_on)
-    cam = platform.camera
-    odometry = VisualOdometry(cam.fx, cam.fy, cam.cx, cam.cy) if config.close_legs_on == "odometry" else None
+    context, odometry = build_context(config, platform, sim.drone, sim.cobot)
     runner = MissionRunner(root, context, SimBackend(sim), time_limit_s=config.mission_time_s,
                            odometry=odometry, observers=observers)
     return SimMission(root, tree_xml, scene.world, config, platform, sim, context, runner)
