@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
+from robots.conventions import ROTATIONS_DEG, VELOCITY_FRAMES, Conventions
 from robots.schema import ConfigError, Fields, load_yaml
 
 NOISE_LEVELS = ("none", "nominal", "harsh")
@@ -122,6 +123,7 @@ class PlatformProfile:
     navdata: NavDataNoise
     drift: Drift
     noise: dict[str, NoiseLevel]
+    conventions: Conventions = Conventions()
 
     def noise_level(self, level: str) -> NoiseLevel:
         if level not in self.noise:
@@ -219,6 +221,35 @@ def parse_profile(data: object, source: str) -> PlatformProfile:
                                f"{', '.join(NOISE_LEVELS)})")
     profile = PlatformProfile(name=top.string("name"), description=top.string("description", ""),
                               camera=camera, dynamics=dynamics, latency=latency, battery=battery,
-                              navdata=navdata, drift=drift, noise=noise)
+                              navdata=navdata, drift=drift, noise=noise,
+                              conventions=parse_conventions(top.sub("conventions", {})))
     top.reject_unknown()
     return profile
+
+
+def parse_conventions(conv: Fields) -> Conventions:
+    """The `conventions:` section (every key optional; robots/conventions.py says what each means)."""
+    def signs(key: str, length: int, default: tuple[int, ...]) -> tuple[int, ...]:
+        values = conv.numbers(key, length, list(default))
+        if any(v not in (1, -1) for v in values):
+            raise conv.error(f"expected a list of {length} signs (1 or -1), got {list(values)}", key)
+        return tuple(int(v) for v in values)
+    rotation = conv.integer("camera_rotation_deg", 0)
+    if rotation not in ROTATIONS_DEG:
+        raise conv.error(f"expected one of {', '.join(map(str, ROTATIONS_DEG))} (degrees clockwise), "
+                         f"got {rotation}", "camera_rotation_deg")
+    crop = conv.raw("camera_crop", None)
+    if crop is not None:
+        x, y, w, h = conv.numbers("camera_crop", 4, lo=0, hi=8192)
+        if w < 16 or h < 16 or any(v != int(v) for v in (x, y, w, h)):
+            raise conv.error(f"expected [x, y, width, height] in whole pixels with width and height "
+                             f"of at least 16, got {crop}", "camera_crop")
+        crop = (int(x), int(y), int(w), int(h))
+    conventions = Conventions(
+        velocity_frame=conv.string("velocity_frame", "body", choices=VELOCITY_FRAMES),
+        velocity_sign=signs("velocity_sign", 2, (1, 1)),
+        velocity_unit_mps=conv.number("velocity_unit_mps", 1.0, positive=True, hi=10),
+        attitude_sign=signs("attitude_sign", 3, (1, 1, 1)),
+        camera_rotation_deg=rotation, camera_crop=crop)
+    conv.reject_unknown()
+    return conventions

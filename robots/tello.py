@@ -22,12 +22,16 @@ Frames and units on the way in (what the SDK leaves unsaid is stated as an assum
 - h, tof: cm. NavData.altitude_m is the time-of-flight distance to the surface below (what
   the ARDrone's ultrasound gives); `h` (height above the take-off point) stands in when the
   ToF reading is out of range.
-- vgx, vgy: dm/s in the frame the IMU set at power-on: x along the heading at yaw 0, y to
-  its right (north-east-down style, like the app protocol's north/east speeds). Rotated by
-  the yaw into body (forward, left).
-- pitch, roll, yaw: degrees, aircraft convention (pitch nose-up positive, roll right-down
-  positive, yaw clockwise positive). NavData.attitude is FLU (REP 103): roll right-down
-  positive, pitch nose-down positive, yaw counter-clockwise positive, in rad.
+- vgx, vgy, pitch, roll, yaw and the bottom camera's orientation: the SDK leaves frame,
+  sign and unit unsaid and users' reports disagree, so they are the profile's
+  `conventions:` (robots/platforms/tello.yaml says which report each default follows;
+  robots/conventions.py does the arithmetic). NavData is FLU (REP 103) in SI units.
+
+Link rules from djitellopy (the reference client): the command socket is bound to local
+port 8889, because the EDU answers only that port after power-on (DJITelloPy #163, #168);
+answered commands go one at a time at least 0.1 s apart (its TIME_BTW_COMMANDS); an
+answer nobody waits for is dropped, and so are the extra answers a re-sent or timed-out
+command may still earn (a late `ok` is never taken as the next command's answer).
 """
 
 from __future__ import annotations
@@ -42,11 +46,11 @@ from collections.abc import Callable
 from dataclasses import dataclass, fields
 from urllib.parse import parse_qsl, urlsplit
 
-import cv2
 import numpy as np
 
 from control.command import VelocityCommand
 from robots.clock import WallClock
+from robots.conventions import Conventions
 from robots.interfaces import Drone, FlightState, LinkStatus, NavData, Observation
 from robots.profiles import PlatformProfile, load_profile
 from robots.video import H264Decoder, RateLimitedLog
@@ -56,6 +60,8 @@ log = logging.getLogger(__name__)
 DEFAULT_COMMAND_PORT = 8889
 DEFAULT_STATE_PORT = 8890
 DEFAULT_VIDEO_PORT = 11111
+LOCAL_COMMAND_PORT = 8889         # djitellopy binds its command socket here (DJITelloPy #163, #168)
+COMMAND_GAP_S = 0.1               # djitellopy's TIME_BTW_COMMANDS: the drone drops commands sent closer
 VIDEO_DATAGRAM_BYTES = 1460       # the Tello's video datagram size; a shorter one ends a frame
 MAX_TOF_CM = 1000                 # SDK: `tof?` reads 30..1000 cm; larger values are out of range
 RC_LIMIT = 100
@@ -71,18 +77,15 @@ class TelloState:
     """Every field of the SDK 3.0 state string, in the SDK's own units.
 
     mid: mission pad id (-2 detection off, -1 none seen); x, y, z: cm from the pad
-    (-200 off, -100 none seen); mpry: the pad's (pitch, roll, yaw) in degrees;
-    pitch, roll, yaw: attitude in degrees; vgx, vgy, vgz: speed in dm/s; templ, temph:
+    (-200 off, -100 none seen); mpry: the pad's (pitch, roll, yaw) in degrees; all five
+    None when the string has no mission-pad fields (the SDK's form with pads disabled);
+    pitch, roll, yaw: attitude in degrees; vgx, vgy, vgz: speed (unit per the profile's
+    conventions); templ, temph:
     lowest and highest board temperature in deg C; tof: time-of-flight distance to the
     surface below in cm; h: height above the take-off point in cm; bat: battery %;
     baro: barometric altitude (m); time: motor-on time in s; agx, agy, agz: acceleration
     in 0.001 g."""
 
-    mid: int
-    x: int
-    y: int
-    z: int
-    mpry: tuple[int, int, int]
     pitch: int
     roll: int
     yaw: int
@@ -99,9 +102,15 @@ class TelloState:
     agx: float
     agy: float
     agz: float
+    mid: int | None = None
+    x: int | None = None
+    y: int | None = None
+    z: int | None = None
+    mpry: tuple[int, int, int] | None = None
 
 
-_STATE_FIELDS = tuple(f.name for f in fields(TelloState))
+_PAD_FIELDS = ("mid", "x", "y", "z", "mpry")
+_STATE_FIELDS = tuple(f.name for f in fields(TelloState) if f.name not in _PAD_FIELDS)
 _FLOAT_FIELDS = {"baro", "agx", "agy", "agz"}
 
 
@@ -120,7 +129,9 @@ def parse_state(data: bytes) -> TelloState:
     """Parse one state datagram (`mid:-2;x:-200;...;agz:-1001.00;\\r\\n`).
 
     Fields may come in any order and unknown keys are ignored (newer firmware may add some);
-    a missing, repeated or non-numeric SDK 3.0 field raises TelloStateError naming it."""
+    the mission-pad fields may be absent all together (pads disabled: djitellopy parses
+    whatever keys come); a missing, repeated or non-numeric field raises TelloStateError
+    naming it."""
     try:
         text = bytes(data).decode("ascii")
     except UnicodeDecodeError:
@@ -139,12 +150,15 @@ def parse_state(data: bytes) -> TelloState:
         if key in values:
             raise TelloStateError(f"state field {key!r} appears twice")
         values[key] = value.strip()
+    pads = [key for key in _PAD_FIELDS if key in values]
     missing = [key for key in _STATE_FIELDS if key not in values]
+    if pads:
+        missing += [key for key in _PAD_FIELDS if key not in values]
     if missing:
         raise TelloStateError(f"state string lacks field{'s' if len(missing) > 1 else ''} "
                               f"{', '.join(missing)}")
     parsed: dict[str, object] = {}
-    for key in _STATE_FIELDS:
+    for key in _STATE_FIELDS + (_PAD_FIELDS if pads else ()):
         if key == "mpry":
             parts = values[key].split(",")
             if len(parts) != 3:
@@ -156,13 +170,10 @@ def parse_state(data: bytes) -> TelloState:
 
 
 # Units and frames ------------------------------------------------------------------------
-def body_velocity(state: TelloState) -> tuple[float, float]:
-    """(forward, left) in m/s from vgx/vgy (dm/s, power-on frame x ahead, y right) and yaw."""
-    psi = math.radians(state.yaw)          # clockwise from the power-on heading
-    vx, vy = state.vgx * 0.1, state.vgy * 0.1
-    forward = vx * math.cos(psi) + vy * math.sin(psi)
-    left = vx * math.sin(psi) - vy * math.cos(psi)
-    return forward, left
+def body_velocity(state: TelloState, conventions: Conventions) -> tuple[float, float]:
+    """(forward, left) in m/s from vgx/vgy and yaw under the profile's conventions."""
+    sign = conventions.attitude_sign[2]    # the yaw the heading0 frame is rotated by, clockwise
+    return conventions.body_velocity(state.vgx, state.vgy, math.radians(state.yaw * sign))
 
 
 def altitude_m(state: TelloState) -> float:
@@ -172,11 +183,12 @@ def altitude_m(state: TelloState) -> float:
     return max(0.0, state.h * 0.01)
 
 
-def navdata_from_state(state: TelloState, flight_state: FlightState) -> NavData:
+def navdata_from_state(state: TelloState, flight_state: FlightState, conventions: Conventions) -> NavData:
     """NavData (SI units, FLU attitude) from one state string."""
-    attitude = (math.radians(state.roll), -math.radians(state.pitch), -math.radians(state.yaw))
+    attitude = conventions.flu_attitude(math.radians(state.roll), math.radians(state.pitch),
+                                        math.radians(state.yaw))
     return NavData(altitude_m=altitude_m(state), battery_pct=float(state.bat), state=flight_state,
-                   velocity=body_velocity(state), attitude=attitude)
+                   velocity=body_velocity(state, conventions), attitude=attitude)
 
 
 def rc_command(command: VelocityCommand) -> str:
@@ -189,47 +201,6 @@ def rc_command(command: VelocityCommand) -> str:
             f"{stick(-command.yaw_rate)}")
 
 
-# The bottom-camera picture -----------------------------------------------------------------
-@dataclass(frozen=True)
-class DownvisionLayout:
-    """Where the bottom camera sits in the decoded `downvision 1` stream.
-
-    Assumed from users' reports (DJITelloPy issues 140 and 213), not from a Ryze document:
-    the decoded buffer is 320 wide x 720 high, the 320x240 bottom view fills its top rows
-    and the rest is filler (green, all-zero YUV). Check one decoded buffer from your unit
-    (`TelloDrone.last_buffer_shape`) and adjust these fields if it differs.
-
-    `extract` crops the view, then its centre band to the output aspect (320x240 is 4:3,
-    the frame contract 16:9: rows 30..210), and scales it to the output size, so pixels
-    stay square and the intrinsics are the native ones times the scale (robots/platforms/
-    tello.yaml)."""
-
-    buffer_width: int = 320
-    buffer_height: int = 720
-    x: int = 0
-    y: int = 0
-    width: int = 320
-    height: int = 240
-
-    def crop_box(self, out_width: int, out_height: int) -> tuple[int, int, int, int]:
-        """(x0, y0, x1, y1) of the part of the buffer that becomes the output frame."""
-        band = int(round(self.width * out_height / out_width))
-        if band <= self.height:                  # wider output: keep full width, crop rows
-            y0 = self.y + (self.height - band) // 2
-            return self.x, y0, self.x + self.width, y0 + band
-        cols = int(round(self.height * out_width / out_height))
-        x0 = self.x + (self.width - cols) // 2
-        return x0, self.y, x0 + cols, self.y + self.height
-
-    def extract(self, buffer: np.ndarray, out_width: int, out_height: int) -> np.ndarray | None:
-        """The output frame from one decoded buffer; None if the buffer is too small."""
-        x0, y0, x1, y1 = self.crop_box(out_width, out_height)
-        if buffer.shape[0] < y1 or buffer.shape[1] < x1:
-            return None
-        view = buffer[y0:y1, x0:x1]
-        return cv2.resize(view, (out_width, out_height), interpolation=cv2.INTER_LINEAR)
-
-
 # The command link ----------------------------------------------------------------------------
 @dataclass
 class _Pending:
@@ -240,6 +211,7 @@ class _Pending:
     callback: Callable[[str | None], None] | None = None
     event: threading.Event | None = None
     response: str | None = None
+    sent_at: float = -math.inf                        # time.monotonic() of its (last) datagram
 
 
 class _FlightTracker:
@@ -275,17 +247,21 @@ class TelloDrone(Drone):
     drone's; state_port and video_port are ours, where the drone sends state and video.
     bind_host: the local address for those listeners; by default the address this machine
     uses to reach `host` (so we listen on that interface only); "0.0.0.0" for all.
+    local_command_port: our end of the command link (8889 as djitellopy; 0 = any free port,
+    for tests running several emulators at once).
     """
 
     def __init__(self, host: str, *, command_port: int = DEFAULT_COMMAND_PORT,
                  state_port: int = DEFAULT_STATE_PORT, video_port: int = DEFAULT_VIDEO_PORT,
                  clock: WallClock, profile: PlatformProfile | None = None,
-                 bind_host: str | None = None, layout: DownvisionLayout = DownvisionLayout(),
+                 bind_host: str | None = None, local_command_port: int = LOCAL_COMMAND_PORT,
                  response_timeout_s: float = 1.0, takeoff_timeout_s: float = 20.0,
                  land_timeout_s: float = 20.0, keepalive_s: float = 0.5,
                  command_timeout_s: float = 0.5) -> None:
         if not host:
             raise ValueError("TelloDrone needs the drone's host address")
+        if not isinstance(local_command_port, int) or not 0 <= local_command_port < 65536:
+            raise ValueError(f"local_command_port must be a port number 0..65535, got {local_command_port!r}")
         for name, port in (("command_port", command_port), ("state_port", state_port),
                            ("video_port", video_port)):
             if not isinstance(port, int) or not 0 < port < 65536:
@@ -297,7 +273,7 @@ class TelloDrone(Drone):
         self.clock = clock
         self._profile = profile
         self.bind_host = bind_host
-        self.layout = layout
+        self.local_command_port = local_command_port
         self.response_timeout_s = response_timeout_s
         self.takeoff_timeout_s = takeoff_timeout_s
         self.land_timeout_s = land_timeout_s
@@ -311,6 +287,10 @@ class TelloDrone(Drone):
         self._state_sock: socket.socket | None = None
         self._video_sock: socket.socket | None = None
         self._pending: deque[_Pending] = deque()
+        self._late: deque[float] = deque()          # expiry of each answer still owed to a timed-out send
+        self._eaten_late = 0                         # late answers dropped so far
+        self._last_exchange = -math.inf              # time.monotonic() of the last answered-command send or answer
+        self._gap_lock = threading.Lock()
         self._flight = _FlightTracker()
         self._state: TelloState | None = None
         self._state_ns: int | None = None
@@ -456,7 +436,7 @@ class TelloDrone(Drone):
         if state is None:
             navdata = NavData(altitude_m=0.0, battery_pct=0.0, state=flight)
         else:
-            navdata = navdata_from_state(state, flight)
+            navdata = navdata_from_state(state, flight, self.profile.conventions)
         return Observation(frame=frame, stamp_ns=stamp, navdata=navdata)
 
     # Sockets and threads -------------------------------------------------------------------
@@ -473,6 +453,14 @@ class TelloDrone(Drone):
         self._stop.clear()
         command = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self._command_sock = command
+        # djitellopy binds local port 8889: after power-on the EDU answers only that port, so
+        # an ephemeral port gets no answers after a reconnect (DJITelloPy #163, #168).
+        try:
+            command.bind((self.bind_host or "", self.local_command_port))
+        except OSError as error:
+            raise ConnectionError(f"cannot bind the Tello command socket to local UDP port "
+                                  f"{self.local_command_port}: {error} (is another Tello client "
+                                  f"running?)") from None
         # A connected UDP socket only receives the drone's answers, and tells us which local
         # address reaches the drone (no datagram is sent by connect()).
         command.connect(address)
@@ -520,16 +508,20 @@ class TelloDrone(Drone):
     def _request(self, text: str, deadline: float, *, retry: bool) -> str | None:
         """Send `text` and wait for its answer, resending every response_timeout_s until
         `deadline` (if `retry`); None when nothing came."""
+        owed = False
         while True:
             pending = _Pending(text, min(deadline, time.monotonic() + self.response_timeout_s),
                                event=threading.Event())
-            with self._lock:
-                self._pending.append(pending)
-            self._transmit(text)
+            self._send_answered(pending)
             pending.event.wait(max(0.0, pending.deadline - time.monotonic()))
             with self._lock:
                 if pending in self._pending:
                     self._pending.remove(pending)
+                if pending.response is None and not owed:
+                    # The answer may still come: it is not the next command's. Owed once per
+                    # request, so a drone that merely lost our datagram costs one retry.
+                    self._late.append(time.monotonic() + 2 * self.response_timeout_s)
+                    owed = True
             if pending.response is not None:
                 return pending.response
             if not retry or time.monotonic() >= deadline:
@@ -537,9 +529,21 @@ class TelloDrone(Drone):
             log.info("Tello: no answer to %r, sending it again", text)
 
     def _request_async(self, text: str, timeout_s: float, callback: Callable[[str | None], None]) -> None:
-        with self._lock:
-            self._pending.append(_Pending(text, time.monotonic() + timeout_s, callback=callback))
-        self._transmit(text)
+        self._send_answered(_Pending(text, time.monotonic() + timeout_s, callback=callback))
+
+    def _send_answered(self, pending: _Pending) -> None:
+        """Send a command that gets an answer, at least COMMAND_GAP_S after the previous one
+        or its answer (djitellopy waits the same; a duplicate answer arrives in the gap,
+        finds no command waiting and is dropped)."""
+        with self._gap_lock:
+            wait = self._last_exchange + COMMAND_GAP_S - time.monotonic()
+            if wait > 0:
+                time.sleep(wait)
+            with self._lock:
+                pending.sent_at = self._last_exchange = time.monotonic()
+                pending.deadline = max(pending.deadline, pending.sent_at)
+                self._pending.append(pending)
+            self._transmit(pending.text)
 
     @staticmethod
     def _resolve(pending: _Pending, response: str | None) -> None:
@@ -605,7 +609,17 @@ class TelloDrone(Drone):
 
     def _on_response(self, data: bytes) -> None:
         text = data.decode("utf-8", errors="replace").strip()
+        now = time.monotonic()
         with self._lock:
+            self._last_exchange = now
+            while self._late and self._late[0] <= now:
+                self._late.popleft()
+            if self._late:
+                # A command that timed out is owed its answer first (it was sent first).
+                self._late.popleft()
+                self._eaten_late += 1
+                log.info("Tello: dropping %r, the late answer to an earlier command", text[:60])
+                return
             pending = self._pending.popleft() if self._pending else None
         if pending is None:
             self._bad_response.warning("Tello: unexpected answer %r (no command waiting)", text[:60])
@@ -618,6 +632,7 @@ class TelloDrone(Drone):
             expired = [p for p in self._pending if p.callback is not None and p.deadline <= now]
             for pending in expired:
                 self._pending.remove(pending)
+                self._late.append(now + 2 * self.response_timeout_s)
         for pending in expired:
             log.warning("Tello: no answer to %r", pending.text)
             self._answer(pending, None)
@@ -655,7 +670,7 @@ class TelloDrone(Drone):
                 self.state_packets += 1
 
     def _video_loop(self, decoder: H264Decoder) -> None:
-        camera = self.profile.camera
+        camera, conventions = self.profile.camera, self.profile.conventions
         while not self._stop.is_set():
             sock = self._video_sock
             if sock is None:
@@ -668,10 +683,10 @@ class TelloDrone(Drone):
                 return
             for buffer in decoder.feed(data, end_of_frame=len(data) < VIDEO_DATAGRAM_BYTES):
                 self.last_buffer_shape = buffer.shape
-                frame = self.layout.extract(buffer, camera.width, camera.height)
+                frame = conventions.frame(buffer, camera.width, camera.height)
                 if frame is None:
-                    self._bad_video.warning("Tello: video buffer %s is smaller than the downvision "
-                                            "layout; is downvision on?", buffer.shape)
+                    self._bad_video.warning("Tello: video buffer %s is smaller than the profile's "
+                                            "conventions.camera_crop; is downvision on?", buffer.shape)
                     continue
                 frame.setflags(write=False)
                 now_ns = self.clock.now_ns()
@@ -682,11 +697,11 @@ class TelloDrone(Drone):
 
 
 # URLs ----------------------------------------------------------------------------------------
-_URL_PORTS = ("command_port", "state_port", "video_port")
+_URL_PORTS = ("command_port", "state_port", "video_port", "local_command_port")
 
 
 def from_url(url: str, clock: WallClock, *, profile: PlatformProfile | None = None) -> TelloDrone:
-    """A TelloDrone from `tello://HOST[?command_port=N&state_port=N&video_port=N]`."""
+    """A TelloDrone from `tello://HOST[?command_port=N&state_port=N&video_port=N&local_command_port=N]`."""
     parts = urlsplit(url)
     if parts.scheme != "tello":
         raise ValueError(f"expected a tello://HOST URL, got scheme {parts.scheme or 'none'!r} in {url!r}")
@@ -703,7 +718,7 @@ def from_url(url: str, clock: WallClock, *, profile: PlatformProfile | None = No
         raise ValueError(f"tello URL {url!r} names no host; write tello://HOST with the drone's address")
     if parts.path not in ("", "/"):
         raise ValueError(f"tello URL {url!r} has a path {parts.path!r}; the form is "
-                         f"tello://HOST[?command_port=N&state_port=N&video_port=N]")
+                         f"tello://HOST[?command_port=N&state_port=N&video_port=N&local_command_port=N]")
     if parts.fragment:
         raise ValueError(f"tello URL {url!r} has a fragment #{parts.fragment}; remove it")
     ports: dict[str, int] = {}
@@ -718,7 +733,7 @@ def from_url(url: str, clock: WallClock, *, profile: PlatformProfile | None = No
                              f"{', '.join(_URL_PORTS)})")
         if key in ports:
             raise ValueError(f"tello URL parameter {key!r} is given twice")
-        if not value.isdigit() or not 0 < int(value) < 65536:
+        if not value.isdigit() or not (0 if key == "local_command_port" else 1) <= int(value) < 65536:
             raise ValueError(f"tello URL parameter {key} must be a port number 1..65535, got {value!r}")
         ports[key] = int(value)
     return TelloDrone(host, clock=clock, profile=profile, **ports)

@@ -21,8 +21,9 @@ from control.command import VelocityCommand
 from robots.clock import WallClock
 from robots.interfaces import FlightState
 from robots.profiles import load_profile
-from robots.tello import (DownvisionLayout, TelloDrone, TelloState, TelloStateError, body_velocity,
-                          from_url, navdata_from_state, parse_state, rc_command)
+from robots.conventions import Conventions
+from robots.tello import (TelloDrone, TelloState, TelloStateError, body_velocity, from_url,
+                          navdata_from_state, parse_state, rc_command)
 
 from robots.video import H264Decoder, H264Encoder
 from tests.emulators import free_udp_port
@@ -55,6 +56,14 @@ def test_parse_state_reads_every_sdk3_field():
                            vgx=7, vgy=-8, vgz=9, templ=61, temph=64, tof=87, h=85, bat=73, baro=251.36,
                            time=12, agx=-11.0, agy=4.25, agz=-998.5)
     assert isinstance(s.baro, float) and isinstance(s.tof, int)
+
+
+def test_parse_state_accepts_a_string_without_mission_pad_fields():
+    """SDK 3.0 with mission pads disabled sends no mid/x/y/z/mpry; djitellopy takes it."""
+    bare = state_with(mid=None, x=None, y=None, z=None, mpry=None)
+    s = parse_state(bare)
+    assert (s.mid, s.x, s.y, s.z, s.mpry) == (None,) * 5
+    assert (s.pitch, s.vgx, s.tof, s.bat) == (4, 7, 87, 73)
 
 
 def test_parse_state_accepts_any_order_and_ignores_unknown_fields():
@@ -91,8 +100,13 @@ def test_parse_state_rejects_malformed_strings_clearly(payload, message):
 
 
 # Units and signs -------------------------------------------------------------------------------
-def nav(**changes):
-    return navdata_from_state(parse_state(state_with(**changes)), FlightState.FLYING)
+# The SDK's own reading (x along the power-on heading, dm/s) for the rotation arithmetic;
+# the tello profile's defaults are tested on their own below.
+HEADING0_DM = Conventions(velocity_frame="heading0", velocity_unit_mps=0.1)
+
+
+def nav(conventions: Conventions = HEADING0_DM, **changes):
+    return navdata_from_state(parse_state(state_with(**changes)), FlightState.FLYING, conventions)
 
 
 def test_navdata_units_tof_cm_to_m_battery_percent():
@@ -118,7 +132,20 @@ def test_navdata_altitude_falls_back_to_h_when_tof_is_out_of_range():
 def test_velocity_is_dm_per_s_rotated_into_body_forward_left(yaw, vgx, vgy, forward, left):
     n = nav(yaw=yaw, vgx=vgx, vgy=vgy)
     assert n.velocity == pytest.approx((forward, left), abs=1e-9)
-    assert body_velocity(parse_state(state_with(yaw=yaw, vgx=vgx, vgy=vgy))) == n.velocity
+    assert body_velocity(parse_state(state_with(yaw=yaw, vgx=vgx, vgy=vgy)), HEADING0_DM) == n.velocity
+
+
+def test_tello_profile_reads_negative_vgx_as_forward_per_djitellopy_96():
+    """DJITelloPy #96: vgx reads -7 while flying `forward 100` at yaw 0 (dm/s)."""
+    conventions = load_profile("tello").conventions
+    forward, left = nav(conventions, yaw=0, vgx=-7, vgy=0).velocity
+    assert forward == pytest.approx(0.7) and left == pytest.approx(0.0)
+
+
+@pytest.mark.parametrize("sign, unit, vgx, forward", [((1, 1), 0.1, 7, 0.7), ((-1, 1), 0.01, -70, 0.7)])
+def test_velocity_sign_and_unit_come_from_the_profile(sign, unit, vgx, forward):
+    conventions = Conventions(velocity_frame="heading0", velocity_sign=sign, velocity_unit_mps=unit)
+    assert nav(conventions, yaw=0, vgx=vgx, vgy=0).velocity[0] == pytest.approx(forward)
 
 
 def test_attitude_degrees_to_flu_radians():
@@ -146,19 +173,17 @@ def test_rc_command_maps_normalised_flu_to_tello_sticks(command, rc):
 
 
 # The downvision picture and the intrinsics -------------------------------------------------
-def test_layout_crops_the_centre_16_9_band_of_the_bottom_view():
-    layout = DownvisionLayout()
-    assert layout.crop_box(640, 360) == (0, 30, 320, 210)
-    assert layout.crop_box(320, 240) == (0, 0, 320, 240)
+def test_conventions_crop_rotate_and_band_the_bottom_view():
+    conventions = load_profile("tello").conventions
     buffer = np.zeros((720, 320, 3), np.uint8)
     buffer[240:] = (0, 135, 0)                          # filler never reaches the frame
-    buffer[30, :] = 255                                 # first row kept
-    buffer[209, :] = 128                                # last row kept
-    frame = layout.extract(buffer, 640, 360)
+    buffer[0, :] = 255                                  # the view's top row ...
+    frame = conventions.frame(buffer, 640, 360)
     assert frame.shape == (360, 640, 3)
-    assert frame[0].mean() > 120 and frame[-1].mean() > 60
+    # ... is the right-hand column once turned 90 degrees clockwise (DJITelloPy #140)
+    assert frame[:, -1].mean() > 120 and frame[:, 0].mean() < 10
     assert not np.any(np.all(frame == (0, 135, 0), axis=2))
-    assert layout.extract(np.zeros((200, 320, 3), np.uint8), 640, 360) is None
+    assert conventions.frame(np.zeros((200, 320, 3), np.uint8), 640, 360) is None
 
 
 def test_tello_profile_intrinsics_match_the_crop_and_scale():
@@ -166,13 +191,13 @@ def test_tello_profile_intrinsics_match_the_crop_and_scale():
     backend's crop and scale, where the tello profile's intrinsics project it."""
     tello = load_profile("tello").camera
     native = emulator_profile(load_profile("tello")).camera          # the view, rendered at 2x
-    assert (native.width, native.height) == (640, 480)
+    conventions = load_profile("tello").conventions
+    assert (native.width, native.height) == (480, 640)                # 240x320 turned view at 2x
     assert tello.fx == tello.fy                                       # square pixels survive
-    layout = DownvisionLayout()
-    for u, v in [(320, 240), (100, 100), (560, 400), (40, 300)]:
+    for u, v in [(240, 320), (100, 200), (400, 440), (40, 300)]:
         render = np.zeros((native.height, native.width, 3), np.uint8)
         render[v - 3:v + 3, u - 3:u + 3] = 255
-        frame = layout.extract(downvision_buffer(render), tello.width, tello.height)
+        frame = conventions.frame(downvision_buffer(render, conventions), tello.width, tello.height)
         ys, xs = np.nonzero(frame[:, :, 0] > 100)
         # Continuous image coordinates (pixel i spans [i, i+1), so the centre is cx = w/2).
         ray = ((u - native.cx) / native.fx, (v - native.cy) / native.fy)
@@ -257,7 +282,7 @@ def camera_frames(request):
         sim.step()
         frame = sim.drone.read().frame
         if frame is not None:
-            frames.append(downvision_buffer(frame))
+            frames.append(downvision_buffer(frame, load_profile("tello").conventions))
     return frames
 
 
@@ -326,6 +351,7 @@ def emulator(tello_emulator):
 
 
 def drone_for(emu: TelloEmulator, **options) -> TelloDrone:
+    options.setdefault("local_command_port", 0)    # 8889 may be taken by a parallel test run
     return TelloDrone("127.0.0.1", command_port=emu.command_port, state_port=emu.state_port,
                       video_port=emu.video_port, clock=WallClock(), **options)
 
@@ -374,7 +400,8 @@ def test_connect_handshake_streams_and_close(emulator):
 def test_connect_times_out_when_nothing_answers():
     port = free_udp_port()            # nobody listens there
     drone = TelloDrone("127.0.0.1", command_port=port, state_port=free_udp_port(),
-                       video_port=free_udp_port(), clock=WallClock(), response_timeout_s=0.3)
+                       video_port=free_udp_port(), clock=WallClock(), response_timeout_s=0.3,
+                       local_command_port=0)
     start = time.monotonic()
     with pytest.raises(ConnectionError, match="did not enter SDK mode"):
         drone.connect(timeout_s=1.0)
@@ -568,7 +595,7 @@ def test_forward_return_land_flies_end_to_end_through_the_tello_backend(paper_sc
     with emu:
         clock = WallClock()
         drone = TelloDrone("127.0.0.1", command_port=emu.command_port, state_port=emu.state_port,
-                           video_port=emu.video_port, clock=clock, profile=profile)
+                           video_port=emu.video_port, clock=clock, profile=profile, local_command_port=0)
         drone.connect()
         try:
             root = load_tree(tree_path("forward_return_land"), mission_registry())

@@ -72,3 +72,11 @@ noise:
     jpeg_quality: 45
     drift_scale: 2.0
     latency_jitter: true
+# How the wire data relate to the interface (robots/conventions.py); check them on your
+# unit with `cosearch drone check --fly`.
+conventions:
+  velocity_frame: body          # navdata_demo vx, vy: body frame (ardrone_autonomy publishes them as such)
+  velocity_sign: [1, 1]         # vx forward, vy right (SDK 2.0 guide; ardrone_autonomy negates vy for FLU)
+  velocity_unit_mps: 0.001      # mm/s (SDK 2.0 guide; ardrone_autonomy and node-ar-drone divide by 1000)
+  attitude_sign: [1, 1, 1]      # theta nose-up, phi right-down, psi clockwise (SDK 2.0 guide)
+  camera_rotation_deg: 180      # ardrone_autonomy's bottom-camera transform: image-down is forward

@@ -1,21 +1,21 @@
 # Ryze/DJI Tello EDU with SDK 3.0 `downvision 1` (the bottom camera), scaled to the
 # 640x360 frame contract. Published figures: 80 g, 13 min flight, 8 m/s top speed,
 # 720p30 stream; the downward camera is a 320x240 sensor for the vision positioning
-# system. robots/tello.py (DownvisionLayout) crops that 320x240 view out of the decoded
-# buffer, keeps its centre 320x180 band (16:9) and scales it by 2 in both axes, so pixels
-# stay square: fx = fy = 2 x the native focal length and (cx, cy) = 2 x ((160, 120) - (0, 30)).
-# The native focal length is an estimate, ~255 px (about 64 deg across, 39 deg along after
-# the crop): calibrate your unit before relying on metric figures. (fy was 470, which
-# assumed a non-uniform stretch of the whole 4:3 view; the crop keeps pixels square.)
+# system. The backend (robots/conventions.py, the `conventions:` section below) crops that
+# 320x240 view out of the decoded buffer, rotates it 90 degrees clockwise (240 wide x 320
+# high, image-up = forward), keeps its centre 240x135 band (16:9) and scales it by 8/3 in
+# both axes, so pixels stay square: fx = fy = 8/3 x the native focal length and
+# (cx, cy) = 8/3 x ((120, 160) - (0, 92)). The native focal length is an estimate, ~255 px (about 50 deg across,
+# 29 deg along after the crop): calibrate your unit before relying on metric figures.
 name: tello
 description: Ryze Tello EDU, downward camera (downvision) scaled to 640x360 at 30 Hz
 camera:
   width: 640
   height: 360
-  fx: 510.0
-  fy: 510.0
+  fx: 680.0
+  fy: 680.0
   cx: 320.0
-  cy: 180.0
+  cy: 181.3          # (160 - 92) x 8/3: the 135-row band starts at row 92 of 320
   frame_rate: 30.0
   exposure_s: 0.012
 dynamics:
@@ -78,3 +78,13 @@ noise:
     jpeg_quality: 35
     drift_scale: 2.0
     latency_jitter: true
+# How the wire data relate to the interface (robots/conventions.py). Each default is the
+# best evidence we have, none is from a Ryze document; `cosearch drone check --fly` on your
+# unit says which one to flip.
+conventions:
+  velocity_frame: heading0      # vgx/vgy along the heading at power-on (SDK 3.0 leaves it unsaid)
+  velocity_sign: [-1, 1]        # DJITelloPy #96: vgx reads -2..-7 while flying `forward 100` at yaw 0
+  velocity_unit_mps: 0.1        # dm/s, as #96's numbers imply (aerostack2's driver reads cm/s)
+  attitude_sign: [1, 1, 1]      # SDK 3.0 state: pitch, roll, yaw in degrees, aircraft convention
+  camera_rotation_deg: 90       # DJITelloPy #140: users rotate the downvision picture 90 deg clockwise
+  camera_crop: [0, 0, 320, 240] # DJITelloPy #140, #213: the 320x240 view in the top rows of a 320x720 buffer

@@ -22,7 +22,12 @@ sensor would be. The buffer is H.264-encoded (PyAV, libx264) and cut into datagr
 Not emulated: the forward camera (with `downvision 0` no video is sent), flips, `go`/`curve`
 moves, mission pads, Wi-Fi settings.
 
-Test hooks: `go_silent()`/`resume()` (no state or video; commands still obeyed),
+Conventions: the emulated drone writes velocity, attitude and the picture under
+`conventions` (robots/conventions.py; by default the profile's), so a test can give the
+backend a profile that disagrees with the drone.
+
+Test hooks: `duplicate` (command words answered twice), `delay` (word -> seconds the first
+answer to it is held back), `go_silent()`/`resume()` (no state or video; commands still obeyed),
 `refuse` (a set of command words answered `error`),
 `send_raw_state`/`send_raw_video`/`send_raw_reply` (malformed packets), `mangle_state`
 (rewrite or drop each outgoing state datagram), and `physics.commands` (every command
@@ -43,6 +48,7 @@ import numpy as np
 
 from control.command import VelocityCommand
 from robots.interfaces import FlightState
+from robots.conventions import Conventions
 from robots.profiles import PlatformProfile, load_profile
 from robots.sim.simulator import Scene, Simulation
 from robots.video import H264Encoder
@@ -56,7 +62,6 @@ STATE_TEMPLATE = ("mid:{mid:d};x:{x:d};y:{y:d};z:{z:d};mpry:{mp:d},{mr:d},{my:d}
                   "temph:{temph:d};tof:{tof:d};h:{h:d};bat:{bat:d};baro:{baro:.2f};time:{time:d};"
                   "agx:{agx:.2f};agy:{agy:.2f};agz:{agz:.2f};\r\n")
 BUFFER_SIZE = (320, 720)             # decoded downvision buffer (width, height)
-VIEW_SIZE = (320, 240)               # the bottom camera, top-left of the buffer
 FILLER_BGR = (0, 135, 0)             # all-zero YUV decodes to this green
 DATAGRAM_BYTES = 1460
 STATE_RATE_HZ = 10.0
@@ -65,24 +70,29 @@ TOF_FLOOR_CM = 10                    # the ToF never reads less (it reads 10 whe
 
 
 def emulator_profile(profile: PlatformProfile) -> PlatformProfile:
-    """The profile the emulator's simulation renders with: the bottom view, 320x240 native,
-    at twice its size, such that the backend's crop (the centre 16:9 band) scaled to the
-    profile's frame is exactly the profile's camera."""
-    cam = profile.camera
-    scale = cam.width / VIEW_SIZE[0]            # backend: native view pixels -> frame pixels
+    """The profile the emulator's simulation renders with: the bottom view (the crop,
+    turned image-up-forward) at twice its native size, such that the backend's centre 16:9
+    band scaled to the profile's frame is exactly the profile's camera."""
+    cam, conv = profile.camera, profile.conventions
+    view_w, view_h = conv.view_size(*BUFFER_SIZE)
+    scale = cam.width / view_w                   # backend: native view pixels -> frame pixels
     render = 2                                   # render at 2x native, average down
     native_fx, native_fy = cam.fx / scale, cam.fy / scale
-    camera = dataclasses.replace(cam, width=VIEW_SIZE[0] * render, height=VIEW_SIZE[1] * render,
+    camera = dataclasses.replace(cam, width=view_w * render, height=view_h * render,
                                  fx=native_fx * render, fy=native_fy * render,
-                                 cx=VIEW_SIZE[0] * render / 2, cy=VIEW_SIZE[1] * render / 2)
+                                 cx=view_w * render / 2, cy=view_h * render / 2)
     return dataclasses.replace(profile, camera=camera)
 
 
-def downvision_buffer(frame: np.ndarray) -> np.ndarray:
-    """A rendered frame (2x the native view) -> the 320x720 buffer the stream carries."""
+def downvision_buffer(frame: np.ndarray, conventions: Conventions) -> np.ndarray:
+    """A rendered frame (2x the native view, image-up-forward) -> the 320x720 buffer the
+    stream carries, with the view turned and placed as `conventions` say the camera does."""
     buffer = np.empty((BUFFER_SIZE[1], BUFFER_SIZE[0], 3), np.uint8)
     buffer[:] = FILLER_BGR
-    buffer[:VIEW_SIZE[1], :VIEW_SIZE[0]] = cv2.resize(frame, VIEW_SIZE, interpolation=cv2.INTER_AREA)
+    x, y, w, h = conventions.camera_crop or (0, 0, *BUFFER_SIZE)
+    view_w, view_h = conventions.view_size(*BUFFER_SIZE)
+    view = cv2.resize(frame, (view_w, view_h), interpolation=cv2.INTER_AREA)
+    buffer[y:y + h, x:x + w] = conventions.unrotate(view)
     return buffer
 
 
@@ -94,7 +104,8 @@ class TelloEmulator:
     """A simulated Tello EDU behind real UDP sockets on `host` (loopback)."""
 
     def __init__(self, sim: Simulation, *, state_port: int, video_port: int, host: str = "127.0.0.1",
-                 state_rate_hz: float = STATE_RATE_HZ, command_timeout_s: float = SAFETY_TIMEOUT_S) -> None:
+                 state_rate_hz: float = STATE_RATE_HZ, command_timeout_s: float = SAFETY_TIMEOUT_S,
+                 conventions: Conventions | None = None) -> None:
         if not host.startswith("127."):
             raise ValueError(f"the emulator only listens on loopback, got {host!r}")
         self.host = host
@@ -102,6 +113,9 @@ class TelloEmulator:
         self.video_port = video_port
         self.physics = RealTimeSim(sim, command_timeout_s=command_timeout_s, name="tello-emulator")
         self.sim = sim
+        self.conventions = conventions if conventions is not None else sim.profile.conventions
+        self.duplicate: set[str] = set()         # command words answered twice (test hook)
+        self.delay: dict[str, float] = {}        # word -> seconds its first answer is late (test hook)
         self._state_every = max(1, round(self.physics.frame_rate / state_rate_hz))
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -194,9 +208,17 @@ class TelloEmulator:
             except Exception:
                 log.exception("tello emulator: handling %r failed", data[:60])
 
-    def _reply(self, address: tuple[str, int], text: str) -> None:
+    def _reply(self, address: tuple[str, int], text: str, verb: str = "") -> None:
+        delay = self.delay.pop(verb, 0.0)
+        if delay > 0:
+            timer = threading.Timer(delay, self._reply, (address, text))
+            timer.daemon = True
+            timer.start()
+            return
         try:
             self._command_sock.sendto(text.encode("ascii"), address)
+            if verb in self.duplicate:
+                self._command_sock.sendto(text.encode("ascii"), address)
         except OSError:
             pass      # stopped meanwhile
 
@@ -223,7 +245,7 @@ class TelloEmulator:
             with self._lock:
                 self._client = address[0]
                 self._reply_address = address
-            self._reply(address, "ok")
+            self._reply(address, "ok", verb)
             return
         if self._client is None:
             physics.note("ignored", text)    # not in SDK mode: the drone does not answer
@@ -239,18 +261,18 @@ class TelloEmulator:
             # The Tello's sticks: a roll right, b pitch forward, c up, d yaw clockwise.
             physics.move(VelocityCommand(vx=b / 100, vy=-a / 100, vz=c / 100, yaw_rate=-d / 100), text)
         elif text == "takeoff":
-            done = lambda _s, ok: self._reply(address, "ok" if ok else "error")  # noqa: E731
+            done = lambda _s, ok: self._reply(address, "ok" if ok else "error", verb)  # noqa: E731
             if not physics.takeoff(text, on_done=done):
                 self._reply(address, "error")
         elif text in ("land", "emergency"):
             # No motor cut in the simulator: an emergency lands, which is gentler.
-            done = lambda _s, _ok: self._reply(address, "ok")  # noqa: E731
+            done = lambda _s, _ok: self._reply(address, "ok", verb)  # noqa: E731
             if not physics.land(text, on_done=done):
                 self._reply(address, "error")
         elif verb == "downvision" and len(words) == 2 and words[1] in ("0", "1"):
             physics.note("downvision", text)
             self._downvision = words[1] == "1"
-            self._reply(address, "ok")
+            self._reply(address, "ok", verb)
         elif text in ("streamon", "streamoff"):
             physics.note(text, text)
             self._streaming = text == "streamon"
@@ -258,7 +280,11 @@ class TelloEmulator:
         elif text == "battery?":
             physics.note("battery?", text)
             snap = physics.latest()
-            self._reply(address, f"{int(snap.battery_pct) if snap else 100}\r\n")
+            self._reply(address, f"{int(snap.battery_pct) if snap else 100}\r\n", verb)
+        elif text in ("sdk?", "wifi?"):
+            physics.note(text, text)
+            # SDK 3.0 answers `sdk?` with its version and `wifi?` with the link's SNR.
+            self._reply(address, "30\r\n" if text == "sdk?" else "90\r\n", verb)
         else:
             physics.note("unknown", text)
             self._reply(address, f"unknown command: {text}")
@@ -300,7 +326,7 @@ class TelloEmulator:
                 self._send_to_client(payload, self.state_port)
                 self.state_sent += 1
         if self._streaming and self._downvision and snap.frame is not None:
-            access_unit = self._encoder.encode(downvision_buffer(snap.frame))
+            access_unit = self._encoder.encode(downvision_buffer(snap.frame, self.conventions))
             for start in range(0, len(access_unit), DATAGRAM_BYTES):
                 self._send_to_client(access_unit[start:start + DATAGRAM_BYTES], self.video_port)
             self.frames_sent += 1
@@ -309,20 +335,21 @@ class TelloEmulator:
     def state_string(self, snap: Snapshot) -> str:
         """The SDK 3.0 state string for one snapshot, from ground truth and the sim's navdata."""
         truth = snap.truth.drone
+        conv = self.conventions
         roll, pitch, _ = snap.navdata.attitude
-        # Aircraft convention: yaw clockwise from the power-on heading, pitch nose-up.
-        yaw_deg = _wrap_deg(-math.degrees(truth.yaw - (self._yaw0 or 0.0)))
-        pitch_deg, roll_deg = -math.degrees(pitch), math.degrees(roll)
-        # vgx/vgy: ground speed along the power-on heading and to its right, in dm/s.
-        yaw0 = self._yaw0 or 0.0
+        yaw_ccw = truth.yaw - (self._yaw0 or 0.0)        # from the power-on heading
+        wire_roll, wire_pitch, wire_yaw = conv.wire_attitude(roll, pitch, yaw_ccw)
+        yaw_deg = _wrap_deg(math.degrees(wire_yaw))
+        pitch_deg = math.degrees(wire_pitch)
+        # Ground speed in the body (forward, left), then onto the wire by the conventions.
         gx, gy, gz = snap.truth.drone_velocity
-        ahead = gx * math.cos(yaw0) + gy * math.sin(yaw0)
-        right = gx * math.sin(yaw0) - gy * math.cos(yaw0)
-        tilt_p, tilt_r = math.radians(pitch_deg), math.radians(roll_deg)
+        c, s = math.cos(truth.yaw), math.sin(truth.yaw)
+        vgx, vgy = conv.wire_velocity(gx * c + gy * s, -gx * s + gy * c, -yaw_ccw)
+        tilt_p, tilt_r = -pitch, roll
         return STATE_TEMPLATE.format(
             mid=-2, x=-200, y=-200, z=-200, mp=0, mr=0, my=0,
-            pitch=round(pitch_deg), roll=round(roll_deg), yaw=round(yaw_deg),
-            vgx=round(ahead * 10), vgy=round(right * 10), vgz=round(-gz * 10),
+            pitch=round(pitch_deg), roll=round(math.degrees(wire_roll)), yaw=round(yaw_deg),
+            vgx=round(vgx), vgy=round(vgy), vgz=round(-gz / conv.velocity_unit_mps),
             templ=58 + min(int(snap.motor_time_s // 60), 20), temph=61 + min(int(snap.motor_time_s // 60), 20),
             tof=max(TOF_FLOOR_CM, round(snap.navdata.altitude_m * 100)),
             h=round((truth.z - (self._ground_z if self._ground_z is not None else truth.z)) * 100),
