@@ -484,6 +484,53 @@ def test_land_during_the_take_off_climb_lands(emulator):
 
 
 @requires_av
+def test_a_duplicate_takeoff_ok_is_not_taken_as_the_answer_to_land(emulator):
+    """djitellopy's rule: commands at least 0.1 s apart; an answer with no command waiting
+    is dropped. A second `ok` to takeoff must not end the landing at once."""
+    emulator.duplicate = {"takeoff"}
+    drone = drone_for(emulator)
+    drone.connect()
+    try:
+        drone.takeoff()
+        assert wait_for(lambda: drone.read().navdata.state == FlightState.FLYING, 8.0)
+        drone.land()                          # right after the first ok; the second is in flight
+        time.sleep(0.3)
+        assert emulator.physics.latest().state != FlightState.LANDED
+        assert drone.read().navdata.state == FlightState.LANDING
+        assert wait_for(lambda: drone.read().navdata.state == FlightState.LANDED, 8.0)
+        assert emulator.physics.latest().state == FlightState.LANDED
+    finally:
+        drone.close()
+
+
+@requires_av
+def test_a_late_answer_is_not_taken_as_the_next_commands(emulator):
+    """`command` answered after the client gave up and re-sent it: two `ok`s come, and the
+    late one must not answer `downvision 1` (refused here, so a shifted answer would show)."""
+    emulator.delay = {"command": 0.5}
+    emulator.refuse = {"downvision"}
+    drone = drone_for(emulator, response_timeout_s=0.4)
+    with pytest.raises(ConnectionError, match="refused `downvision 1` \\(error\\)"):
+        drone.connect(timeout_s=5.0)
+    assert len(emulator.physics.commands_of("command")) == 2
+
+
+@requires_av
+def test_commands_come_from_the_local_command_port_and_are_spaced(emulator):
+    port = free_udp_port()
+    drone = drone_for(emulator, local_command_port=port)
+    drone.connect()
+    try:
+        assert emulator._reply_address == ("127.0.0.1", port)
+        times = [c.wall_ns for c in emulator.physics.commands
+                 if c.kind in ("command", "downvision", "streamon")]
+        assert len(times) == 3 and min(np.diff(times)) >= 0.095e9
+    finally:
+        drone.close()
+    assert TelloDrone("10.0.0.7", clock=WallClock()).local_command_port == 8889   # djitellopy's
+
+
+@requires_av
 def test_keepalive_hovers_a_silent_caller_and_beats_the_firmware_timeout(paper_scene):
     emu = TelloEmulator.for_world(paper_scene, seed=2, state_port=free_udp_port(),
                                   video_port=free_udp_port(), command_timeout_s=1.0)

@@ -1,7 +1,8 @@
 """Navdata of the AR.Drone 2.0 (Parrot SDK 2.0 developer guide, chapter 7): parsing and,
 for emulators and tests, building the UDP packets the drone sends from port 5554.
 
-A packet is little-endian: header 0x55667788 (uint32), drone state (uint32 of bit flags),
+A packet is little-endian: header 0x55667788 or 0x55667789 (uint32; node-ar-drone accepts
+both, and firmware that sends the second exists), drone state (uint32 of bit flags),
 sequence number (uint32), vision flag (uint32), then options, each `tag uint16, size uint16`
 (size counts these 4 bytes) and a payload. The last option is the checksum (tag 0xFFFF,
 size 8): the uint32 sum of every byte before it. In navdata_demo mode the drone sends the
@@ -13,7 +14,11 @@ up), phi (roll, > 0 right side down) and psi (yaw, > 0 clockwise) in milli-degre
 altitude in millimetres (the guide says centimetres; the 2.0 firmware sends mm, as
 ardrone_autonomy and node-ar-drone read it); vx, vy, vz in mm/s along x, y, z. `NavData`
 is FLU (REP 103) in SI units, so roll = phi, pitch = -theta, yaw = -psi, left = -vy; this
-is ardrone_autonomy's conversion (rotY = -theta, rotZ = -psi, vy = -vy).
+is ardrone_autonomy's conversion (rotY = -theta, rotZ = -psi, vy = -vy), and what the
+ardrone2 profile's `conventions:` say; a profile that says otherwise is honoured.
+
+Options other than demo keep their raw payloads; `option_fields` decodes the ones with a
+fixed layout (ARDroneLib navdata_common.h, as node-ar-drone reads them).
 """
 
 from __future__ import annotations
@@ -23,9 +28,13 @@ import math
 import struct
 from dataclasses import dataclass, field
 
+from robots.conventions import Conventions
 from robots.interfaces import FlightState, NavData
 
 NAVDATA_HEADER = 0x55667788
+NAVDATA_HEADERS = (0x55667788, 0x55667789)   # node-ar-drone's NAVDATA_HEADER1 and 2
+# The SDK's reading of the demo option: body frame, mm/s, aircraft-convention angles.
+SDK_CONVENTIONS = Conventions(velocity_unit_mps=0.001)
 TAG_DEMO = 0
 TAG_CHECKSUM = 0xFFFF
 HEADER_SIZE = 16
@@ -195,27 +204,32 @@ class NavdataDemo:
                 raise NavdataError(f"demo field {name} is not a finite number")
 
     # FLU <-> SDK ---------------------------------------------------------------------------
-    def to_navdata(self) -> NavData:
+    def to_navdata(self, conventions: Conventions = SDK_CONVENTIONS) -> NavData:
         """The interface's NavData: FLU, metres, m/s, radians."""
         mdeg = math.pi / 180_000.0
+        roll, pitch, yaw = conventions.flu_attitude(self.phi_mdeg * mdeg, self.theta_mdeg * mdeg,
+                                                    self.psi_mdeg * mdeg)
+        yaw_cw = self.psi_mdeg * mdeg * conventions.attitude_sign[2]
         return NavData(altitude_m=max(0.0, self.altitude_mm / 1000.0),
                        battery_pct=float(self.battery_pct),
                        state=self.flight_state,
-                       velocity=(self.vx_mmps / 1000.0, -self.vy_mmps / 1000.0),
-                       attitude=(self.phi_mdeg * mdeg, -self.theta_mdeg * mdeg, -self.psi_mdeg * mdeg))
+                       velocity=conventions.body_velocity(self.vx_mmps, self.vy_mmps, yaw_cw),
+                       attitude=(roll, pitch, yaw))
 
     @classmethod
     def from_flu(cls, *, control_state: ControlState, altitude_m: float, battery_pct: float,
                  roll: float, pitch: float, yaw: float, forward_mps: float, left_mps: float,
-                 up_mps: float = 0.0, minor_state: int = 0, num_frames: int = 0) -> "NavdataDemo":
+                 up_mps: float = 0.0, minor_state: int = 0, num_frames: int = 0,
+                 conventions: Conventions = SDK_CONVENTIONS) -> "NavdataDemo":
         """What the drone would report for an FLU state (the inverse of `to_navdata`)."""
         deg = 180_000.0 / math.pi
+        wire_roll, wire_pitch, wire_yaw = conventions.wire_attitude(roll, pitch, math.remainder(yaw, math.tau))
+        vx, vy = conventions.wire_velocity(forward_mps, left_mps, -math.remainder(yaw, math.tau))
         return cls(ctrl_state=(int(control_state) << 16) | minor_state,
                    battery_pct=int(max(0.0, min(100.0, battery_pct))),
-                   theta_mdeg=-pitch * deg, phi_mdeg=roll * deg,
-                   psi_mdeg=-math.remainder(yaw, math.tau) * deg,
+                   theta_mdeg=wire_pitch * deg, phi_mdeg=wire_roll * deg, psi_mdeg=wire_yaw * deg,
                    altitude_mm=int(round(altitude_m * 1000.0)),
-                   vx_mmps=forward_mps * 1000.0, vy_mmps=-left_mps * 1000.0, vz_mmps=-up_mps * 1000.0,
+                   vx_mmps=vx, vy_mmps=vy, vz_mmps=-up_mps / conventions.velocity_unit_mps,
                    num_frames=num_frames)
 
 
@@ -235,8 +249,52 @@ class NavdataPacket:
     def has(self, bit: DroneStateBits) -> bool:
         return bool(self.state & bit)
 
-    def to_navdata(self) -> NavData | None:
-        return self.demo.to_navdata() if self.demo is not None else None
+    def to_navdata(self, conventions: Conventions = SDK_CONVENTIONS) -> NavData | None:
+        return self.demo.to_navdata(conventions) if self.demo is not None else None
+
+    def option(self, name: str) -> dict[str, float] | None:
+        """The fields of a decoded option by name (`OPTION_LAYOUTS`), None if not sent."""
+        tag = OPTION_TAGS[name]
+        return option_fields(tag, self.options[tag]) if tag in self.options else None
+
+
+# Fixed-layout options: tag -> (name, struct format, field names), after ARDroneLib's
+# navdata_common.h as node-ar-drone reads them (its test/unit/navdata expects these values
+# of a real packet, tests/data/ardrone2/navdata.bin).
+OPTION_LAYOUTS: dict[int, tuple[str, str, tuple[str, ...]]] = {
+    1: ("time", "<I", ("time",)),
+    4: ("gyros_offsets", "<3f", ("x", "y", "z")),
+    5: ("euler_angles", "<2f", ("theta", "phi")),
+    7: ("trims", "<3f", ("angular_rates_r", "euler_theta", "euler_phi")),
+    8: ("rc_references", "<5i", ("pitch", "roll", "yaw", "gaz", "ag")),
+    11: ("vision_raw", "<3f", ("tx", "ty", "tz")),
+    17: ("watchdog", "<I", ("watchdog",)),
+    19: ("video_stream", "<BIIIIfIII5iII", ("quant", "frame_size", "frame_number", "atcmd_sequence",
+                                            "atcmd_mean_gap", "atcmd_var_gap", "atcmd_quality",
+                                            "bitrate_out", "bitrate_desired", "data0", "data1", "data2",
+                                            "data3", "data4", "tcp_queue_level", "fifo_queue_level")),
+    20: ("games", "<2I", ("double_tap_counter", "finish_line_counter")),
+    21: ("pressure_raw", "<ihii", ("up", "ut", "temperature", "pressure")),
+    26: ("wifi", "<f", ("link_quality",)),
+}
+OPTION_TAGS = {name: tag for tag, (name, _, _) in OPTION_LAYOUTS.items()}
+
+
+def option_fields(tag: int, payload: bytes) -> dict[str, float]:
+    """Decode one fixed-layout option. `time` becomes milliseconds (11 bits of seconds, 21
+    of microseconds); `wifi.link_quality` is 1 - the float sent (node-ar-drone, after
+    Parrot's iPhone client), so 1 is the best link."""
+    name, fmt, names = OPTION_LAYOUTS[tag]
+    size = struct.calcsize(fmt)
+    if len(payload) < size:
+        raise NavdataError(f"option {name} is {len(payload)} bytes, expected at least {size}")
+    fields = dict(zip(names, struct.unpack_from(fmt, payload)))
+    if name == "time":
+        raw = int(fields["time"])
+        fields["time"] = (raw >> 21) * 1000 + (raw & 0x1FFFFF) / 1000
+    elif name == "wifi":
+        fields["link_quality"] = 1.0 - fields["link_quality"]
+    return fields
 
 
 def navdata_checksum(data: bytes) -> int:
@@ -249,8 +307,8 @@ def parse_navdata(data: bytes) -> NavdataPacket:
     if len(data) < HEADER_SIZE + CHECKSUM_OPTION_SIZE:
         raise NavdataError(f"packet of {len(data)} bytes is shorter than a header and a checksum")
     header, state, sequence, vision = _HEADER.unpack_from(data, 0)
-    if header != NAVDATA_HEADER:
-        raise NavdataError(f"bad header 0x{header:08x} (expected 0x{NAVDATA_HEADER:08x})")
+    if header not in NAVDATA_HEADERS:
+        raise NavdataError(f"bad header 0x{header:08x} (expected 0x55667788 or 0x55667789)")
     offset = HEADER_SIZE
     demo: NavdataDemo | None = None
     options: dict[int, bytes] = {}
