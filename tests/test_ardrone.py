@@ -86,12 +86,11 @@ def test_other_commands():
         at_ref(0)
 
 
-def test_encoder_numbers_every_command_from_one_and_resets():
+def test_encoder_numbers_every_command_from_one_and_keeps_counting():
     enc = ATEncoder()
     texts = [enc.ref(), enc.pcmd(Pcmd()), enc.comwdg(), enc.config("a:b", "c"), enc.ctrl(5), enc.ftrim()]
     assert [parse_command(t.strip()).seq for t in texts] == [1, 2, 3, 4, 5, 6]
-    enc.reset()
-    assert parse_command(enc.comwdg().strip()).seq == 1
+    assert not hasattr(enc, "reset")          # ARDroneLib never restarts the count
 
 
 def test_encoder_is_thread_safe():
@@ -246,7 +245,7 @@ def _malformed() -> dict[str, bytes]:
     bad_checksum = bytearray(good)
     bad_checksum[30] ^= 0x01
     bad_header = bytearray(good)
-    bad_header[0] = 0x89
+    bad_header[0] = 0x8A           # 0x5566778A: neither of the two headers node-ar-drone accepts
     nan_theta = bytearray(good)
     struct.pack_into("<f", nan_theta, 16 + 4 + 8, float("nan"))
     battery = bytearray(good)
@@ -502,7 +501,10 @@ def test_flight_signs_units_and_navdata_through_the_network(emulator, drone):
     physics = emulator.physics
     drone.takeoff()
     wait_for(lambda: drone.read().navdata.state == FlightState.FLYING, 8.0, "flying")
-    assert emulator.commands("FTRIM"), "flat trim before take-off"
+    trims = emulator.commands("FTRIM")
+    first_takeoff = min(r.wall_ns for r in emulator.commands("REF") if int(r.command.args[0]) & (1 << 9))
+    # node-ar-drone's Client.ftrim: 10 datagrams, all on the ground before the take-off REF.
+    assert len(trims) == 10 and max(r.wall_ns for r in trims) < first_takeoff
     assert drone.read().navdata.altitude_m == pytest.approx(1.0, abs=0.1)
 
     def body_step(command: VelocityCommand, seconds: float):
@@ -574,13 +576,17 @@ def test_link_ages_grow_when_the_drone_goes_silent(emulator, drone):
 
 
 @needs_av
-def test_com_watchdog_restarts_the_sequence_with_comwdg(emulator, drone):
+@pytest.mark.parametrize("emulator", [{"seq_one_resets": False}], indirect=True)
+def test_com_watchdog_is_answered_with_comwdg_and_the_count_goes_on(emulator, drone):
+    """ARDroneLib keeps counting; on firmware that does not take 1 as a reset, restarting
+    at 1 (the old behaviour) left every later command ignored."""
     start = time.monotonic_ns()
+    before = max(r.command.seq for r in emulator.received)
     emulator.force_com_watchdog()
     wait_for(lambda: not emulator.state_bits & DroneStateBits.COM_WATCHDOG and
              [r for r in emulator.commands("COMWDG") if r.wall_ns > start], 2.0, "AT*COMWDG")
     comwdg = [r for r in emulator.commands("COMWDG") if r.wall_ns > start][0]
-    assert comwdg.command.seq == 1
+    assert comwdg.command.seq > before
     drone.send(VelocityCommand(vx=0.2))
     wait_for(lambda: any(r.wall_ns > comwdg.wall_ns and r.command.pcmd().pitch == pytest.approx(-0.2)
                          for r in emulator.commands("PCMD")), 1.0, "commands accepted after the reset")

@@ -9,8 +9,9 @@ Arguments are decimal integers, double-quoted strings (AT*CONFIG) or single-prec
 floats sent as the signed int32 whose bits are the IEEE-754 float (so -0.8 is -1085485875).
 
 Sequence numbers: the drone executes a command only if its number is above the last one it
-took; number 1 resets its counter. `ATEncoder` numbers commands from 1 and can be reset
-(after the drone's communication watchdog fired, the guide tells the client to restart).
+took; the guide says number 1 resets its counter. `ATEncoder` numbers commands from 1 and
+keeps counting for the life of the link, as ARDroneLib does (also after the drone's
+communication watchdog fired, where the guide's prose suggests restarting at 1).
 
 Signs (SDK, what the drone obeys): roll > 0 tilts right, pitch > 0 lifts the nose (flies
 backwards), gaz > 0 climbs, yaw > 0 spins clockwise seen from above. Our VelocityCommand is
@@ -144,11 +145,6 @@ class ATEncoder:
     @property
     def last_seq(self) -> int:
         return self._last
-
-    def reset(self) -> None:
-        """The next command gets number 1, which also resets the drone's counter."""
-        with self._lock:
-            self._last = 0
 
     def ref(self, *, takeoff: bool = False, emergency: bool = False) -> str:
         return at_ref(self.next_seq(), takeoff=takeoff, emergency=emergency)

@@ -5,13 +5,19 @@ Three links, all to the address the user gives (nothing is sent anywhere by defa
   (AT*REF) and the latest progressive command (AT*PCMD) every 30 ms, as the SDK asks for
   smooth flight and as the drone's 2-second link-loss timer needs; `send()` also transmits
   at once so a tick's command is not held back for up to a period. When navdata shows the
-  communication watchdog bit, the next datagram starts again at sequence 1 with AT*COMWDG.
+  communication watchdog bit, the next datagram carries AT*COMWDG and the numbering goes
+  on counting, as ARDroneLib's at_cmds does (firmware that does not take 1 as a reset
+  would otherwise ignore every later command, the landing included).
+- Flat trim: AT*FTRIM in 10 consecutive datagrams on the ground before the take-off
+  (node-ar-drone's Client.ftrim repeats it 10 times; a single UDP datagram may be lost).
 - Navdata, UDP port 5554: the client's 4-byte wake-up, then one packet per ~66 ms in
   navdata_demo mode (configured in `connect`, AT*CONFIG + AT*CTRL acknowledgement).
   Malformed packets are dropped with a logged warning, never raised.
 - Video, TCP port 5555: PaVE-framed H.264 from the camera chosen with
-  video:video_channel (1, the bottom camera on 2.x firmware), decoded with PyAV and scaled
-  to the 640x360 frame every backend delivers. The connection is re-opened if it drops.
+  video:video_channel (1, the bottom camera on 2.x firmware), decoded with PyAV, cropped to
+  the PaVE display size, turned image-up-forward by the profile's
+  conventions.camera_rotation_deg and scaled to the 640x360 frame every backend delivers.
+  The connection is re-opened if it drops.
 
 Why our own client: the Python clients are unmaintained and do not fit. pyardrone strips
 a PaVE header only when a TCP read happens to start with one and pipes the rest through a
@@ -48,7 +54,9 @@ from robots.ardrone.navdata import (NAVDATA_INIT, DroneStateBits, NavdataError, 
                                     parse_navdata)
 from robots.ardrone.pave import PaVEHeader, PaVEReader
 from robots.clock import WallClock
+from robots.conventions import Conventions
 from robots.interfaces import Drone, FlightState, LinkStatus, NavData, Observation
+from robots.profiles import PlatformProfile, load_profile
 
 if TYPE_CHECKING:      # robots.video imports PyAV lazily; only the type is needed here
     from robots.video import H264Decoder
@@ -71,6 +79,7 @@ CONFIG_RESEND_S = 0.1            # AT*CONFIG / AT*CTRL repeated until navdata an
 STALE_SEQUENCE_WINDOW = 1000     # an older navdata sequence within this is a late packet
 STALE_RUN_RESTART = 3            # ... unless this many come in a row: the drone restarted
 WARN_PERIOD_S = 2.0              # at most one warning of a kind per period
+FTRIM_REPEATS = 10               # node-ar-drone's Client.ftrim: 10 datagrams
 _NO_NAVDATA = NavData(altitude_m=0.0, battery_pct=0.0, state=FlightState.LANDED)
 
 
@@ -110,7 +119,7 @@ class ARDroneDrone(Drone):
 
     def __init__(self, host: str, *, at_port: int = AT_PORT, navdata_port: int = NAVDATA_PORT,
                  video_port: int = VIDEO_PORT, clock: WallClock, video_channel: int = VIDEO_CHANNEL_BOTTOM,
-                 command_period_s: float = COMMAND_PERIOD_S) -> None:
+                 command_period_s: float = COMMAND_PERIOD_S, profile: PlatformProfile | None = None) -> None:
         if not host:
             raise ValueError("the AR.Drone's address is required (there is no default).")
         for name, port in (("at_port", at_port), ("navdata_port", navdata_port), ("video_port", video_port)):
@@ -123,6 +132,7 @@ class ARDroneDrone(Drone):
         self.clock = clock
         self.video_channel = video_channel
         self.command_period_s = command_period_s
+        self._profile = profile
         self._encoder = ATEncoder()
         self._lock = threading.Lock()          # state shared with the threads
         self._tx_lock = threading.Lock()       # numbering + sending: keeps sequence order
@@ -135,6 +145,7 @@ class ARDroneDrone(Drone):
         self._warnings = _Warnings()
         # What we ask of the drone.
         self._takeoff = False
+        self._ftrim_left = 0                         # flat-trim datagrams still to send
         self._pcmd = Pcmd()
         self._emergency_target: bool | None = None   # wanted EMERGENCY bit while toggling
         self._emergency_gap = False                  # send bit 8 clear once before holding it
@@ -157,6 +168,12 @@ class ARDroneDrone(Drone):
         self._video_skipped = 0
         self._video_reconnects = 0
         self._closed = False
+
+    @property
+    def profile(self) -> PlatformProfile:
+        if self._profile is None:
+            self._profile = load_profile("ardrone2")
+        return self._profile
 
     # Lifecycle -------------------------------------------------------------------------
     def connect(self, timeout_s: float = 5.0) -> None:
@@ -239,15 +256,18 @@ class ARDroneDrone(Drone):
     def takeoff(self) -> None:
         with self._lock:
             # Flat trim (the firmware's level reference) on the ground, once per take-off
-            # request: never while the drone may already be climbing.
+            # request, never while the drone may already be climbing: the take-off REF
+            # waits until the FTRIM_REPEATS datagrams carrying it have gone.
             trim = not self._takeoff and (self._navdata is None or self._navdata.state == FlightState.LANDED)
             self._takeoff = True
+            self._ftrim_left = FTRIM_REPEATS if trim else 0
             self._pcmd = Pcmd()
-        self._transmit(extra=[self._encoder.ftrim] if trim else None)
+        self._transmit()
 
     def land(self) -> None:
         with self._lock:
             self._takeoff = False
+            self._ftrim_left = 0
             self._pcmd = Pcmd()
         self._transmit()
 
@@ -316,6 +336,10 @@ class ARDroneDrone(Drone):
         with self._tx_lock:
             with self._lock:
                 takeoff, pcmd = self._takeoff, self._pcmd
+                ftrim = self._ftrim_left > 0
+                if ftrim:
+                    self._ftrim_left -= 1
+                    takeoff = False               # trim first, on the ground
                 emergency = self._emergency_target is not None and not self._emergency_gap
                 self._emergency_gap = False
                 self._ref_bit8_sent = emergency
@@ -326,10 +350,11 @@ class ARDroneDrone(Drone):
                     self._watchdog_reset_for = packet.sequence
             parts = []
             if reset_watchdog:
-                # The guide: after the watchdog fired, restart the sequence (1 resets the
-                # drone's counter too) and reset the watchdog.
-                self._encoder.reset()
+                # ARDroneLib keeps counting after the watchdog (the guide's "restart at 1"
+                # relies on firmware taking 1 as a reset, which nobody has confirmed).
                 parts.append(self._encoder.comwdg())
+            if ftrim:
+                parts.append(self._encoder.ftrim())
             parts += [build() for build in extra or []]
             parts.append(self._encoder.ref(takeoff=takeoff, emergency=emergency))
             parts.append(self._encoder.pcmd(pcmd))
@@ -423,7 +448,7 @@ class ARDroneDrone(Drone):
             self._packet = packet
             self._navdata_packets += 1
             self._navdata_ns = self.clock.now_ns()
-            navdata = packet.to_navdata()
+            navdata = packet.to_navdata(self.profile.conventions)
             if navdata is not None:
                 self._navdata = navdata
             if self._emergency_target is not None and packet.has(DroneStateBits.EMERGENCY) == self._emergency_target:
@@ -472,24 +497,27 @@ class ARDroneDrone(Drone):
                 if not self._stop.is_set():
                     self._warnings.warn("video-eof", "the drone closed the video stream; reconnecting")
                 return
+            conventions = self.profile.conventions
             for frame in reader.feed(data):
                 for image in decoder.decode_access_unit(frame.payload):
-                    self._store_frame(self._to_contract(image, frame.header))
+                    self._store_frame(self._to_contract(image, frame.header, conventions))
             if reader.skipped_bytes != skipped:
                 with self._lock:
                     self._video_skipped += reader.skipped_bytes - skipped
                 skipped = reader.skipped_bytes
 
     @staticmethod
-    def _to_contract(image: np.ndarray, header: PaVEHeader) -> np.ndarray:
-        """Crop the macroblock padding to the display size, then scale to 640x360."""
+    def _to_contract(image: np.ndarray, header: PaVEHeader, conventions: Conventions) -> np.ndarray:
+        """Crop the macroblock padding to the display size, then turn, crop and scale to
+        640x360 as the profile's conventions say."""
         h, w = image.shape[:2]
         dw, dh = header.display_width, header.display_height
         if 0 < dw <= w and 0 < dh <= h and (dw, dh) != (w, h):
             image = image[:dh, :dw]
-        if image.shape[1::-1] != FRAME_SIZE:
-            image = cv2.resize(image, FRAME_SIZE, interpolation=cv2.INTER_LINEAR)
-        return np.ascontiguousarray(image)
+        frame = conventions.frame(image, *FRAME_SIZE)
+        if frame is None:        # a crop larger than the picture: scale the whole picture
+            frame = np.ascontiguousarray(cv2.resize(image, FRAME_SIZE, interpolation=cv2.INTER_LINEAR))
+        return frame
 
     def _store_frame(self, image: np.ndarray) -> None:
         image.setflags(write=False)
@@ -526,7 +554,7 @@ class ARDroneDrone(Drone):
                 self._changed.wait(min(remaining, 0.1))
 
 
-def from_url(url: str, clock: WallClock) -> ARDroneDrone:
+def from_url(url: str, clock: WallClock, *, profile: PlatformProfile | None = None) -> ARDroneDrone:
     """`ardrone2://HOST[?at_port=N&navdata_port=N&video_port=N]` -> an unconnected drone."""
     parts = urlsplit(url)
     if parts.scheme != URL_SCHEME:
@@ -555,4 +583,4 @@ def from_url(url: str, clock: WallClock) -> ARDroneDrone:
         if not value.isdigit() or not 1 <= int(value) <= 65535:
             raise ValueError(f"{key} must be a port number from 1 to 65535, got {value!r}.")
         ports[key] = int(value)
-    return ARDroneDrone(parts.hostname, clock=clock, **ports)
+    return ARDroneDrone(parts.hostname, clock=clock, profile=profile, **ports)

@@ -38,6 +38,7 @@ from robots.ardrone.at import (CTRL_ACK, PCMD_PROGRESSIVE, REF_EMERGENCY, REF_TA
                                ATCommand, ATParseError, parse_datagram)
 from robots.ardrone.navdata import ControlState, DroneStateBits, NavdataDemo, build_navdata
 from robots.ardrone.pave import FrameType, pave_frame
+from robots.conventions import Conventions
 from robots.interfaces import FlightState
 from robots.sim.simulator import Simulation
 from robots.video import H264Encoder
@@ -86,8 +87,14 @@ class ARDroneEmulator:
     """Wraps a Simulation; `start()` opens the sockets and the physics, `stop()` closes all."""
 
     def __init__(self, sim: Simulation, *, video_size: tuple[int, int] | None = None,
-                 navdata_rate_hz: float = NAVDATA_RATE_HZ, gop: int = 15) -> None:
+                 navdata_rate_hz: float = NAVDATA_RATE_HZ, gop: int = 15,
+                 conventions: Conventions | None = None, seq_one_resets: bool = True) -> None:
+        """conventions: how this drone writes velocity, attitude and its picture (default:
+        the profile's); seq_one_resets: whether sequence number 1 resets the firmware's
+        counter (the SDK guide says so; False emulates firmware that keeps counting)."""
         cam = sim.profile.camera
+        self.conventions = conventions if conventions is not None else sim.profile.conventions
+        self.seq_one_resets = seq_one_resets
         self.video_size = video_size or (cam.width, cam.height)
         self.navdata_every = max(1, round(cam.frame_rate / navdata_rate_hz))
         self.gop = gop
@@ -229,7 +236,7 @@ class ARDroneEmulator:
 
     def _execute(self, command: ATCommand, raw: bytes) -> None:
         with self._lock:
-            if command.seq != 1 and command.seq <= self._last_seq:
+            if (command.seq != 1 or not self.seq_one_resets) and command.seq <= self._last_seq:
                 self.stale += 1       # the firmware ignores old sequence numbers
                 return
             self._last_seq = command.seq
@@ -362,7 +369,8 @@ class ARDroneEmulator:
             demo = NavdataDemo.from_flu(control_state=self._control_state(snapshot.state),
                                         altitude_m=nav.altitude_m, battery_pct=snapshot.battery_pct,
                                         roll=roll, pitch=pitch, yaw=yaw, forward_mps=forward, left_mps=left,
-                                        up_mps=snapshot.truth.drone_velocity[2], num_frames=snapshot.seq)
+                                        up_mps=snapshot.truth.drone_velocity[2], num_frames=snapshot.seq,
+                                        conventions=self.conventions)
         self._navdata_seq += 1
         return build_navdata(bits, self._navdata_seq, vision_flag=1, demo=demo)
 
@@ -421,7 +429,7 @@ class ARDroneEmulator:
         with self._lock:
             bottom = self.config.get("video:video_channel") == str(VIDEO_CHANNEL_BOTTOM)
         if bottom:
-            image = snapshot.frame
+            image = self.conventions.unrotate(snapshot.frame)   # as this drone's camera sits
             if image.shape[1::-1] != (width, height):
                 image = cv2.resize(image, (width, height), interpolation=cv2.INTER_AREA)
         else:
