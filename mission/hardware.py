@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from robots.clock import WallClock
 from robots.interfaces import CoBot, CoBotState, CoBotStatus, Drone, Pose2D
+from robots.profiles import PlatformProfile
 
 
 class FixedCoBot(CoBot):
@@ -79,8 +80,9 @@ def drone_profile(url: str) -> str:
     return DRONE_SCHEMES[_scheme(url)][1]
 
 
-def open_drone(url: str, clock: WallClock) -> Drone:
-    """The (not yet connected) backend for a --drone URL; ValueError in one sentence."""
+def open_drone(url: str, clock: WallClock, profile: PlatformProfile | None = None) -> Drone:
+    """The (not yet connected) backend for a --drone URL, reading the wire by `profile`'s
+    conventions (the URL's bundled profile by default); ValueError in one sentence."""
     import importlib
 
     module, _, extra = DRONE_SCHEMES[_scheme(url)]
@@ -90,7 +92,7 @@ def open_drone(url: str, clock: WallClock) -> Drone:
         raise ValueError(f"--drone {url}: the {extra} backend needs its extra: "
                          f"pip install 'cosearch[{extra}]' ({exc})") from None
     try:
-        return backend.from_url(url, clock)
+        return backend.from_url(url, clock, profile=profile)
     except ValueError as exc:
         raise ValueError(f"--drone {url}: {str(exc).rstrip('.')}") from None
 

@@ -145,7 +145,7 @@ def hardware_mission(tree: str | Path | Behaviour, url: str, *, controller: str 
     tree_xml = export_tree(root, registry)
     platform = load_profile(config.profile)
     clock = WallClock()
-    drone = open_drone(url, clock)
+    drone = open_drone(url, clock, platform)
     backend = HardwareBackend(drone, cobot, platform.camera.frame_rate, clock)
     context, odometry = build_context(config, platform, drone, backend.cobot)
     runner = MissionRunner(root, context, backend, time_limit_s=config.mission_time_s, safety=config.safety,

@@ -87,6 +87,20 @@ class LinkStatus:
     video_age_s: float = 0.0
 
 
+@dataclass(frozen=True)
+class LinkReport:
+    """What a hardware link can say about itself, for bring-up (`cosearch drone check`):
+    the firmware or SDK version and link quality as the drone words them (None when it
+    does not say), and counters since connect."""
+
+    firmware: str | None = None
+    link_quality: str | None = None
+    navdata_packets: int = 0
+    navdata_rejected: int = 0
+    frames_decoded: int = 0
+    decode_errors: int = 0
+
+
 class Drone(abc.ABC):
     """A quadcopter with a bottom camera.
 
@@ -102,6 +116,11 @@ class Drone(abc.ABC):
     def link(self) -> LinkStatus:
         """Age of the latest navdata and video."""
         return LinkStatus()
+
+    def report(self) -> LinkReport:
+        """Versions, link quality and counters (hardware; may ask the drone, so call it
+        while connected and not from the control loop)."""
+        return LinkReport()
 
     @abc.abstractmethod
     def takeoff(self) -> None:

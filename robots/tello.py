@@ -51,7 +51,7 @@ import numpy as np
 from control.command import VelocityCommand
 from robots.clock import WallClock
 from robots.conventions import Conventions
-from robots.interfaces import Drone, FlightState, LinkStatus, NavData, Observation
+from robots.interfaces import Drone, FlightState, LinkReport, LinkStatus, NavData, Observation
 from robots.profiles import PlatformProfile, load_profile
 from robots.video import H264Decoder, RateLimitedLog
 
@@ -306,6 +306,7 @@ class TelloDrone(Drone):
         self._bad_response = RateLimitedLog(log)
         self._bad_video = RateLimitedLog(log)
         self.last_buffer_shape: tuple[int, ...] | None = None
+        self._decoder: H264Decoder | None = None
         self.state_packets = 0
         self.frames_decoded = 0
         self.rc_sent = 0
@@ -339,6 +340,7 @@ class TelloDrone(Drone):
         if self.connected:
             return
         decoder = H264Decoder()          # fails here, before any I/O, without PyAV
+        self._decoder = decoder
         deadline = time.monotonic() + timeout_s
         try:
             self._open_sockets()
@@ -395,6 +397,20 @@ class TelloDrone(Drone):
             nav = (now - self._state_ns) * 1e-9 if self._state_ns is not None else math.inf
             video = (now - self._frame_ns) * 1e-9 if self._frame_ns is not None else math.inf
         return LinkStatus(navdata_age_s=nav, video_age_s=video)
+
+    def report(self, timeout_s: float = 2.0) -> LinkReport:
+        """`sdk?` (the SDK version) and `wifi?` (the link's signal-to-noise ratio) as the
+        drone answers them, and the counters."""
+        self._require_connection()
+        deadline = time.monotonic() + timeout_s
+        sdk = self._request("sdk?", deadline, retry=True)
+        wifi = self._request("wifi?", deadline, retry=True)
+        decoder = self._decoder
+        return LinkReport(firmware=f"SDK {sdk}" if sdk and sdk[:1].isdigit() else sdk,
+                          link_quality=f"Wi-Fi SNR {wifi}" if wifi and wifi[:1].isdigit() else wifi,
+                          navdata_packets=self.state_packets, navdata_rejected=self.bad_state_packets,
+                          frames_decoded=self.frames_decoded,
+                          decode_errors=decoder.errors if decoder is not None else 0)
 
     def takeoff(self) -> None:
         self._require_connection()

@@ -13,6 +13,9 @@ Three links, all to the address the user gives (nothing is sent anywhere by defa
 - Navdata, UDP port 5554: the client's 4-byte wake-up, then one packet per ~66 ms in
   navdata_demo mode (configured in `connect`, AT*CONFIG + AT*CTRL acknowledgement).
   Malformed packets are dropped with a logged warning, never raised.
+- Control, TCP port 5559 (only for `report()`): AT*CTRL=4 makes the drone write its
+  configuration there as `key = value` lines (ARDroneLib's ardrone_control_config);
+  general:num_version_soft is the firmware version.
 - Video, TCP port 5555: PaVE-framed H.264 from the camera chosen with
   video:video_channel (1, the bottom camera on 2.x firmware), decoded with PyAV, cropped to
   the PaVE display size, turned image-up-forward by the profile's
@@ -49,13 +52,13 @@ import cv2
 import numpy as np
 
 from control.command import VelocityCommand
-from robots.ardrone.at import CTRL_ACK, VIDEO_CHANNEL_BOTTOM, ATEncoder, Pcmd
+from robots.ardrone.at import CTRL_ACK, CTRL_CFG_GET, VIDEO_CHANNEL_BOTTOM, ATEncoder, Pcmd
 from robots.ardrone.navdata import (NAVDATA_INIT, DroneStateBits, NavdataError, NavdataPacket,
                                     parse_navdata)
 from robots.ardrone.pave import PaVEHeader, PaVEReader
 from robots.clock import WallClock
 from robots.conventions import Conventions
-from robots.interfaces import Drone, FlightState, LinkStatus, NavData, Observation
+from robots.interfaces import Drone, FlightState, LinkReport, LinkStatus, NavData, Observation
 from robots.profiles import PlatformProfile, load_profile
 
 if TYPE_CHECKING:      # robots.video imports PyAV lazily; only the type is needed here
@@ -66,6 +69,7 @@ log = logging.getLogger(__name__)
 AT_PORT = 5556
 NAVDATA_PORT = 5554
 VIDEO_PORT = 5555
+CONTROL_PORT = 5559
 FRAME_SIZE = (640, 360)          # the frame contract of every backend (DESIGN.md)
 URL_SCHEME = "ardrone2"
 
@@ -118,17 +122,19 @@ class ARDroneDrone(Drone):
     """An AR.Drone 2.0 at `host`. Construction does no I/O; `connect()` opens the links."""
 
     def __init__(self, host: str, *, at_port: int = AT_PORT, navdata_port: int = NAVDATA_PORT,
-                 video_port: int = VIDEO_PORT, clock: WallClock, video_channel: int = VIDEO_CHANNEL_BOTTOM,
+                 video_port: int = VIDEO_PORT, control_port: int = CONTROL_PORT, clock: WallClock, video_channel: int = VIDEO_CHANNEL_BOTTOM,
                  command_period_s: float = COMMAND_PERIOD_S, profile: PlatformProfile | None = None) -> None:
         if not host:
             raise ValueError("the AR.Drone's address is required (there is no default).")
-        for name, port in (("at_port", at_port), ("navdata_port", navdata_port), ("video_port", video_port)):
+        for name, port in (("at_port", at_port), ("navdata_port", navdata_port), ("video_port", video_port),
+                           ("control_port", control_port)):
             if not isinstance(port, int) or not 1 <= port <= 65535:
                 raise ValueError(f"{name} must be a port number from 1 to 65535, got {port!r}.")
         if command_period_s <= 0:
             raise ValueError(f"command_period_s must be positive, got {command_period_s!r}.")
         self.host = host
         self.at_port, self.navdata_port, self.video_port = at_port, navdata_port, video_port
+        self.control_port = control_port
         self.clock = clock
         self.video_channel = video_channel
         self.command_period_s = command_period_s
@@ -157,6 +163,8 @@ class ARDroneDrone(Drone):
         self._navdata: NavData | None = None
         self._navdata_ns: int | None = None
         self._stale_run = 0
+        self._first_sequence: int | None = None      # of this connection, for the loss rate
+        self._decode_errors = 0
         self._frame: np.ndarray | None = None
         self._frame_ns: int | None = None
         self._frame_count = 0
@@ -319,6 +327,55 @@ class ARDroneDrone(Drone):
         """The latest accepted navdata packet, every field parsed."""
         return self._packet
 
+    def report(self, timeout_s: float = 2.0) -> LinkReport:
+        """Firmware version (read from the control port), the share of navdata packets
+        that arrived (from their sequence numbers) and the counters."""
+        config = self.read_config(timeout_s)
+        with self._lock:
+            packet, first = self._packet, self._first_sequence
+            counters = LinkCounters(self._at_datagrams, self._navdata_packets, self._navdata_rejected,
+                                    self._frame_count, self._video_skipped, self._video_reconnects)
+            errors = self._decode_errors
+        quality = None
+        if packet is not None and first is not None and packet.sequence >= first:
+            sent = packet.sequence - first + 1
+            quality = f"{min(100.0, 100.0 * counters.navdata_packets / sent):.0f}% of navdata packets arrived"
+        return LinkReport(firmware=config.get("general:num_version_soft"), link_quality=quality,
+                          navdata_packets=counters.navdata_packets, navdata_rejected=counters.navdata_rejected,
+                          frames_decoded=counters.frames_decoded, decode_errors=errors)
+
+    def read_config(self, timeout_s: float = 2.0) -> dict[str, str]:
+        """The drone's configuration as key -> value ({} when it does not answer in time)."""
+        if self._at_sock is None:
+            raise RuntimeError("ARDroneDrone is not connected: call connect() first")
+        try:
+            sock = socket.create_connection((self.host, self.control_port), timeout=timeout_s)
+        except OSError as error:
+            self._warnings.warn("control", f"no configuration from {self.host}:{self.control_port}: {error}")
+            return {}
+        data = b""
+        deadline = time.monotonic() + timeout_s
+        with sock:
+            sock.settimeout(0.3)
+            self._transmit(extra=[lambda: self._encoder.ctrl(CTRL_CFG_GET)])
+            while time.monotonic() < deadline:
+                try:
+                    chunk = sock.recv(65536)
+                except socket.timeout:
+                    if data:
+                        break            # the whole file came; the drone keeps the link open
+                    self._transmit(extra=[lambda: self._encoder.ctrl(CTRL_CFG_GET)])
+                    continue
+                if not chunk:
+                    break
+                data += chunk
+        config = {}
+        for line in data.decode("ascii", errors="replace").replace("\0", "").splitlines():
+            key, sep, value = line.partition("=")
+            if sep:
+                config[key.strip()] = value.strip()
+        return config
+
     def counters(self) -> LinkCounters:
         with self._lock:
             return LinkCounters(self._at_datagrams, self._navdata_packets, self._navdata_rejected,
@@ -445,6 +502,8 @@ class ARDroneDrone(Drone):
             # Several "old" packets in a row (or a big step back) mean the drone restarted
             # its count: follow it.
             self._stale_run = 0
+            if self._first_sequence is None or (last is not None and packet.sequence < last.sequence):
+                self._first_sequence = packet.sequence
             self._packet = packet
             self._navdata_packets += 1
             self._navdata_ns = self.clock.now_ns()
@@ -498,9 +557,13 @@ class ARDroneDrone(Drone):
                     self._warnings.warn("video-eof", "the drone closed the video stream; reconnecting")
                 return
             conventions = self.profile.conventions
+            errors = decoder.errors
             for frame in reader.feed(data):
                 for image in decoder.decode_access_unit(frame.payload):
                     self._store_frame(self._to_contract(image, frame.header, conventions))
+            if decoder.errors != errors:
+                with self._lock:
+                    self._decode_errors += decoder.errors - errors
             if reader.skipped_bytes != skipped:
                 with self._lock:
                     self._video_skipped += reader.skipped_bytes - skipped
@@ -555,7 +618,7 @@ class ARDroneDrone(Drone):
 
 
 def from_url(url: str, clock: WallClock, *, profile: PlatformProfile | None = None) -> ARDroneDrone:
-    """`ardrone2://HOST[?at_port=N&navdata_port=N&video_port=N]` -> an unconnected drone."""
+    """`ardrone2://HOST[?at_port=N&navdata_port=N&video_port=N&control_port=N]` -> an unconnected drone."""
     parts = urlsplit(url)
     if parts.scheme != URL_SCHEME:
         raise ValueError(f"an AR.Drone URL starts with {URL_SCHEME}://, got {url!r}.")
@@ -568,16 +631,16 @@ def from_url(url: str, clock: WallClock, *, profile: PlatformProfile | None = No
     if not parts.hostname:
         raise ValueError(f"the AR.Drone URL {url!r} has no host; the drone's address is required.")
     if parts.path not in ("", "/") or parts.fragment or parts.username or parts.password:
-        raise ValueError(f"an AR.Drone URL is ardrone2://HOST[?at_port=..&navdata_port=..&video_port=..], "
+        raise ValueError(f"an AR.Drone URL is ardrone2://HOST[?at_port=..&navdata_port=..&video_port=..&control_port=..], "
                          f"got {url!r}.")
     ports: dict[str, int] = {}
     for item in parts.query.split("&") if parts.query else []:
         key, equals, value = item.partition("=")
         if not equals:
             raise ValueError(f"the AR.Drone URL parameter {item!r} has no value (expected NAME=PORT).")
-        if key not in ("at_port", "navdata_port", "video_port"):
-            raise ValueError(f"unknown AR.Drone URL parameter {key!r} (expected at_port, navdata_port "
-                             f"or video_port).")
+        if key not in ("at_port", "navdata_port", "video_port", "control_port"):
+            raise ValueError(f"unknown AR.Drone URL parameter {key!r} (expected at_port, navdata_port, "
+                             f"video_port or control_port).")
         if key in ports:
             raise ValueError(f"the AR.Drone URL parameter {key} is given twice.")
         if not value.isdigit() or not 1 <= int(value) <= 65535:

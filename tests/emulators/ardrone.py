@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from robots.ardrone.at import (CTRL_ACK, PCMD_PROGRESSIVE, REF_EMERGENCY, REF_TAKEOFF, VIDEO_CHANNEL_BOTTOM,
+from robots.ardrone.at import (CTRL_ACK, CTRL_CFG_GET, PCMD_PROGRESSIVE, REF_EMERGENCY, REF_TAKEOFF, VIDEO_CHANNEL_BOTTOM,
                                ATCommand, ATParseError, parse_datagram)
 from robots.ardrone.navdata import ControlState, DroneStateBits, NavdataDemo, build_navdata
 from robots.ardrone.pave import FrameType, pave_frame
@@ -52,6 +52,7 @@ COM_LOST_S = 2.0                # two commands must come within 2 s or the link 
 NAVDATA_RATE_HZ = 15.0          # navdata_demo rate
 LOW_BATTERY_PCT = 20.0
 FRONT_GREY = 96                 # what the front camera "sees" here: a flat picture
+FIRMWARE = "2.4.8"              # general:num_version_soft the emulator reports
 
 # Always on, as a healthy drone reports: threads running, camera ready, PIC version ok.
 BASE_STATE = (DroneStateBits.VIDEO_ENABLED | DroneStateBits.CAMERA_READY | DroneStateBits.PIC_VERSION_OK
@@ -104,6 +105,9 @@ class ARDroneEmulator:
         self.navdata_sock = self._bound(socket.SOCK_DGRAM)
         self.video_listener = self._bound(socket.SOCK_STREAM)
         self.video_listener.listen(1)
+        self.control_listener = self._bound(socket.SOCK_STREAM)   # TCP 5559: the config file
+        self.control_listener.listen(1)
+        self._control_conn: socket.socket | None = None
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._threads: list[threading.Thread] = []
@@ -147,19 +151,24 @@ class ARDroneEmulator:
         return self.video_listener.getsockname()[1]
 
     @property
+    def control_port(self) -> int:
+        return self.control_listener.getsockname()[1]
+
+    @property
     def url(self) -> str:
         return (f"ardrone2://{HOST}?at_port={self.at_port}&navdata_port={self.navdata_port}"
-                f"&video_port={self.video_port}")
+                f"&video_port={self.video_port}&control_port={self.control_port}")
 
     @property
     def ports(self) -> dict[str, int]:
-        return {"at_port": self.at_port, "navdata_port": self.navdata_port, "video_port": self.video_port}
+        return {"at_port": self.at_port, "navdata_port": self.navdata_port, "video_port": self.video_port,
+                "control_port": self.control_port}
 
     # Lifecycle -------------------------------------------------------------------------
     def start(self) -> "ARDroneEmulator":
         self.physics.add_listener(self._on_step)
         for target, name in ((self._at_loop, "emu-at"), (self._navdata_loop, "emu-navdata"),
-                             (self._video_loop, "emu-video")):
+                             (self._video_loop, "emu-video"), (self._control_loop, "emu-control")):
             thread = threading.Thread(target=target, name=name, daemon=True)
             self._threads.append(thread)
             thread.start()
@@ -169,8 +178,10 @@ class ARDroneEmulator:
     def stop(self) -> None:
         self._stop.set()
         self.physics.stop()
-        for sock in (self.at_sock, self.navdata_sock, self.video_listener):
-            sock.close()
+        for sock in (self.at_sock, self.navdata_sock, self.video_listener, self.control_listener,
+                     self._control_conn):
+            if sock is not None:
+                sock.close()
         for thread in self._threads:
             thread.join(timeout=2.0)
 
@@ -302,7 +313,37 @@ class ARDroneEmulator:
         if mode == CTRL_ACK:
             with self._lock:
                 self._command_ack = False
+        elif mode == CTRL_CFG_GET:
+            self._send_config()
         self.physics.note("ctrl", raw)
+
+    # The control port (TCP 5559): AT*CTRL=4 makes the drone write its config there as
+    # `key = value` lines (ARDroneLib's ardrone_control_config reads it this way).
+    def _control_loop(self) -> None:
+        self.control_listener.settimeout(0.1)
+        while not self._stop.is_set():
+            try:
+                conn, _ = self.control_listener.accept()
+            except socket.timeout:
+                continue
+            except OSError:
+                return
+            with self._lock:
+                old, self._control_conn = self._control_conn, conn
+            if old is not None:
+                old.close()
+
+    def _send_config(self) -> None:
+        with self._lock:
+            conn = self._control_conn
+            lines = {"general:num_version_soft": FIRMWARE, "general:num_version_mb": "34",
+                     **self.config}
+        if conn is None:
+            return
+        try:
+            conn.sendall("".join(f"{k} = {v}\n" for k, v in lines.items()).encode("ascii"))
+        except OSError:
+            pass
 
     def _at_comwdg(self, command: ATCommand, raw: bytes) -> None:
         with self._lock:
