@@ -106,6 +106,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_log_commands(sub, _Parser)
     from mission.sweep_cli import add_sweep_command
     add_sweep_command(sub, _Parser)
+    from mission.drone_check import add_drone_command
+    add_drone_command(sub, _Parser)
 
     world = sub.add_parser("world", help="look at a world file")
     wsub = world.add_subparsers(dest="world_command", metavar="ACTION", parser_class=_Parser)
@@ -138,6 +140,9 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "sweep":
             from mission.sweep_cli import run_sweep_command
             return run_sweep_command(args)
+        if args.command == "drone":
+            from mission.drone_check import run_drone_command
+            return run_drone_command(args, UsageError)
         if args.command in ("replay", "log"):
             from logs.cli import run_log_command
             return run_log_command(args)

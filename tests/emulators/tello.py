@@ -137,8 +137,14 @@ class TelloEmulator:
 
     @classmethod
     def for_world(cls, scene: Scene, *, seed: int = 1, noise: str = "none", state_port: int,
-                  video_port: int, profile: str = "tello", **options) -> "TelloEmulator":
-        sim = Simulation(scene, emulator_profile(load_profile(profile)), seed=seed, noise=noise)
+                  video_port: int, profile: str = "tello", conventions: Conventions | None = None,
+                  **options) -> "TelloEmulator":
+        """An emulator over `scene`; `conventions` are the emulated drone's (default: the
+        profile's), which a test may set to disagree with the profile the backend reads."""
+        platform = load_profile(profile)
+        if conventions is not None:
+            platform = dataclasses.replace(platform, conventions=conventions)
+        sim = Simulation(scene, emulator_profile(platform), seed=seed, noise=noise)
         return cls(sim, state_port=state_port, video_port=video_port, **options)
 
     # Lifecycle ---------------------------------------------------------------------------
