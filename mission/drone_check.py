@@ -302,7 +302,9 @@ def run_drone_command(args: argparse.Namespace, usage_error: type[Exception]) ->
         drone = open_drone(args.url, WallClock(), profile)
     except ValueError as exc:     # open_drone words it for --drone; here the URL is an argument
         raise usage_error(f"cosearch drone check: {str(exc).replace('--drone ', 'URL ', 1)}") from None
-    source = name if name.endswith((".yaml", ".yml")) else f"robots/platforms/{name}.yaml"
+    # A bundled profile is not edited in place: the user flies a copy with --profile FILE.
+    source = name if name.endswith((".yaml", ".yml")) else \
+        f"your copy of robots/platforms/{name}.yaml (pass it as --profile FILE)"
     report = CheckReport()
     print(f"cosearch drone check {args.url} (profile {profile.name})")
     try:

@@ -143,8 +143,8 @@ def test_fly_catches_a_tello_with_the_other_velocity_sign_and_camera_turn(tello_
     _, url = tello_factory(velocity_sign=(1, 1), camera_rotation_deg=270)
     code, out, err = run_check(capsys, url, "--fly", "--seconds", "1", "--out", str(tmp_path / "b.png"))
     assert code == 1
-    assert "set conventions.velocity_sign to [1, 1] in robots/platforms/tello.yaml" in err
-    assert "set conventions.camera_rotation_deg to 270 in robots/platforms/tello.yaml" in err
+    assert "set conventions.velocity_sign to [1, 1] in your copy of robots/platforms/tello.yaml" in err
+    assert "set conventions.camera_rotation_deg to 270 in your copy of robots/platforms/tello.yaml" in err
     assert err.count("problem:") == 2
 
 
@@ -162,6 +162,23 @@ def test_fly_catches_an_ardrone_whose_camera_is_not_turned_and_pitch_reversed(ar
     _, url = ardrone_factory(camera_rotation_deg=0, attitude_sign=(1, -1, 1))
     code, out, err = run_check(capsys, url, "--fly", "--seconds", "1", "--out", str(tmp_path / "b.png"))
     assert code == 1
-    assert "set conventions.camera_rotation_deg to 0 in robots/platforms/ardrone2.yaml" in err
-    assert "set conventions.attitude_sign to [1, -1, 1] in robots/platforms/ardrone2.yaml" in err
+    assert "set conventions.camera_rotation_deg to 0 in your copy of robots/platforms/ardrone2.yaml" in err
+    assert "set conventions.attitude_sign to [1, -1, 1] in your copy of robots/platforms/ardrone2.yaml" in err
     assert err.count("problem:") == 2
+
+
+@requires_av
+def test_following_the_advice_in_a_profile_copy_makes_the_check_pass(tello_factory, capsys, tmp_path):
+    """The same wrong-for-the-default Tello, checked with a profile copy that says what the
+    check advised: all is well, so the conventions really come from the profile."""
+    from importlib import resources
+    _, url = tello_factory(velocity_sign=(1, 1), camera_rotation_deg=270)
+    text = (resources.files("robots") / "platforms" / "tello.yaml").read_text()
+    text = text.replace("velocity_sign: [-1, 1]", "velocity_sign: [1, 1]")
+    text = text.replace("camera_rotation_deg: 90", "camera_rotation_deg: 270")
+    profile = tmp_path / "my-tello.yaml"
+    profile.write_text(text)
+    code, out, err = run_check(capsys, url, "--fly", "--profile", str(profile), "--seconds", "1",
+                               "--out", str(tmp_path / "b.png"))
+    assert code == 0, err
+    assert "all is well" in out

@@ -29,7 +29,7 @@ def emulator(tello_emulator):
 
 def url_of(emu: TelloEmulator) -> str:
     return (f"tello://127.0.0.1?command_port={emu.command_port}&state_port={emu.state_port}"
-            f"&video_port={emu.video_port}")
+            f"&video_port={emu.video_port}&local_command_port=0")   # 8889 may be taken by a parallel run
 
 
 def when_flying(emu: TelloEmulator, action, after_s: float) -> threading.Thread:
