@@ -470,6 +470,22 @@ def test_connect_configures_demo_navdata_and_the_bottom_camera(emulator, drone):
     assert 0 <= now - obs.stamp_ns < 2e9                         # stamped on the mission clock
 
 
+@pytest.mark.parametrize("rotation, lit", [(180, (-5, -5)), (0, (5, 5))])
+def test_the_bottom_picture_is_cropped_then_turned_by_the_profile(rotation, lit):
+    """ardrone_autonomy's bottom-camera transform: image-down is forward, so the ardrone2
+    profile turns the picture 180 degrees; a profile saying 0 leaves it as sent."""
+    from dataclasses import replace
+
+    from robots.profiles import load_profile
+    assert load_profile("ardrone2").conventions.camera_rotation_deg == 180
+    image = np.zeros((368, 640, 3), np.uint8)       # macroblock-padded; 8 rows below the display
+    image[:10, :10] = 255                            # the sent picture's top-left corner
+    conventions = replace(load_profile("ardrone2").conventions, camera_rotation_deg=rotation)
+    frame = ARDroneDrone._to_contract(image, PaVEHeader(payload_size=0), conventions)
+    assert frame.shape == (360, 640, 3)
+    assert frame[lit].mean() == 255 and frame.mean() < 2
+
+
 @needs_av
 @pytest.mark.parametrize("emulator", [{"video_size": (320, 240)}], indirect=True)
 def test_frames_are_scaled_to_640x360(emulator, drone):

@@ -103,28 +103,28 @@ def test_a_corrupted_byte_fails_the_checksum_and_a_cut_packet_is_refused(navdata
 
 
 # PaVE -------------------------------------------------------------------------------------
-def test_pave_fixture_first_frame_every_field():
-    frames = PaVEReader().feed((DATA / "pave.bin").read_bytes())
-    assert len(frames) == 20
-    h = frames[0].header
-    assert (h.version, h.codec, h.header_size, h.payload_size) == (2, 4, 64, 2632)
-    assert (h.encoded_width, h.encoded_height, h.display_width, h.display_height) == (640, 368, 640, 360)
-    assert (h.frame_number, h.timestamp_ms, h.total_chunks, h.chunk_index) == (17368, 1792570814, 1, 0)
-    assert (h.frame_type, h.control, h.stream_byte_position_lw, h.stream_byte_position_uw) == (3, 0, 72366960, 0)
-    assert (h.stream_id, h.total_slices, h.slice_index, h.header1_size, h.header2_size) == (5, 1, 0, 0, 0)
-    assert h.advertised_size == 2632 and len(frames[0].payload) == 2632
+# node-ar-drone's expectations of each capture's first frame (its reserved fields aside).
+FIRST_FRAME = {
+    "pave.bin": dict(version=2, codec=4, header_size=64, payload_size=2632, encoded_width=640,
+                     encoded_height=368, display_width=640, display_height=360, frame_number=17368,
+                     timestamp_ms=1792570814, total_chunks=1, chunk_index=0, frame_type=3, control=0,
+                     stream_byte_position_lw=72366960, stream_byte_position_uw=0, stream_id=5,
+                     total_slices=1, slice_index=0, header1_size=0, header2_size=0, advertised_size=2632),
+    "pave-68.bin": dict(version=2, codec=4, header_size=68, payload_size=10180, encoded_width=640,
+                        encoded_height=368, display_width=640, display_height=360, frame_number=245401,
+                        timestamp_ms=8015353, total_chunks=1, chunk_index=0, frame_type=1, control=0,
+                        stream_byte_position_lw=1009151980, stream_byte_position_uw=0, stream_id=1,
+                        total_slices=1, slice_index=0, header1_size=14, header2_size=10, advertised_size=10180),
+}
 
 
-def test_pave_68_byte_headers_every_field():
-    frames = PaVEReader().feed((DATA / "pave-68.bin").read_bytes())
-    assert len(frames) == 5
-    h = frames[0].header
-    assert (h.version, h.codec, h.header_size, h.payload_size) == (2, 4, 68, 10180)
-    assert (h.encoded_width, h.encoded_height, h.display_width, h.display_height) == (640, 368, 640, 360)
-    assert (h.frame_number, h.timestamp_ms, h.total_chunks, h.chunk_index) == (245401, 8015353, 1, 0)
-    assert (h.frame_type, h.control, h.stream_byte_position_lw, h.stream_byte_position_uw) == (1, 0, 1009151980, 0)
-    assert (h.stream_id, h.total_slices, h.slice_index, h.header1_size, h.header2_size) == (1, 1, 0, 14, 10)
-    assert h.advertised_size == 10180 and len(frames[0].payload) == 10180
+@pytest.mark.parametrize("name, count", [("pave.bin", 20), ("pave-68.bin", 5)])
+def test_pave_first_frame_every_field(name, count):
+    frames = PaVEReader().feed((DATA / name).read_bytes())
+    assert len(frames) == count
+    header = frames[0].header
+    assert {key: getattr(header, key) for key in FIRST_FRAME[name]} == FIRST_FRAME[name]
+    assert len(frames[0].payload) == FIRST_FRAME[name]["payload_size"]
 
 
 @pytest.mark.parametrize("name, count, first_decodable", [("pave.bin", 20, 3), ("pave-68.bin", 5, 0)])

@@ -391,3 +391,22 @@ def test_a_number_yaml_reads_as_text_says_how_to_write_it(tmp_path):
     path = tmp_path / "world.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False).replace("PLACEHOLDER", "4e-3"), encoding="utf-8")
     _check("world", path, tmp_path, "floor.resolution", "'4e-3'", "written like 4.0e-3")
+
+
+@pytest.mark.parametrize("key, value, words", [
+    ("velocity_sign", [2, 1], "conventions.velocity_sign: expected a list of 2 signs (1 or -1)"),
+    ("attitude_sign", [1, 1], "conventions.attitude_sign: expected a list of 3 numbers"),
+    ("velocity_frame", "world", "conventions.velocity_frame: expected one of body, heading0"),
+    ("velocity_unit_mps", 0, "conventions.velocity_unit_mps"),
+    ("camera_rotation_deg", 45, "conventions.camera_rotation_deg: expected one of 0, 90, 180, 270"),
+    ("camera_crop", [0, 0, 8, 240], "conventions.camera_crop: expected [x, y, width, height]"),
+    ("camera_crop", [0.5, 0, 320, 240], "conventions.camera_crop: expected [x, y, width, height]"),
+    ("camera_turn", 90, "conventions: unknown field 'camera_turn'"),
+])
+def test_a_bad_convention_is_one_sentence_naming_it(tmp_path, key, value, words):
+    data = _load(PROFILES[0])
+    data.setdefault("conventions", {})[key] = value
+    path = tmp_path / "profile.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
+    message = _check("profile", path, tmp_path, words)
+    assert message is not None and words in message
