@@ -544,6 +544,8 @@ def test_keepalive_hovers_a_silent_caller_and_beats_the_firmware_timeout(paper_s
             drone.send(VelocityCommand(vx=0.3))         # then nothing more from the caller
             time.sleep(3.0)
             moves = [c for c in emu.physics.commands_of("move") if c.wall_ns >= sent_ns]
+            if moves[0].raw == "rc 0 0 0 0" and moves[0].wall_ns - sent_ns < 0.05e9:
+                moves.pop(0)        # a keep-alive hover that slipped in between sent_ns and send()
             assert moves[0].raw == "rc 0 30 0 0"
             assert len(moves) >= 9                       # ~4 per second, unasked
             fresh = [c.raw for c in moves if c.wall_ns - sent_ns < 0.45e9]
