@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from robots.ardrone.navdata import (OPTION_LAYOUTS, DroneStateBits, NavdataError, navdata_checksum,
-                                    parse_navdata)
+from robots.ardrone.navdata import DroneStateBits, NavdataError, navdata_checksum, parse_navdata
+from robots.ardrone.options import OPTION_TAGS
 from robots.ardrone.pave import PaVEReader
 
 DATA = Path(__file__).parent / "data" / "ardrone2"
@@ -54,34 +54,101 @@ def test_demo_option(navdata):
     assert nav.battery_pct == 50.0 and nav.altitude_m == 0.0
 
 
-# node-ar-drone's expectations for the fixed-layout options we decode.
+# node-ar-drone's expectations (test/unit/navdata/test-parseNavdata.js) of every option,
+# under our field names.
+Z3, Z4, Z9 = (0.0,) * 3, (0,) * 4, (0.0,) * 9
 EXPECTED_OPTIONS = {
     "time": {"time": 362979.125},
+    "raw_measures": {"accelerometers": (2040, 2036, 2528), "gyroscopes": (-23, 15, 0),
+                     "gyroscopes_110": (0, 0), "battery_mv": 11686, "us_echo_start": 0, "us_echo_end": 0,
+                     "us_echo_association": 3758, "us_echo_distance": 0, "us_curve_time": 21423,
+                     "us_curve_value": 0, "us_curve_ref": 120, "echo_flag_ini": 1, "echo_num": 1,
+                     "echo_sum": 3539193, "alt_temp_mm": 243},
+    "phys_measures": {"accelerometer_temp_k": 45.309303283691406, "gyroscope_temp": 55738,
+                      "accelerometers": (80.2970962524414, -33.318603515625, -942.5283203125),
+                      "gyroscopes": (-0.11236488074064255, 0.06872134655714035, 0.06200997903943062),
+                      "alim_3v3": 0, "vref_epson": 0, "vref_idg": 0},
     "gyros_offsets": {"x": -0.5329172611236572, "y": 0.1788240224123001, "z": 0.0},
     "euler_angles": {"theta": 4866, "phi": 2024},
+    "references": {"theta": 0, "phi": 0, "theta_i": 0, "phi_i": 0, "pitch": 0, "roll": 0, "yaw": 0,
+                   "psi": 0, "vx": 0, "vy": 0, "theta_mod": 0, "phi_mod": 0, "k_vx": 0, "k_vy": 0,
+                   "k_mode": 0, "ui_time": 0, "ui_theta": 0, "ui_phi": 0, "ui_psi": 0,
+                   "ui_psi_accuracy": 0, "ui_seq": 0},
     "trims": {"angular_rates_r": 0.0, "euler_theta": 3028.916015625, "euler_phi": 1544.318359375},
     "rc_references": {"pitch": 0, "roll": 0, "yaw": 0, "gaz": 0, "ag": 0},
+    "pwm": {"motors": Z4, "sat_motors": (255,) * 4, "gaz_feed_forward": 0, "gaz_altitude": 0,
+            "altitude_integral": 0, "vz_ref": 0, "u_pitch": 0, "u_roll": 0, "u_yaw": 0, "yaw_u_i": 0,
+            "u_pitch_planif": 0, "u_roll_planif": 0, "u_yaw_planif": 0, "u_gaz_planif": 0,
+            "motor_currents": Z4, "altitude_prop": 0, "altitude_der": 0},
+    "altitude": {"vision": 243, "velocity": 0, "ref": 0, "raw": 243, "observer_acceleration": 0,
+                 "observer_altitude": 0, "observer_x": Z3, "observer_state": 0, "estimated_vb": (0.0, 0.0),
+                 "estimated_state": 0},
     "vision_raw": {"tx": 1.3266397714614868, "ty": -0.7230937480926514, "tz": 0.0},
+    "vision_of": {"dx": (0.0,) * 5, "dy": (0.0,) * 5},
+    "vision": {"state": 2, "misc": 0, "phi_trim": 0, "phi_ref_prop": 0, "theta_trim": 0,
+               "theta_ref_prop": 0, "new_raw_picture": 0, "capture_theta": 0.05190306529402733,
+               "capture_phi": 0.009620788507163525, "capture_psi": 0.033727407455444336,
+               "capture_altitude": 243, "capture_time": 362.969,
+               "body_v": (0.05845191329717636, -0.8817280530929565, 0.011505687609314919),
+               "delta_phi": 0, "delta_theta": 0, "delta_psi": 0, "gold_defined": 0, "gold_reset": 0,
+               "gold_x": 0, "gold_y": 0},
+    "vision_perf": {"szo": 0, "corners": 0, "compute": 0, "tracking": 0, "trans": 0, "update": 0,
+                    "custom": (0.0,) * 20},
+    "trackers_send": {"locked": (0,) * 30, "points": (0,) * 60},
+    "vision_detect": {"nb_detected": 0, "type": Z4, "xc": Z4, "yc": Z4, "width": Z4, "height": Z4,
+                      "dist": Z4, "orientation_angle": (0.0,) * 4, "rotation": Z9 * 4, "translation": Z3 * 4,
+                      "camera_source": Z4},
     "watchdog": {"watchdog": 4822},
+    "adc_data_frame": {"version": 0, "data_frame": (0,) * 32},
     "video_stream": {"quant": 0, "frame_size": 4597, "frame_number": 46105, "atcmd_sequence": 0,
                      "atcmd_mean_gap": 0, "atcmd_var_gap": 0.0, "atcmd_quality": 0, "bitrate_out": 0,
-                     "bitrate_desired": 0, "data0": 0, "data1": 0, "data2": 0, "data3": 0, "data4": 0,
-                     "tcp_queue_level": 0, "fifo_queue_level": 0},
+                     "bitrate_desired": 0, "data": (0,) * 5, "tcp_queue_level": 0, "fifo_queue_level": 0},
     "games": {"double_tap_counter": 0, "finish_line_counter": 0},
     "pressure_raw": {"up": 39148, "ut": 32556, "temperature": 435, "pressure": 101586},
+    "magneto": {"mx": 30, "my": -56, "mz": 80, "raw": (189, -100.8984375, -278.4375),
+                "rectified": (145.08058166503906, -84.93736267089844, -287.18157958984375),
+                "offset": (29.21237564086914, -13.282999038696289, 0), "heading_unwrapped": 0,
+                "heading_gyro_unwrapped": 0.00041322660399600863,
+                "heading_fusion_unwrapped": 1.933355689048767, "ok": 1, "state": 2,
+                "radius": 387.31146240234375, "error_mean": -211.51361083984375, "error_variance": 79.3671875},
+    "wind_speed": {"speed": 0, "angle": 0, "compensation_theta": 0, "compensation_phi": 0,
+                   "state_x": (0.05845191329717636, -0.8817280530929565, 0, 0, 305.5962829589844,
+                               -236.80516052246094), "debug": Z3},
+    "kalman_pressure": {"offset_pressure": 101580, "est_altitude": 0, "est_velocity": 0, "est_angle_pwm": 0,
+                        "est_angle_pressure": 0, "est_us_offset": 0, "est_us_prediction": 0,
+                        "est_cov_alt": 0.0005193915567360818, "est_cov_pwm": 0.6806257367134094,
+                        "est_cov_velocity": 0.025059189647436142, "ground_effect": 1, "est_sum": 0,
+                        "reject": 0, "u_multisinus": 0, "gaz_altitude": 0, "flag_multisinus": 0,
+                        "flag_multisinus_start": 0},
+    "hdvideo_stream": {"hdvideo_state": 0, "storage_fifo_nb_packets": 0, "storage_fifo_size": 0,
+                       "usbkey_size": 0, "usbkey_freespace": 0, "frame_number": 0, "usbkey_remaining_time": 0},
     "wifi": {"link_quality": 1.0},
+    "gps": {"latitude": 34.0905016, "longitude": -118.2766877, "elevation": 122.64, "hdop": 1,
+            "data_available": 7, "zero_validated": 1, "wpt_validated": 0, "lat0": 34.0905016,
+            "lon0": -118.2766877, "lat_fuse": 34.0904833, "lon_fuse": -118.2766982, "gps_state": 1,
+            "x_traj": 0, "x_ref": 0, "y_traj": 0, "y_ref": 0, "theta_p": 0, "phi_p": 0, "theta_i": 0,
+            "phi_i": 0, "theta_d": 0, "phi_d": 0, "vdop": 0, "pdop": 0, "speed": 0.10000000149011612,
+            "last_frame_timestamp": 2409.591, "degree": 141.00999450683594, "degree_mag": 0,
+            "ehpe": 8.260000228881836, "ehve": 0.429999977350235, "c_n0": 28, "nb_satellites": 9,
+            "channels": (10, 26, 5, 21, 8, 27, 3, 17, 13, 18, 7, 32, 9, 23, 27, 9, 19, 19, 28, 29,
+                         30, 26, 138, 0),
+            "gps_plugged": 1, "ephemeris_status": 73, "vx_traj": 0, "vy_traj": 0, "firmware_status": 1},
 }
 
 
 @pytest.mark.parametrize("name", sorted(EXPECTED_OPTIONS))
-def test_fixed_layout_options(navdata, name):
-    assert parse_navdata(navdata).option(name) == pytest.approx(EXPECTED_OPTIONS[name], rel=1e-7)
+def test_every_option_field(navdata, name):
+    decoded = parse_navdata(navdata).option(name)
+    assert decoded.keys() == EXPECTED_OPTIONS[name].keys()
+    for key, expected in EXPECTED_OPTIONS[name].items():
+        assert decoded[key] == pytest.approx(expected, rel=1e-9, abs=1e-12), key
 
 
-def test_every_option_of_the_packet_is_kept():
+def test_every_option_of_the_packet_is_decoded():
     packet = parse_navdata((DATA / "navdata.bin").read_bytes())
     assert sorted(packet.options) == list(range(1, 28))      # demo (0) is parsed on its own
-    assert set(EXPECTED_OPTIONS) == {name for name, _, _ in OPTION_LAYOUTS.values()}
+    assert sorted(OPTION_TAGS) == sorted(EXPECTED_OPTIONS)
+    assert all(OPTION_TAGS[name] in packet.options for name in EXPECTED_OPTIONS)
 
 
 def test_the_second_header_value_is_accepted(navdata):

@@ -17,8 +17,8 @@ is FLU (REP 103) in SI units, so roll = phi, pitch = -theta, yaw = -psi, left = 
 is ardrone_autonomy's conversion (rotY = -theta, rotZ = -psi, vy = -vy), and what the
 ardrone2 profile's `conventions:` say; a profile that says otherwise is honoured.
 
-Options other than demo keep their raw payloads; `option_fields` decodes the ones with a
-fixed layout (ARDroneLib navdata_common.h, as node-ar-drone reads them).
+Options other than demo keep their raw payloads; `NavdataPacket.option(name)` decodes one
+(robots/ardrone/options.py).
 """
 
 from __future__ import annotations
@@ -252,49 +252,11 @@ class NavdataPacket:
     def to_navdata(self, conventions: Conventions = SDK_CONVENTIONS) -> NavData | None:
         return self.demo.to_navdata(conventions) if self.demo is not None else None
 
-    def option(self, name: str) -> dict[str, float] | None:
-        """The fields of a decoded option by name (`OPTION_LAYOUTS`), None if not sent."""
+    def option(self, name: str) -> dict[str, float | tuple] | None:
+        """The fields of an option by name (robots.ardrone.options), None if not sent."""
+        from robots.ardrone.options import OPTION_TAGS, option_fields   # it imports NavdataError from here
         tag = OPTION_TAGS[name]
         return option_fields(tag, self.options[tag]) if tag in self.options else None
-
-
-# Fixed-layout options: tag -> (name, struct format, field names), after ARDroneLib's
-# navdata_common.h as node-ar-drone reads them (its test/unit/navdata expects these values
-# of a real packet, tests/data/ardrone2/navdata.bin).
-OPTION_LAYOUTS: dict[int, tuple[str, str, tuple[str, ...]]] = {
-    1: ("time", "<I", ("time",)),
-    4: ("gyros_offsets", "<3f", ("x", "y", "z")),
-    5: ("euler_angles", "<2f", ("theta", "phi")),
-    7: ("trims", "<3f", ("angular_rates_r", "euler_theta", "euler_phi")),
-    8: ("rc_references", "<5i", ("pitch", "roll", "yaw", "gaz", "ag")),
-    11: ("vision_raw", "<3f", ("tx", "ty", "tz")),
-    17: ("watchdog", "<I", ("watchdog",)),
-    19: ("video_stream", "<BIIIIfIII5iII", ("quant", "frame_size", "frame_number", "atcmd_sequence",
-                                            "atcmd_mean_gap", "atcmd_var_gap", "atcmd_quality",
-                                            "bitrate_out", "bitrate_desired", "data0", "data1", "data2",
-                                            "data3", "data4", "tcp_queue_level", "fifo_queue_level")),
-    20: ("games", "<2I", ("double_tap_counter", "finish_line_counter")),
-    21: ("pressure_raw", "<ihii", ("up", "ut", "temperature", "pressure")),
-    26: ("wifi", "<f", ("link_quality",)),
-}
-OPTION_TAGS = {name: tag for tag, (name, _, _) in OPTION_LAYOUTS.items()}
-
-
-def option_fields(tag: int, payload: bytes) -> dict[str, float]:
-    """Decode one fixed-layout option. `time` becomes milliseconds (11 bits of seconds, 21
-    of microseconds); `wifi.link_quality` is 1 - the float sent (node-ar-drone, after
-    Parrot's iPhone client), so 1 is the best link."""
-    name, fmt, names = OPTION_LAYOUTS[tag]
-    size = struct.calcsize(fmt)
-    if len(payload) < size:
-        raise NavdataError(f"option {name} is {len(payload)} bytes, expected at least {size}")
-    fields = dict(zip(names, struct.unpack_from(fmt, payload)))
-    if name == "time":
-        raw = int(fields["time"])
-        fields["time"] = (raw >> 21) * 1000 + (raw & 0x1FFFFF) / 1000
-    elif name == "wifi":
-        fields["link_quality"] = 1.0 - fields["link_quality"]
-    return fields
 
 
 def navdata_checksum(data: bytes) -> int:
