@@ -9,6 +9,7 @@ import importlib.util
 import inspect
 import logging
 import math
+import re
 import socket
 import subprocess
 import sys
@@ -479,6 +480,19 @@ def test_land_during_the_take_off_climb_lands(emulator):
         assert wait_for(lambda: drone.read().navdata.state == FlightState.LANDED, 8.0)
         assert emulator.physics.latest().state == FlightState.LANDED
         assert emulator.sim.landing is not None
+    finally:
+        drone.close()
+
+
+@requires_av
+def test_connect_works_with_state_strings_without_mission_pad_fields(emulator):
+    """SDK 3.0 with pads disabled (`moff`) leaves out mid, x, y, z and mpry; strict parsing
+    refused every such datagram, so connect timed out waiting for a state string."""
+    emulator.mangle_state = lambda payload: re.sub(rb"(?<![a-z])(mid|x|y|z|mpry):[^;]*;", b"", payload)
+    drone = drone_for(emulator)
+    drone.connect(timeout_s=5.0)
+    try:
+        assert drone.state.mid is None and drone.state.bat > 0 and drone.bad_state_packets == 0
     finally:
         drone.close()
 
