@@ -58,21 +58,20 @@ class CheckReport:
 def check_link(drone: Drone, profile: PlatformProfile, seconds: float, png: Path | None,
                report: CheckReport) -> np.ndarray | None:
     """Watch a connected drone for `seconds`; returns the last frame (saved to `png`)."""
-    info = drone.report()
+    start = drone.report()
     battery = drone.read().navdata.battery_pct
-    report.lines += [f"firmware: {info.firmware or 'not reported'}",
-                     f"link: {info.link_quality or 'not reported'}",
+    report.lines += [f"firmware: {start.firmware or 'not reported'}",
+                     f"link: {start.link_quality or 'not reported'}",
                      f"battery: {battery:.0f} %"]
     if battery < MIN_BATTERY_PCT:
         report.problems.append(f"the battery is at {battery:.0f} %: charge it before flying.")
-    start = info
-    frames, last, oldest_nav = 0, None, 0.0
+    frames, last, longest_gap = 0, None, 0.0
     begin = time.monotonic()
     while time.monotonic() - begin < seconds:
         observation = drone.read()
         if observation.frame is not None:
             frames, last = frames + 1, observation.frame
-        oldest_nav = max(oldest_nav, drone.link().navdata_age_s)
+        longest_gap = max(longest_gap, drone.link().navdata_age_s)
         time.sleep(TICK_S / 2)
     elapsed = time.monotonic() - begin
     end = drone.report()
@@ -82,7 +81,7 @@ def check_link(drone: Drone, profile: PlatformProfile, seconds: float, png: Path
     rate = profile.camera.frame_rate
     dropped = max(0, round(rate * elapsed) - frames)
     report.lines += [f"navdata: {nav_hz:.1f} packets/s over {elapsed:.1f} s, {rejected} malformed, "
-                     f"longest gap {oldest_nav:.2f} s",
+                     f"longest gap {longest_gap:.2f} s",
                      f"video: {frames / elapsed:.1f} frames/s (the profile says {rate:g}), {dropped} dropped, "
                      f"{errors} decode errors"]
     if nav_hz < MIN_NAVDATA_HZ:
@@ -103,9 +102,10 @@ def check_link(drone: Drone, profile: PlatformProfile, seconds: float, png: Path
         report.problems.append("the bottom-camera picture is one flat colour: is the lens covered, or the "
                                "stream still the front camera?")
     if png is not None:
-        png.parent.mkdir(parents=True, exist_ok=True)
-        cv2.imwrite(str(png), last)
-        report.lines.append(f"bottom camera frame: {png} ({last.shape[1]}x{last.shape[0]})")
+        if cv2.imwrite(str(png), last):
+            report.lines.append(f"bottom camera frame: {png} ({last.shape[1]}x{last.shape[0]})")
+        else:
+            report.problems.append(f"could not write the bottom-camera frame to {png}.")
     return last
 
 
@@ -296,6 +296,13 @@ def run_drone_command(args: argparse.Namespace, usage_error: type[Exception]) ->
             raise usage_error(f"cosearch drone check: --{name} must be from {low:g} to {high:g}, got {value:g}")
     if args.out.suffix.lower() != ".png":
         raise usage_error(f"cosearch drone check: --out {args.out}: expected a .png file name")
+    try:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise usage_error(f"cosearch drone check: --out {args.out}: cannot create its folder "
+                          f"({exc.strerror or exc})") from None
+    if args.out.is_dir():
+        raise usage_error(f"cosearch drone check: --out {args.out}: is a directory, expected a .png file name")
     try:
         name = args.profile or drone_profile(args.url)
         profile = load_profile(name)

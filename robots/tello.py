@@ -390,6 +390,7 @@ class TelloDrone(Drone):
             for pending in self._pending:
                 self._resolve(pending, None)
             self._pending.clear()
+            self._late.clear()
 
     def link(self) -> LinkStatus:
         now = self.clock.now_ns()

@@ -94,6 +94,7 @@ def test_nothing_answering_is_one_problem_sentence_and_exit_1(capsys, tmp_path):
     (["tello://10.0.0.1", "--seconds", "nan"], "--seconds must be from"),
     (["tello://10.0.0.1", "--out", "x.jpg"], "expected a .png file name"),
     (["tello://10.0.0.1", "--profile", "nosuch"], "unknown profile 'nosuch'"),
+    (["tello://10.0.0.1", "--out", "/proc/nope/b.png"], "cannot create its folder"),
 ])
 def test_bad_arguments_exit_2_in_one_sentence(capsys, argv, words):
     code, _, err = run_check(capsys, *argv)
