@@ -14,9 +14,10 @@ What it does, as the SDK 3.0 User Guide describes the drone:
 
 What it assumes about `downvision 1` (users' reports, DJITelloPy issues 140 and 213; Ryze
 documents no layout): the decoded stream is a 320x720 buffer with the 320x240 bottom view
-in its top rows and green filler (all-zero YUV) below. The simulated camera renders that
-view at twice its size (`emulator_profile`) and is averaged down to 320x240, as a small
-sensor would be. The buffer is H.264-encoded (PyAV, libx264) and cut into datagrams of
+in its top rows and green filler (all-zero YUV) below (the conventions' camera_crop). The
+simulated camera renders that view image-up-forward at twice its size (`emulator_profile`);
+it is averaged down, as a small sensor would be, and turned back by camera_rotation_deg,
+so the backend's turn undoes it only when the profile agrees with the emulated drone. The buffer is H.264-encoded (PyAV, libx264) and cut into datagrams of
 1460 bytes, the last of each frame shorter.
 
 Not emulated: the forward camera (with `downvision 0` no video is sent), flips, `go`/`curve`
