@@ -34,8 +34,8 @@ LEG_COMMAND = 0.15            # normalised tilt of the check's legs: ~2-3 deg on
 MIN_BATTERY_PCT = 20.0        # below this the link check reports a problem
 MIN_FLY_BATTERY_PCT = 30.0    # below this --fly does not take off
 MIN_NAVDATA_HZ = 5.0          # Tello state 10 Hz, AR.Drone navdata_demo 15 Hz
-MIN_VIDEO_SHARE = 0.5         # of the profile's frame rate
-MAX_DROPPED_SHARE = 0.2
+MIN_VIDEO_SHARE = 0.5         # of the profile's frame rate: fewer frames than this is a problem
+MAX_DECODE_ERROR_SHARE = 0.2  # of the frames received
 MIN_FLOW_PX = 10.0            # total image motion over a leg that counts as motion
 MIN_SPEED_MPS = 0.03          # navdata speed that counts as motion
 MIN_TILT_RAD = math.radians(0.5)
@@ -90,10 +90,10 @@ def check_link(drone: Drone, profile: PlatformProfile, seconds: float, png: Path
     if rejected:
         report.problems.append(f"{rejected} navdata packets were malformed: the firmware speaks a dialect "
                                f"this backend does not read (see the log for the first one).")
-    if frames < MIN_VIDEO_SHARE * rate * elapsed or dropped > MAX_DROPPED_SHARE * rate * elapsed:
+    if frames < MIN_VIDEO_SHARE * rate * elapsed:
         report.problems.append(f"video arrives at {frames / elapsed:.1f} frames/s with {dropped} dropped, "
                                f"expected about {rate:g}: move closer to the drone or away from other Wi-Fi.")
-    if errors > MAX_DROPPED_SHARE * max(frames, 1):
+    if errors > MAX_DECODE_ERROR_SHARE * max(frames, 1):
         report.problems.append(f"{errors} video packets did not decode: the stream is damaged on the way.")
     if last is None:
         report.problems.append("no bottom-camera frame arrived during the check.")
