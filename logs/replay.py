@@ -10,7 +10,7 @@ profile.yaml), so a log replays on its own. The mission context is built exactly
 
 Layering note: replay needs mission/ (registry, XML loader, runner), which sits above
 logs/ in DESIGN.md; those imports are made inside the functions that need them, so
-importing `logs` never imports `mission` (mission/cli imports logs.cli)."""
+importing `logs` never imports `mission` (the CLI lives in mission/cli)."""
 
 from __future__ import annotations
 
@@ -170,9 +170,11 @@ def _yaml(text: bytes, where: str) -> Any:
     return parse_yaml(text, where)
 
 
-def load_logged_mission(log: McapLog, tree: str | Path | None = None) -> tuple[Any, Any, Any, str]:
+def load_logged_mission(log: McapLog, tree: str | Path | None = None, registry: Any = None
+                        ) -> tuple[Any, Any, Any, str]:
     """(root, config, profile, tree description) rebuilt from a log's attachments (or
-    `tree`, an XML file, instead of the attached tree)."""
+    `tree`, an XML file, instead of the attached tree), with the nodes of `registry`
+    (default: mission.missions.mission_registry())."""
     from mission.config import check_tree_markers, parse_config
     from mission.missions import mission_registry
     from mission.xml import load_tree
@@ -190,7 +192,7 @@ def load_logged_mission(log: McapLog, tree: str | Path | None = None) -> tuple[A
     else:   # a path written in someone's log is not a file to read here
         raise LogError(f"{where}: the log has no profile.yaml attachment and its config names profile "
                        f"{config.profile[:60]!r}, which is not a bundled one, so it cannot be replayed")
-    registry = mission_registry()
+    registry = registry if registry is not None else mission_registry()
     if tree is not None:
         root = load_tree(Path(tree), registry)
         described = str(tree)
@@ -255,9 +257,10 @@ class _Comparer:
         raise _Diverged()
 
 
-def check(path: str | Path, tree: str | Path | None = None) -> ReplayReport:
+def check(path: str | Path, tree: str | Path | None = None, registry: Any = None) -> ReplayReport:
     """Re-run the logged mission's tree (or `tree`, an XML file) over the logged
-    observations and compare every command and node status with the log.
+    observations and compare every command and node status with the log. `registry`
+    (mission.registry.NodeRegistry) holds the nodes, your own leaves included.
 
     Raises LogError for a file that cannot be replayed (missing, damaged, light mode, no
     attachments) and mission.xml's TreeError / robots.schema.ConfigError for a bad tree."""
@@ -268,7 +271,7 @@ def check(path: str | Path, tree: str | Path | None = None) -> ReplayReport:
         if run.get("replayable", "true") != "true":
             raise LogError(f"{path}: recorded in light mode ({run.get('light', 'frames not all logged')}), "
                            "so it cannot be replayed")
-        root, config, profile, described = load_logged_mission(log, tree)
+        root, config, profile, described = load_logged_mission(log, tree, registry)
         backend = ReplayBackend(log.ticks(REPLAY_TOPICS), str(path))
         from mission.missions import build_context
 

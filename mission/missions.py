@@ -77,8 +77,10 @@ class SimMission:
     sim: Simulation
     context: MissionContext
     runner: MissionRunner
+    registry: NodeRegistry | None = None     # the nodes the tree was built from (its leaf modules)
 
     def run(self) -> MissionResult:
+        """Fly the mission to its end (drone landed) and return what happened."""
         return self.runner.run()
 
 
@@ -104,7 +106,7 @@ def sim_mission(tree: str | Path | Behaviour = "cobot_search", world: str | Worl
     context, odometry = build_context(config, platform, sim.drone, sim.cobot)
     runner = MissionRunner(root, context, SimBackend(sim), time_limit_s=config.mission_time_s, safety=config.safety,
                            odometry=odometry, observers=observers)
-    return SimMission(root, tree_xml, scene.world, config, platform, sim, context, runner)
+    return SimMission(root, tree_xml, scene.world, config, platform, sim, context, runner, registry)
 
 
 @dataclass
@@ -122,6 +124,7 @@ class HardwareMission:
     runner: MissionRunner
     world: World | None = None
     sim: None = None
+    registry: NodeRegistry | None = None
 
     def run(self, connect_timeout_s: float = 10.0) -> MissionResult:
         drone = self.backend.drone
@@ -150,4 +153,4 @@ def hardware_mission(tree: str | Path | Behaviour, url: str, *, controller: str 
     context, odometry = build_context(config, platform, drone, backend.cobot)
     runner = MissionRunner(root, context, backend, time_limit_s=config.mission_time_s, safety=config.safety,
                            odometry=odometry, observers=observers)
-    return HardwareMission(root, tree_xml, config, platform, url, backend, context, runner)
+    return HardwareMission(root, tree_xml, config, platform, url, backend, context, runner, registry=registry)

@@ -16,6 +16,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.patches import Circle, Polygon  # noqa: E402
 
+from behaviours.base import PortError, is_reference  # noqa: E402
 from robots.sim.floorplan import TexturedPlane  # noqa: E402
 from robots.sim.world import MARKER_PAINT, World  # noqa: E402
 
@@ -116,6 +117,11 @@ def phase_of(tick) -> str:
         return "-"
     ports = [p.name for p in getattr(tip, "PORTS", ())]
     marker = tip.raw_port("marker") if "marker" in ports else None
+    if is_reference(marker):        # `{pad}` names a key; the legend shows the marker it holds
+        try:
+            marker = tip.port("marker")
+        except PortError:
+            pass
     kind = type(tip).__name__
     return f"{kind} {marker}" if isinstance(marker, str) and marker else kind
 

@@ -108,6 +108,10 @@ class NodeRegistry:
     def names(self) -> list[str]:
         return list(self._specs)
 
+    def id_of_class(self, cls: type) -> str | None:
+        """The ID `cls` was first registered under (None if it is not registered)."""
+        return self._ids.get(cls)
+
     def id_of(self, node: Behaviour) -> str | None:
         """The registered ID of `node`'s class (the first one it was registered under)."""
         if isinstance(node, bt.SubTree):

@@ -79,6 +79,7 @@ class SweepSpec:
     config: str | None = None          # default: the task's config
     keep_logs: str = "failed"
     faults: tuple[str, ...] = ()       # robots.sim.faults specs, all injected in every trial
+    leaves: tuple[str, ...] = ()       # Python files of user leaves the tree needs (mission.leaves)
 
     @property
     def tree(self) -> str:
@@ -115,7 +116,7 @@ def trial_seeds(seed: int, n: int) -> list[int]:
 
 def validate(spec: SweepSpec) -> None:
     """Raise SweepError (one sentence) for a request that cannot run."""
-    from mission.missions import mission_registry, tree_path
+    from mission.missions import tree_path
     from mission.worlds import resolve_world
     from mission.xml import load_tree
 
@@ -132,7 +133,7 @@ def validate(spec: SweepSpec) -> None:
     if spec.config is not None and not Path(spec.config).is_file():
         raise SweepError(f"--config {spec.config}: no such file")
     try:
-        load_tree(tree_path(spec.tree), mission_registry())
+        load_tree(tree_path(spec.tree), _registry(spec.leaves))
         world = resolve_world(spec.world_name)
         _config(spec.config_path)
         from robots.sim.faults import check_markers
@@ -154,6 +155,16 @@ def _scene(world: str):
 def _config(path: str | None):
     from mission.config import load_config
     return load_config(path)
+
+
+@lru_cache(maxsize=4)
+def _registry(leaves: tuple[str, ...]):
+    from mission.leaves import load_leaf_modules
+    from mission.missions import mission_registry
+
+    registry = mission_registry()
+    load_leaf_modules(leaves, registry)
+    return registry
 
 
 _CENTRED = re.compile(r"centred on 'target' after ([0-9.]+) s")
@@ -192,7 +203,8 @@ def _faults(specs: tuple[str, ...]) -> list:
 def _mission(spec: SweepSpec, seed: int):
     from mission.missions import sim_mission
     return sim_mission(spec.tree, _scene(spec.world_name), seed=seed, noise=spec.noise,
-                       controller=spec.controller, config=_config(spec.config_path), faults=_faults(spec.faults))
+                       controller=spec.controller, config=_config(spec.config_path), faults=_faults(spec.faults),
+                       registry=_registry(spec.leaves))
 
 
 def run_trial(spec: SweepSpec, index: int, seed: int, log_dir: str | None) -> dict:
@@ -212,13 +224,14 @@ def run_trial(spec: SweepSpec, index: int, seed: int, log_dir: str | None) -> di
     log = None
     if spec.keep_logs == "all" and log_dir:
         log = Path(log_dir) / f"seed-{seed}.mcap"
-        result = record_mission(mission, log, **_metadata(spec, seed))
+        result = record_mission(mission, log, **_metadata(spec, seed, mission))
     else:
         result = mission.run()
     if result.status != "succeeded" and spec.keep_logs == "failed" and log_dir:
         # Deterministic: the same seed flies the same mission again, this time recorded.
         log = Path(log_dir) / f"seed-{seed}.mcap"
-        record_mission(_mission(spec, seed), log, **_metadata(spec, seed))
+        again = _mission(spec, seed)
+        record_mission(again, log, **_metadata(spec, seed, again))
     return {
         "trial": index, "seed": seed, "success": result.status == "succeeded", "status": result.status,
         "reason": result.reason, "target_seen_s": result.target_seen_s,
@@ -229,8 +242,10 @@ def run_trial(spec: SweepSpec, index: int, seed: int, log_dir: str | None) -> di
     }
 
 
-def _metadata(spec: SweepSpec, seed: int) -> dict:
-    return {"tree": spec.tree, "world": spec.world_name, "seed": str(seed), "noise": spec.noise,
+def _metadata(spec: SweepSpec, seed: int, mission) -> dict:
+    from mission.leaves import leaf_log_metadata
+
+    return {**leaf_log_metadata(mission.root, mission.registry), "tree": spec.tree, "world": spec.world_name, "seed": str(seed), "noise": spec.noise,
             "controller": spec.controller, "sweep_task": spec.task, "sweep_seed": str(spec.seed),
             "sweep_faults": list(spec.faults)}
 

@@ -11,7 +11,9 @@ from py_trees.common import Status
 
 from behaviours.base import Leaf, Port
 from mission.registry import NodeRegistry, default_registry
-from mission.tree_cli import add_tree_commands, run_tree_command
+from mission.cli import build_parser
+from mission.cli.common import UsageError
+from mission.cli.tree import run_tree_command
 from tests.test_bt_support import Move, registry
 
 
@@ -70,18 +72,8 @@ def test_register_forms_and_mistakes() -> None:
 
 # --- CLI ------------------------------------------------------------------------------
 
-class _Parser(argparse.ArgumentParser):
-    """Like mission/cli.py's parser: errors raise instead of exiting."""
-
-    def error(self, message: str) -> None:
-        raise ValueError(message)
-
-
 def parse(argv: list[str]) -> argparse.Namespace:
-    parser = _Parser(prog="cosearch")
-    sub = parser.add_subparsers(dest="command", parser_class=_Parser)
-    add_tree_commands(sub, _Parser)
-    return parser.parse_args(argv)
+    return build_parser().parse_args(argv)
 
 
 def run(argv: list[str]) -> tuple[int, str, str]:
@@ -142,7 +134,7 @@ def test_show_export_and_nodes(good: Path, tmp_path: Path) -> None:
 
 
 def test_export_needs_a_format_and_tree_needs_an_action(good: Path) -> None:
-    with pytest.raises(ValueError, match="--xml"):
+    with pytest.raises(UsageError, match="--xml"):
         parse(["tree", "export", str(good)])
     code, _, err = run(["tree"])
     assert code == 2 and "expected an action" in err

@@ -4,7 +4,6 @@ version wrote it. Also the log commands of the CLI, on it."""
 
 from __future__ import annotations
 
-import argparse
 import io
 import json
 from pathlib import Path
@@ -12,7 +11,8 @@ from pathlib import Path
 import cv2
 
 from logs import messages as m
-from logs.cli import add_log_commands, run_log_command
+from mission.cli import build_parser
+from mission.cli.logs import run_log_command
 from logs.reader import McapLog, log_info
 from logs.testing import assert_replays
 
@@ -50,10 +50,8 @@ def test_the_golden_log_replays_identically():
 
 
 def _cli(*argv: str) -> tuple[int, str, str]:
-    parser = argparse.ArgumentParser(prog="cosearch")
-    add_log_commands(parser.add_subparsers(dest="command"), argparse.ArgumentParser)
     out, err = io.StringIO(), io.StringIO()
-    code = run_log_command(parser.parse_args(list(argv)), out=out, err=err)
+    code = run_log_command(build_parser().parse_args(list(argv)), out=out, err=err)
     return code, out.getvalue(), err.getvalue()
 
 

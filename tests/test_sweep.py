@@ -8,7 +8,11 @@ import statistics
 import pytest
 
 from mission.sweep import SweepSpec, read_rows, run_sweep, stats, trial_seeds
-from mission.sweep_cli import main
+from mission.cli import main as cosearch
+
+
+def main(argv: list[str]) -> int:
+    return cosearch(["sweep", *argv])
 
 WALL_COLUMNS = {"wall_time_s", "real_time_factor"}
 

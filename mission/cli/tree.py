@@ -1,7 +1,5 @@
-"""`cosearch tree ...`: validate, show and export BT.CPP v4 trees, list the node palette.
-
-mission/cli.py adds these with `add_tree_commands(sub, _Parser)` and dispatches
-`args.command == "tree"` to `run_tree_command(args, registry)`."""
+"""`cosearch tree validate|show|export|nodes`: check, draw and export BT.CPP v4 trees, list
+the node palette (with the leaves of any `--leaves` file)."""
 
 from __future__ import annotations
 
@@ -10,18 +8,17 @@ import sys
 from pathlib import Path
 from typing import TextIO
 
+from mission.cli.common import EXIT_OK, EXIT_USAGE, add_leaves_option, cli_registry
 from mission.registry import NodeRegistry
 from mission.xml import (TreeError, build_tree, count_nodes, export_tree, parse_document, render_tree, to_dot,
                          tree_nodes_model)
 
-EXIT_OK = 0
-EXIT_USAGE = 2
 
-
-def add_tree_commands(subparsers: argparse._SubParsersAction, parser_class: type[argparse.ArgumentParser]) -> None:
-    """Add `tree validate|show|export|nodes` to a subparsers object."""
+def add_commands(subparsers: argparse._SubParsersAction) -> None:
+    """Add `tree validate|show|export|nodes`."""
     tree = subparsers.add_parser("tree", help="validate, show and export behaviour-tree XML (BT.CPP v4 / Groot2)")
-    actions = tree.add_subparsers(dest="tree_command", metavar="ACTION", parser_class=parser_class)
+    tree.set_defaults(handler=tree_command)
+    actions = tree.add_subparsers(dest="tree_command", metavar="ACTION", parser_class=type(tree))
 
     validate = actions.add_parser("validate", help="check a tree file against the registered nodes")
     validate.add_argument("file", help="a BT.CPP v4 XML file or a bundled tree name (cobot_search, ...)")
@@ -39,15 +36,22 @@ def add_tree_commands(subparsers: argparse._SubParsersAction, parser_class: type
     form.add_argument("--dot", action="store_true", help="Graphviz DOT")
     export.add_argument("--out", type=Path, help="file to write (default: standard output)")
 
-    actions.add_parser("nodes", help="print the TreeNodesModel of every registered mission node (Groot2 palette)")
+    nodes = actions.add_parser("nodes", help="print the TreeNodesModel of every registered mission node (Groot2 palette)")
+    for action in (validate, show, export, nodes):
+        add_leaves_option(action)
+
+
+def tree_command(args: argparse.Namespace) -> int:
+    """`cosearch tree ...` on the mission registry plus the `--leaves` files."""
+    return run_tree_command(args, cli_registry(args))
 
 
 def _tree_file(name_or_path: str) -> Path:
-    from mission.bundled import bundled_path
+    from mission.missions import tree_path
     from robots.schema import ConfigError
 
     try:
-        return bundled_path(name_or_path, "trees", ".xml", "tree", (".xml",))
+        return tree_path(name_or_path)
     except ConfigError as exc:
         raise TreeError(f"cosearch tree: {exc}") from None
 

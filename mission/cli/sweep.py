@@ -1,13 +1,4 @@
-"""`cosearch sweep`: Monte Carlo trials of one task, or the paper's table (`--paper`).
-
-Wire into mission/cli.py:
-    from mission.sweep_cli import add_sweep_command
-    add_sweep_command(sub, _Parser)
-    ...
-    if args.command == "sweep":
-        from mission.sweep_cli import run_sweep_command
-        return run_sweep_command(args)
-"""
+"""`cosearch sweep`: Monte Carlo trials of one task, or the paper's table (`--paper`)."""
 
 from __future__ import annotations
 
@@ -17,13 +8,13 @@ import sys
 import time
 from pathlib import Path
 
-from mission.args import non_negative_int, positive_int
+from mission.cli.common import (EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, add_leaves_option,
+                                non_negative_int, positive_int)
 from robots.profiles import NOISE_LEVELS
 
-EXIT_USAGE = 2
 
-
-def add_sweep_command(subparsers, parser_class) -> argparse.ArgumentParser:
+def add_commands(subparsers: argparse._SubParsersAction) -> None:
+    """Add `sweep`."""
     sweep = subparsers.add_parser(
         "sweep", help="run N seeded missions of a task in parallel and summarise",
         description="Exit code: 0 when every trial succeeded (always 0 for a completed --paper run), "
@@ -51,7 +42,13 @@ def add_sweep_command(subparsers, parser_class) -> argparse.ArgumentParser:
                        help="sweep the task under this fault (robots.sim.faults), repeatable: one sweep per "
                             "--fault, each in OUT/<fault>/, and a table of success rates; join faults that act "
                             "together with '+'; 'none' is the fault-free baseline")
-    return sweep
+    add_leaves_option(sweep)
+    sweep.set_defaults(handler=run_sweep_command)
+
+
+def _leaves(args: argparse.Namespace) -> tuple[str, ...]:
+    """--leaves files as absolute paths: trial workers run in their own directories."""
+    return tuple(str(p.resolve()) for p in args.leaves)
 
 
 def _usage(message: str) -> int:
@@ -109,6 +106,8 @@ def run_sweep_command(args: argparse.Namespace) -> int:
             return _usage("--paper runs its own tasks with configs/paper.yaml; drop --task, --world and --config")
         if args.fault:
             return _usage("--paper runs the paper's experiments as published, without faults; drop --fault")
+        if args.leaves:
+            return _usage("--paper flies the bundled trees, which need no leaves of yours; drop --leaves")
         for task in PAPER_TASKS:
             for controller in CONTROLLERS:
                 try:
@@ -130,16 +129,16 @@ def run_sweep_command(args: argparse.Namespace) -> int:
         print("* the paper gives the centring time as '0.7' with an ambiguous unit (ms/s); read as seconds.")
         if interrupted:
             print(f"cosearch sweep: interrupted; finished trials kept in {out}/", file=sys.stderr)
-            return 130
+            return EXIT_INTERRUPTED
         print(f"  output        {out}/ (paper_table.md, summary.json, one folder per experiment)")
-        return 0    # the table is the product; failed trials are part of it
+        return EXIT_OK    # the table is the product; failed trials are part of it
 
     task = args.task or "forward-return"
     if args.fault:
         return _fault_sweeps(args, task, out, jobs, pool)
     spec = SweepSpec(task, trials=args.trials, seed=args.seed, controller=args.controller, noise=args.noise,
                      world=args.world, config=str(args.config) if args.config else None,
-                     keep_logs=args.keep_logs)
+                     keep_logs=args.keep_logs, leaves=_leaves(args))
     try:
         validate(spec)
     except SweepError as exc:
@@ -164,8 +163,8 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     if result.interrupted:
         print(f"cosearch sweep: interrupted after {s['trials_done']} of {spec.trials} trials; rows kept",
               file=sys.stderr)
-        return 130
-    return 0 if s["success_rate"] == 1.0 else 1
+        return EXIT_INTERRUPTED
+    return EXIT_OK if s["success_rate"] == 1.0 else EXIT_FAILED
 
 
 def fault_condition(text: str) -> tuple[str, ...]:
@@ -201,7 +200,7 @@ def _fault_sweeps(args: argparse.Namespace, task: str, out: Path, jobs: int, poo
     for text in args.fault:
         spec = SweepSpec(task, trials=args.trials, seed=args.seed, controller=args.controller, noise=args.noise,
                          world=args.world, config=str(args.config) if args.config else None,
-                         keep_logs=args.keep_logs, faults=fault_condition(text))
+                         keep_logs=args.keep_logs, faults=fault_condition(text), leaves=_leaves(args))
         try:
             validate(spec)
         except SweepError as exc:
@@ -239,27 +238,5 @@ def _fault_sweeps(args: argparse.Namespace, task: str, out: Path, jobs: int, poo
     print(f"  output        {out}/ (faults_table.md, summary.json, one folder per fault)")
     if interrupted:
         print("cosearch sweep: interrupted; finished trials kept", file=sys.stderr)
-        return 130
-    return 0 if all(r.summary["success_rate"] == 1.0 for r in results) else 1
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Stand-alone entry (`python -m mission.sweep_cli`) until the lead wires it into `cosearch`."""
-    from mission.cli import UsageError, _Parser
-
-    parser = _Parser(prog="cosearch")
-    sub = parser.add_subparsers(dest="command", parser_class=_Parser)
-    add_sweep_command(sub, _Parser)
-    try:
-        args = parser.parse_args(["sweep", *(sys.argv[1:] if argv is None else argv)])
-        return run_sweep_command(args)
-    except UsageError as exc:
-        print(str(exc), file=sys.stderr)
-        return EXIT_USAGE
-    except KeyboardInterrupt:
-        print("cosearch: interrupted", file=sys.stderr)
-        return 130
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+        return EXIT_INTERRUPTED
+    return EXIT_OK if all(r.summary["success_rate"] == 1.0 for r in results) else EXIT_FAILED

@@ -1,6 +1,6 @@
-"""The log commands of the `cosearch` CLI (mission/cli.py wires them in):
+"""The log commands of the `cosearch` CLI:
 
-    cosearch replay LOG [--tree OTHER.xml]     exit 0 identical, 1 diverged, 2 bad file
+    cosearch replay LOG [--tree OTHER.xml] [--leaves F.py]    exit 0 identical, 1 diverged, 2 bad file
     cosearch log info LOG [--json]
     cosearch log export LOG --video out.mp4
 
@@ -18,19 +18,22 @@ from typing import TextIO
 import numpy as np
 
 from logs.reader import LogError, McapLog
+from mission.cli.common import EXIT_FAILED, EXIT_OK, EXIT_USAGE, add_leaves_option, cli_registry
 
-EXIT_USAGE = 2
 _CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f]")
 
 
-def add_log_commands(subparsers: argparse._SubParsersAction, parser_class: type[argparse.ArgumentParser]) -> None:
-    """Add `replay` and `log {info,export}` to the `cosearch` subcommands."""
+def add_commands(subparsers: argparse._SubParsersAction) -> None:
+    """Add `replay` and `log {info,export}`."""
     replay = subparsers.add_parser("replay", help="re-run a logged mission's tree on its log and compare, bit for bit")
     replay.add_argument("log", type=Path, help="an .mcap written by cosearch run")
     replay.add_argument("--tree", type=Path, help="replay this tree (XML file or bundled tree name) instead of "
                                                   "the one attached to the log")
+    add_leaves_option(replay)
+    replay.set_defaults(handler=run_log_command)
     log = subparsers.add_parser("log", help="look at a mission log (MCAP)")
-    actions = log.add_subparsers(dest="log_command", metavar="ACTION", parser_class=parser_class)
+    log.set_defaults(handler=run_log_command)
+    actions = log.add_subparsers(dest="log_command", metavar="ACTION", parser_class=type(log))
     info = actions.add_parser("info", help="duration, ticks, topics, metadata, result, truncation")
     info.add_argument("log", type=Path)
     info.add_argument("--json", action="store_true", help="print it as JSON")
@@ -44,6 +47,7 @@ def run_log_command(args: argparse.Namespace, out: TextIO | None = None, err: Te
     """Run `replay` or `log ...` from parsed arguments; returns the exit code."""
     out = out or sys.stdout
     err = err or sys.stderr
+    from mission.leaves import LeafModuleError
     from mission.xml import TreeError
     from robots.schema import ConfigError
 
@@ -59,13 +63,14 @@ def run_log_command(args: argparse.Namespace, out: TextIO | None = None, err: Te
             return EXIT_USAGE
         print(f"cosearch: not a log command: {args.command}", file=err)
         return EXIT_USAGE
-    except (LogError, TreeError, ConfigError) as exc:
+    except (LogError, TreeError, ConfigError, LeafModuleError) as exc:
         print(f"cosearch: {exc}", file=err)
         return EXIT_USAGE
 
 
 def _replay(args: argparse.Namespace, out: TextIO) -> int:
     from logs.replay import check
+    from mission.leaves import check_log_leaves
 
     tree = args.tree
     if tree is not None and not tree.is_file():
@@ -74,11 +79,13 @@ def _replay(args: argparse.Namespace, out: TextIO) -> int:
         tree = tree_path(str(tree))
         if not tree.is_file():
             raise LogError(f"--tree {args.tree}: no such file")
-    report = check(args.log, tree)
+    registry = cli_registry(args)
+    notes = check_log_leaves(args.log, registry)
+    report = check(args.log, tree, registry=registry)
     print(report.summary(), file=out)
-    for note in report.notes:
+    for note in notes + report.notes:
         print(f"  note: {note}", file=out)
-    return 0 if report.identical else 1
+    return EXIT_OK if report.identical else EXIT_FAILED
 
 
 def _info(args: argparse.Namespace, out: TextIO) -> int:
@@ -89,7 +96,7 @@ def _info(args: argparse.Namespace, out: TextIO) -> int:
             info.notes.append("every record read, every CRC checked: ok")
     if args.json:
         print(json.dumps(info.to_dict(), indent=2), file=out)
-        return 0
+        return EXIT_OK
 
     def say(text: str) -> None:     # text from the log: control characters are shown, not sent
         print(_CONTROL.sub(lambda c: repr(c.group())[1:-1], text), file=out)
@@ -119,7 +126,7 @@ def _info(args: argparse.Namespace, out: TextIO) -> int:
     for note in info.notes:
         if not note.startswith("cut short"):
             say(f"  note: {note}")
-    return 0
+    return EXIT_OK
 
 
 def _export(args: argparse.Namespace, out: TextIO) -> int:
@@ -144,7 +151,7 @@ def _export(args: argparse.Namespace, out: TextIO) -> int:
         raise LogError(f"{args.log}: the log holds no camera frames to export")
     cut = "; the log was cut short, so the video ends with its last complete tick" if log.truncated else ""
     print(f"wrote {video.path} ({video.frames} frames at {video.fps:g} fps{cut})", file=out)
-    return 0
+    return EXIT_OK
 
 
 def _frame_rate(log: McapLog) -> float:

@@ -1,0 +1,55 @@
+"""The `cosearch` command line: one parser, one set of exit codes (mission.cli.common).
+
+Each module in `COMMAND_MODULES` adds its sub-commands with `add_commands(subparsers)` and
+sets `handler=` on each parser (`parser.set_defaults(handler=fn)`, fn(args) -> exit code);
+a new sub-command is a module here and one entry in that tuple.
+
+Every user mistake (a bad argument, a broken file) ends as one sentence on stderr and exit
+code 2, never a traceback."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from mission.cli import logs, run, sweep, tools, tree
+from mission.cli.common import EXIT_INTERRUPTED, EXIT_USAGE, Parser, UsageError
+from robots.schema import ConfigError
+
+COMMAND_MODULES = (run, sweep, logs, tree, tools)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The `cosearch` parser with every sub-command."""
+    parser = Parser(prog="cosearch", description="Drone + CoBot indoor object search missions.",
+                    epilog="Exit codes: 0 success, 1 the mission (or a trial) did not succeed or a replay "
+                           "diverged, 2 bad input (one sentence on stderr), 130 interrupted.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
+    for module in COMMAND_MODULES:
+        module.add_commands(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run `cosearch ARGV`; returns the exit code."""
+    from mission.leaves import LeafModuleError
+    from mission.xml import TreeError
+
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        if args.command is None:
+            parser.print_help()
+            return EXIT_USAGE
+        return args.handler(args)
+    except (UsageError, ConfigError, TreeError, LeafModuleError) as exc:
+        text = str(exc)
+        print(text if text.startswith("cosearch") else f"cosearch: {text}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("cosearch: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+if __name__ == "__main__":
+    sys.exit(main())

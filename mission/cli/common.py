@@ -1,0 +1,62 @@
+"""What every `cosearch` sub-command shares: the exit codes, the one-sentence usage error,
+the parser class, argument types and the `--leaves` option."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable
+from pathlib import Path
+
+EXIT_OK = 0
+EXIT_FAILED = 1          # the mission (or a sweep trial) did not succeed, a replay diverged
+EXIT_USAGE = 2           # a bad argument or file: one sentence on stderr, nothing flown
+EXIT_INTERRUPTED = 130   # Ctrl-C: the drone landed, finished work kept
+
+
+class UsageError(Exception):
+    """A bad command-line argument or input file; the message is one sentence."""
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (a UsageError) instead of a usage dump and exit."""
+
+    def error(self, message: str) -> None:
+        raise UsageError(f"{self.prog}: {message} (see --help)")
+
+
+def int_at_least(minimum: int, what: str) -> Callable[[str], int]:
+    """An argparse type: an integer >= `minimum`, with one clear sentence otherwise."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"expected {what}, got {value}")
+        return value
+    return parse
+
+
+non_negative_int = int_at_least(0, "a non-negative integer")
+positive_int = int_at_least(1, "a positive integer")
+
+
+def add_leaves_option(parser: argparse.ArgumentParser) -> None:
+    """`--leaves FILE.py` (repeatable): modules whose Leaf classes join the node registry."""
+    parser.add_argument("--leaves", type=Path, action="append", default=[], metavar="FILE.py",
+                        help="a Python file of your own leaves (behaviours.MissionLeaf subclasses), usable "
+                             "in the XML like the built-in nodes; repeatable")
+
+
+def cli_registry(args: argparse.Namespace):
+    """The mission registry plus the leaves of every `--leaves` file (UsageError if one
+    cannot be loaded)."""
+    from mission.leaves import LeafModuleError, load_leaf_modules
+    from mission.missions import mission_registry
+
+    registry = mission_registry()
+    try:
+        load_leaf_modules(getattr(args, "leaves", []), registry)
+    except LeafModuleError as exc:
+        raise UsageError(f"cosearch: --leaves {exc}") from None
+    return registry

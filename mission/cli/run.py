@@ -1,0 +1,209 @@
+"""`cosearch run`: fly a tree in the simulator (or on a real drone), write result.json,
+trajectory.png and the MCAP log, print the result."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from mission.cli.common import UsageError, add_leaves_option, cli_registry, non_negative_int
+from robots.profiles import NOISE_LEVELS
+
+
+def fault_arg(text: str):
+    """`--fault NAME[:param=value,...]` (robots.sim.faults) for argparse."""
+    from robots.sim.faults import FaultError, parse_fault
+    try:
+        return parse_fault(text)
+    except FaultError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def add_commands(sub: argparse._SubParsersAction) -> None:
+    """Add `run`."""
+    run = sub.add_parser("run", help="fly a mission in the simulator (or on a real drone) and print the result")
+    run.set_defaults(handler=run_command)
+    run.add_argument("tree", nargs="?", default="cobot_search",
+                     help="bundled tree name or BehaviorTree.CPP v4 XML file (default cobot_search)")
+    run.add_argument("--world", default=None, help="bundled world name or world YAML (default office)")
+    run.add_argument("--drone", default=None, metavar="URL",
+                     help="fly a real drone instead of the simulator: tello://HOST or ardrone2://HOST "
+                          "(ports as ?command_port=.. / ?at_port=..); nothing is sent without this")
+    run.add_argument("--seed", type=non_negative_int, default=0)
+    run.add_argument("--noise", choices=NOISE_LEVELS, default="nominal")
+    run.add_argument("--controller", choices=("paper", "improved"), default=None,
+                     help="controller preset (default: the config's, paper)")
+    run.add_argument("--config", type=Path, default=None, help="mission config YAML (default: bundled)")
+    run.add_argument("--profile", default=None, help="platform profile (default: the config's)")
+    run.add_argument("--out", type=Path, default=None, help="run folder (default runs/<timestamp>)")
+    run.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    run.add_argument("--log", type=Path, default=None,
+                     help="MCAP log to write (default RUN_FOLDER/mission.mcap); lossless, replayable")
+    run.add_argument("--no-log", action="store_true", help="do not record an MCAP log")
+    run.add_argument("--light", type=int, default=None, metavar="N",
+                     help="light log: a camera frame every Nth tick only (small, not replayable)")
+    run.add_argument("--video", type=Path, default=None, metavar="MP4",
+                     help="also write the camera with the detections drawn as an MP4")
+    run.add_argument("--live", action="store_true",
+                     help="also stream to the Foxglove app over WebSocket on 127.0.0.1:8765")
+    run.add_argument("--fault", type=fault_arg, action="append", default=[], metavar="NAME[:PARAM=VALUE,...]",
+                     help="inject a seeded fault in the simulator, repeatable: frame_drop, frozen_camera, "
+                          "latency_spike, command_loss, gust, occluded_target, moved_target, cobot_blocked, "
+                          "battery_drain (e.g. gust:speed=0.5,at=8)")
+    add_leaves_option(run)
+
+
+def run_command(args: argparse.Namespace) -> int:
+    from mission.config import load_config
+    from mission.missions import sim_mission, tree_path
+    from mission.plots import FlightTrace, save_trajectory
+    from mission.worlds import resolve_world
+    from mission.xml import TreeError
+
+    _check_log_options(args)
+    registry = cli_registry(args)
+    config = load_config(args.config)
+    if args.drone is not None:
+        if args.fault:
+            raise UsageError("cosearch run: --fault: faults are injected in the simulator; drop --fault with --drone")
+        return _run_hardware(args, config, registry)
+    world = resolve_world(args.world or "office")
+    try:
+        tree = str(tree_path(args.tree))
+        mission = sim_mission(tree, world, seed=args.seed, noise=args.noise, controller=args.controller,
+                              config=config, profile=args.profile, faults=args.fault, registry=registry)
+    except TreeError as exc:
+        raise UsageError(f"cosearch: {exc}") from None
+    out, log = _run_folder(args)
+    from logs.video import MissionVideo, VideoError
+
+    trace = FlightTrace()
+    mission.runner.observers.append(trace)
+    try:
+        video = MissionVideo(args.video, mission.profile.camera.frame_rate) if args.video else None
+    except VideoError as exc:
+        raise UsageError(f"cosearch run: {exc}") from None
+    if video is not None:
+        mission.runner.observers.append(video)
+    try:
+        result = _fly(mission, args, log, tree=tree, world=world.name, seed=str(args.seed), noise=args.noise)
+    finally:
+        if video is not None:
+            video.close()
+    summary = {"tree": tree, "world": world.name, "seed": args.seed, "noise": args.noise,
+               "controller": mission.config.controller, "close_legs_on": mission.config.close_legs_on,
+               "landed_on_cobot": result.landed_on_cobot, **result.to_dict()}
+    if mission.sim.faults:
+        summary["faults"] = mission.sim.faults.to_dict()     # as drawn, and when each began
+    (out / "result.json").write_text(json.dumps(summary, indent=2) + "\n")
+    landing = mission.sim.landing
+    save_trajectory(world, mission.sim.scene.floor, trace, out / "trajectory.png",
+                    sighting=result.target_seen_m, landing=(landing.x, landing.y) if landing else None,
+                    title=f"{Path(tree).stem} in '{world.name}', seed {args.seed}: {result.status}")
+    if args.json:
+        print(json.dumps(summary))
+        return result.exit_code
+    err = f"{result.landing_error_m * 100:.1f} cm from the pad centre" if result.landing_error_m is not None else "-"
+    seen = (f"at {result.target_seen_s:.1f} s, pixel ({result.target_seen_px[0]:.0f}, {result.target_seen_px[1]:.0f})"
+            if result.found else "never")
+    print(f"cosearch run: {Path(tree).stem} in {world.name}, seed {args.seed}, noise {args.noise}, "
+          f"controller {mission.config.controller}, legs closed on {mission.config.close_legs_on}")
+    print(f"  result        {result.status}: {result.reason}")
+    if mission.sim.faults:
+        print(f"  faults        {mission.sim.faults.describe()}")
+    print(f"  target seen   {seen}")
+    print(f"  landed        {'on the CoBot' if result.landed_on_cobot else 'on the floor' if result.landed else 'no'}, {err}")
+    print(f"  mission time  {result.mission_time_s:.1f} s in {result.ticks} ticks "
+          f"({result.wall_time_s:.1f} s wall, {result.real_time_factor:.0f}x real time)")
+    print(_files_line(out, ["result.json", "trajectory.png"], log) + (f"; video {video.path}" if video else ""))
+    return result.exit_code
+
+
+def _files_line(out: Path, files: list[str], log: Path | None) -> str:
+    """The run folder and what is in it; a log written elsewhere (--log) is named by its path."""
+    inside = log is not None and log.parent.resolve() == out.resolve()
+    line = f"  run folder    {out}/ ({', '.join(files + ([log.name] if inside else []))})"
+    return line + (f"; log {log}" if log is not None and not inside else "")
+
+
+def _check_log_options(args: argparse.Namespace) -> None:
+    if args.no_log and args.log is not None:
+        raise UsageError(f"cosearch run: --no-log and --log {args.log} contradict each other; give one of them")
+    if args.no_log and args.light is not None:
+        raise UsageError("cosearch run: --light sets how the log is written; drop it with --no-log")
+    if args.light is not None and args.light < 1:
+        raise UsageError("cosearch run: --light: expected a frame interval N >= 1")
+    if args.log is not None:
+        if args.log.suffix != ".mcap":
+            raise UsageError(f"cosearch run: --log {args.log}: expected a file name ending in .mcap")
+        if not args.log.parent.is_dir():
+            raise UsageError(f"cosearch run: --log {args.log}: the folder {args.log.parent} does not exist; "
+                             "create it first (a typo here would otherwise scatter logs)")
+
+
+def _run_folder(args: argparse.Namespace) -> tuple[Path, Path | None]:
+    """The run folder (made) and the log path (None with --no-log), after checking both."""
+    out = args.out or Path("runs") / time.strftime("%Y%m%d-%H%M%S")
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"cosearch run: --out {out}: is a file, expected a folder")
+    log = None if args.no_log else (args.log or out / "mission.mcap")
+    if log is not None and log.exists():
+        raise UsageError(f"cosearch run: --log {log}: already exists; give another path or remove it")
+    out.mkdir(parents=True, exist_ok=True)
+    return out, log
+
+
+def _fly(mission, args: argparse.Namespace, log: Path | None, **metadata: str):
+    """Run a mission with the progress display, recorded unless there is no log to write."""
+    from logs.recorder import LightMode, record_mission
+    from mission.leaves import leaf_log_metadata
+    from mission.progress import MissionProgress
+
+    with MissionProgress(sys.stderr if args.json else sys.stdout) as progress:
+        mission.runner.observers.append(progress)
+        if log is None and not args.live:
+            return mission.run()
+        return record_mission(mission, log, live=args.live, light=LightMode(args.light) if args.light else None,
+                              **metadata, **leaf_log_metadata(mission.root, mission.registry))
+
+
+def _run_hardware(args: argparse.Namespace, config, registry) -> int:
+    """`cosearch run --drone URL`: the same tree, config and log, on a real drone."""
+    from mission.missions import hardware_mission, tree_path
+    from mission.xml import TreeError
+
+    for option, given in (("--world", args.world), ("--video", args.video)):
+        if given is not None:
+            raise UsageError(f"cosearch run: {option} is for simulated runs; drop it with --drone")
+    try:
+        tree = str(tree_path(args.tree))
+        mission = hardware_mission(tree, args.drone, controller=args.controller, config=config,
+                                   profile=args.profile, registry=registry)
+    except TreeError as exc:
+        raise UsageError(f"cosearch: {exc}") from None
+    except ValueError as exc:
+        raise UsageError(f"cosearch run: {exc}") from None
+    out, log = _run_folder(args)
+    print(f"cosearch run: {Path(tree).stem} on {args.drone} ({mission.profile.name}); Ctrl-C lands the drone",
+          file=sys.stderr if args.json else sys.stdout)
+    try:
+        result = _fly(mission, args, log, tree=tree)
+    except ConnectionError as exc:
+        print(f"cosearch run: --drone {args.drone}: {exc}", file=sys.stderr)
+        return 1
+    summary = {"tree": tree, "drone": args.drone, "profile": mission.profile.name,
+               "controller": mission.config.controller, "close_legs_on": mission.config.close_legs_on,
+               **result.to_dict()}
+    (out / "result.json").write_text(json.dumps(summary, indent=2) + "\n")
+    if args.json:
+        print(json.dumps(summary))
+        return result.exit_code
+    print(f"  result        {result.status}: {result.reason}")
+    print(f"  target seen   {'at %.1f s' % result.target_seen_s if result.found else 'never'}")
+    print(f"  landed        {'yes' if result.landed else 'NO: check the drone'}")
+    print(f"  mission time  {result.mission_time_s:.1f} s in {result.ticks} ticks")
+    print(_files_line(out, ["result.json"], log))
+    return result.exit_code

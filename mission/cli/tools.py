@@ -1,0 +1,195 @@
+"""`cosearch demo`, `detect` and `world show|camera`: the first flight, tuning detector
+thresholds on an image, and looking at a world file."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+import cv2
+
+from mission.cli.common import UsageError, non_negative_int
+from robots.profiles import NOISE_LEVELS, load_profile, profile_names
+
+
+def _pose(text: str) -> tuple[float, float, float, float]:
+    parts = text.split(",")
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        values = []
+    if len(values) not in (3, 4) or not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"expected X,Y,ALT[,YAW_DEG] in metres and degrees, got {text!r}")
+    if values[2] <= 0:
+        raise argparse.ArgumentTypeError(f"altitude must be positive, got {values[2]:g}")
+    return (values[0], values[1], values[2], values[3] if len(values) == 4 else 0.0)
+
+
+def add_commands(sub: argparse._SubParsersAction) -> None:
+    """Add `demo`, `detect` and `world show|camera`."""
+    demo = sub.add_parser("demo", help="take off from the CoBot, fly 2 m forward, land; write PNGs")
+    demo.set_defaults(handler=demo_command)
+    demo.add_argument("--world", default="paper", help="bundled world name or world YAML (default paper)")
+    demo.add_argument("--profile", default="ardrone2", help=f"platform: {', '.join(profile_names())} or a YAML file")
+    demo.add_argument("--seed", type=non_negative_int, default=0)
+    demo.add_argument("--noise", choices=NOISE_LEVELS, default="nominal")
+    demo.add_argument("--distance", type=float, default=2.0, help="metres to fly forward")
+    demo.add_argument("--out", type=Path, default=Path("runs/demo"), help="folder for the PNGs")
+
+    detect = sub.add_parser("detect", help="detect named markers in an image (for tuning thresholds)")
+    detect.set_defaults(handler=detect_command)
+    detect.add_argument("image", type=Path, help="a BGR image file (PNG, JPEG, ...)")
+    detect.add_argument("--marker", action="append", required=True, metavar="NAME=SPEC",
+                        help="SPEC: a colour (pink, red, orange, yellow, green, blue), apriltag:ID or "
+                             "aruco:ID[:DICTIONARY]; repeatable")
+    detect.add_argument("--all", action="store_true", help="every blob, not only the largest per marker")
+    detect.add_argument("--json", action="store_true", help="print the detections as JSON")
+    detect.add_argument("--out", type=Path, help="write the image with the detections drawn (PNG)")
+
+    world = sub.add_parser("world", help="look at a world file")
+    world.set_defaults(handler=_no_action("world", "show or camera"))
+    wsub = world.add_subparsers(dest="world_command", metavar="ACTION", parser_class=type(world))
+    show = wsub.add_parser("show", help="top-down plan: places, corridors, markers, CoBot start")
+    show.set_defaults(handler=world_show_command)
+    show.add_argument("world", help="bundled world name or world YAML")
+    show.add_argument("--out", type=Path, required=True, help="PNG to write")
+    camera = wsub.add_parser("camera", help="what the bottom camera sees from a pose")
+    camera.set_defaults(handler=world_camera_command)
+    camera.add_argument("world", help="bundled world name or world YAML")
+    camera.add_argument("--pose", type=_pose, required=True, metavar="X,Y,ALT[,YAW_DEG]")
+    camera.add_argument("--seed", type=non_negative_int, default=0)
+    camera.add_argument("--noise", choices=NOISE_LEVELS, default="nominal")
+    camera.add_argument("--profile", default="ardrone2")
+    camera.add_argument("--out", type=Path, required=True, help="PNG to write")
+
+
+def _no_action(command: str, actions: str):
+    def handler(args: argparse.Namespace) -> int:
+        raise UsageError(f"cosearch {command}: expected an action, {actions} (see --help)")
+    return handler
+
+
+def _check_png(path: Path) -> None:
+    if path.suffix.lower() != ".png":
+        raise UsageError(f"cosearch: --out {path}: expected a .png file name")
+    if path.exists() and path.is_dir():
+        raise UsageError(f"cosearch: --out {path}: is a directory, expected a .png file name")
+
+
+def marker_spec(text: str) -> tuple[str, dict]:
+    """`target=pink`, `pad=apriltag:3`, `tag=aruco:7:DICT_4X4_50` -> (name, Vision spec)."""
+    name, sep, spec = text.partition("=")
+    if not sep or not name or not spec:
+        raise UsageError(f"cosearch detect: --marker {text!r}: expected NAME=SPEC, like target=pink")
+    kind, _, rest = spec.partition(":")
+    if kind in ("apriltag", "aruco"):
+        tag, _, dictionary = rest.partition(":")
+        if not tag.isdigit():
+            raise UsageError(f"cosearch detect: --marker {text!r}: expected {kind}:ID with an integer id")
+        value: dict = {kind: int(tag)}
+        if dictionary:
+            value["dictionary"] = dictionary
+        return name, value
+    return name, {"colour": spec}
+
+
+def detect_command(args: argparse.Namespace) -> int:
+    from perception import Vision
+    from perception.annotate import draw_detections
+
+    specs = dict(marker_spec(m) for m in args.marker)
+    try:
+        vision = Vision(specs)
+    except ValueError as exc:
+        raise UsageError(f"cosearch detect: --marker: {exc}") from None
+    if args.out is not None:
+        _check_png(args.out)
+    if not args.image.is_file():
+        raise UsageError(f"cosearch detect: {args.image}: no such image file")
+    frame = cv2.imread(str(args.image), cv2.IMREAD_COLOR)
+    if frame is None:
+        raise UsageError(f"cosearch detect: {args.image}: not an image OpenCV can read")
+    found = vision.detect(frame, 0)
+    chosen = {name: list(dets) if args.all else list(dets[:1]) for name, dets in found.items()}
+    if args.json:
+        print(json.dumps({"image": str(args.image), "width": frame.shape[1], "height": frame.shape[0],
+                          "detections": {n: [d.to_dict() for d in ds] for n, ds in chosen.items()}}))
+    else:
+        print(f"{args.image}: {frame.shape[1]}x{frame.shape[0]}")
+        for name, dets in chosen.items():
+            if not dets:
+                print(f"  {name:<10} not found")
+            for d in dets:
+                extra = f"  id {d.tag_id}  yaw {math.degrees(d.yaw):.1f} deg" if d.tag_id is not None else ""
+                print(f"  {name:<10} ({d.u:7.2f}, {d.v:7.2f})  area {d.area:8.0f} px  "
+                      f"confidence {d.confidence:.2f}{extra}")
+    if args.out is not None:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        cv2.imwrite(str(args.out), draw_detections(frame, [d for ds in chosen.values() for d in ds]))
+    return 0
+
+
+def world_show_command(args: argparse.Namespace) -> int:
+    from mission.plots import save_plan
+    from mission.worlds import resolve_world
+    from robots.sim.floorplan import build_floor
+
+    _check_png(args.out)
+    world = resolve_world(args.world)
+    path = save_plan(world, build_floor(world), args.out)
+    print(f"wrote {path}: {world.name}, {len(world.places)} places, {len(world.corridors)} corridors, "
+          f"{len(world.markers)} markers")
+    return 0
+
+
+def world_camera_command(args: argparse.Namespace) -> int:
+    from mission.worlds import resolve_world
+    from robots.sim.camera import CameraPose
+    from robots.sim.noise import CameraNoise
+    from robots.sim.simulator import Scene, Simulation
+    import numpy as np
+
+    _check_png(args.out)
+    world = resolve_world(args.world)
+    profile = load_profile(args.profile)
+    x, y, alt, yaw_deg = args.pose
+    if not world.floor.contains(x, y):
+        raise UsageError(f"cosearch: --pose: ({x:g}, {y:g}) is off the floor of {world.name!r} "
+                         f"(0..{world.floor.size[0]:g}, 0..{world.floor.size[1]:g})")
+    sim = Simulation(Scene.build(world), profile, seed=args.seed, noise=args.noise)
+    frame = sim.renderer.render(CameraPose(x, y, alt, math.radians(yaw_deg)), sim.cobot.pose)
+    level = profile.noise_level(args.noise)
+    # A still frame: sensor noise and exposure, but never "dropped" or "frozen".
+    still = type(level)(**{**level.__dict__, "drop_rate": 0.0, "freeze_rate": 0.0})
+    frame, _ = CameraNoise(still, np.random.default_rng(args.seed), frame.shape[0], frame.shape[1]).apply(frame)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    cv2.imwrite(str(args.out), frame)
+    print(f"wrote {args.out}: {world.name} from x={x:g} y={y:g} alt={alt:g} m yaw={yaw_deg:g} deg, "
+          f"noise {args.noise}, seed {args.seed}")
+    return 0
+
+
+def demo_command(args: argparse.Namespace) -> int:
+    from mission.demo import run_demo
+    from mission.worlds import resolve_world
+    from robots.sim.simulator import Scene
+
+    if not (math.isfinite(args.distance) and 0.1 <= args.distance <= 20):
+        raise UsageError(f"cosearch demo: --distance: expected metres in [0.1, 20], got {args.distance:g}")
+    world = resolve_world(args.world)
+    profile = load_profile(args.profile)
+    result = run_demo(Scene.build(world), profile, args.out, seed=args.seed, noise=args.noise,
+                      distance_m=args.distance)
+    print(f"cosearch demo: world {world.name}, profile {profile.name}, seed {args.seed}, noise {args.noise}")
+    print(f"  took off from the CoBot, drifted {result.takeoff_offset_m:.2f} m during take-off")
+    print(f"  flew {result.forward_m:.2f} m forward (planned {result.planned_m:.2f} m, open loop at the "
+          f"paper's command vx = 0.05) and drifted {abs(result.sideways_m):.2f} m "
+          f"{'left' if result.sideways_m >= 0 else 'right'}")
+    print(f"  landed on the {result.landed_on} after {result.seconds:.1f} s simulated ({result.ticks} ticks)")
+    print(f"  bottom camera at the end of the flight: {result.camera_png}")
+    print(f"  top-down plan with the flown path:      {result.plan_png}")
+    return 0
+
+
