@@ -9,7 +9,7 @@ from behaviours.base import Leaf
 from behaviours.context import COBOT_STATUS_KEY, COMMAND_KEY, OBSERVATION_KEY, MissionContext, Sighting
 from control import VelocityCommand
 from perception import Detection
-from robots.interfaces import CoBotStatus, Observation
+from robots.interfaces import CoBotStatus, FlightState, Observation
 
 FOCAL_PX = 700.0   # bottom camera focal length the image-frame maths assume (DESIGN.md)
 
@@ -71,6 +71,14 @@ class MissionLeaf(Leaf):
         self.command(controller.command(target, self.context.frame_period_s, nav.altitude_m,
                                         attitude=nav.attitude[:2] if nav.attitude else None), record=False)
         return False
+
+    def grounded(self) -> bool:
+        """True (FAILURE the caller should return, with the reason as feedback) when the
+        drone is still on the ground: a leaf that flies needs a TakeOff before it."""
+        if self.observation.navdata.state != FlightState.LANDED:
+            return False
+        self.feedback_message = "the drone is on the ground; a TakeOff must come before it"
+        return True
 
     # What the tick does -----------------------------------------------------------------
     def command(self, command: VelocityCommand, record: bool = True) -> None:

@@ -23,6 +23,8 @@ class _ImaginedFlight(MissionLeaf):
         self._leg_start: tuple[float, float] | None = None
 
     def _fly(self) -> Status:
+        if self.grounded():
+            return Status.FAILURE
         dt = self.context.frame_period_s
         nav = self.observation.navdata
         target = self._executor.step(dt, self._measured())
@@ -70,7 +72,8 @@ class FlyLeg(_ImaginedFlight):
     clockwise from forward), distance (m) or duration (s), exactly one of them; offset_px
     (default 100, the paper's (320, 80) for forward). The leg's duration for a distance is
     distance / steady-state speed at the commanded value (control.SpeedModel). Records the
-    commands in the mission trajectory. RUNNING while flying, SUCCESS when the leg is done."""
+    commands in the mission trajectory. RUNNING while flying, SUCCESS when the leg is done, FAILURE when the
+    drone is on the ground (no TakeOff before it)."""
 
     PORTS = (
         Port("direction", str, "forward", "forward, back, left, right or an angle like 45deg"),
@@ -125,7 +128,8 @@ class FollowPattern(_ImaginedFlight):
     mission registered) and that pattern's parameters, e.g. pattern="expanding_square"
     step="0.5" legs="8"; only the parameters set are passed to the generator. The pattern
     in flight is a small state machine (leg index, phase) shown as this node's feedback.
-    RUNNING while flying, SUCCESS when the last leg ends, FAILURE for bad parameters."""
+    RUNNING while flying, SUCCESS when the last leg ends, FAILURE for bad parameters or
+    when the drone is on the ground."""
 
     PORTS = (Port("pattern", str, description="registered pattern name"),) + PATTERN_PARAMS
 
@@ -168,7 +172,8 @@ class ReverseTrajectory(MissionLeaf):
     left out) in reverse order with every command negated, corrected for the firmware's
     hover braking (Trajectory.reversed_braking). With close_legs_on: odometry it flies
     toward an imagined marker placed where visual odometry says the start is, so drift
-    is corrected on the way. RUNNING while flying back, SUCCESS at the start. When halted
+    is corrected on the way. RUNNING while flying back, SUCCESS at the start, FAILURE on the
+    ground. When halted
     (the home marker came into view) the trajectory keeps only the part not yet flown
     back, so it still describes the way from home to here."""
 
@@ -185,6 +190,8 @@ class ReverseTrajectory(MissionLeaf):
                  + (" on visual odometry" if self._use_odometry else ""))
 
     def update(self) -> Status:
+        if self.grounded():
+            return Status.FAILURE
         if self._use_odometry:
             return self._home_on_odometry()
         return self._replay()
@@ -224,7 +231,7 @@ class GoToLastSighting(MissionLeaf):
     """Fly back to where a marker was last seen, on visual odometry.
 
     Ports: marker. Needs the mission's odometry (close_legs_on: odometry). RUNNING while
-    flying there, SUCCESS over the spot (or at once when the marker was never seen or there
+    flying there, FAILURE on the ground, SUCCESS over the spot (or at once when the marker was never seen or there
     is no odometry: there is nowhere better to look from)."""
 
     PORTS = (Port("marker", str, description="marker name from the mission config"),)
@@ -236,6 +243,8 @@ class GoToLastSighting(MissionLeaf):
             self.log(f"going back to where {self.port('marker')!r} was last seen")
 
     def update(self) -> Status:
+        if self.grounded():
+            return Status.FAILURE
         if self._spot is None or self.context.odometry_position is None:
             return Status.SUCCESS
         if self.fly_toward(self._spot, self._controller):

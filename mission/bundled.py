@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import difflib
 from importlib import resources
 from pathlib import Path
 
@@ -21,5 +22,8 @@ def bundled_path(name_or_path: str, folder: str, suffix: str, what: str, accepte
     path = Path(name_or_path)
     if path.suffix in accepted or path.exists():
         return path
-    raise ConfigError(f"unknown {what} {name_or_path!r} (expected one of "
-                      f"{', '.join(bundled_names(folder, suffix))} or a path to a {what} file)")
+    names = bundled_names(folder, suffix)
+    close = difflib.get_close_matches(name_or_path, names, n=1)
+    hint = f"; did you mean {close[0]!r}?" if close else ""
+    raise ConfigError(f"unknown {what} {name_or_path!r}{hint} (expected one of "
+                      f"{', '.join(names)} or a path to a {what} file)")

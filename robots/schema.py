@@ -5,6 +5,7 @@ can print the message as it is and exit 2."""
 
 from __future__ import annotations
 
+import difflib
 import math
 import re
 from collections.abc import Mapping, Sequence
@@ -46,7 +47,9 @@ class Fields:
         self._seen.add(key)
         if key not in self.data:
             if default is ...:
-                raise self.error("is required but missing", key)
+                typo = difflib.get_close_matches(key, [k for k in self.data if isinstance(k, str)], n=1, cutoff=0.7)
+                hint = f"; there is {typo[0]!r}: did you mean {key!r}?" if typo else ""
+                raise self.error(f"is required but missing{hint}", key)
             return default
         return self.data[key]
 
@@ -107,7 +110,9 @@ class Fields:
         """Unknown fields are almost always typos; say so instead of ignoring them."""
         unknown = [k for k in self.data if k not in self._seen]
         if unknown:
-            raise self.error(f"unknown field {unknown[0]!r} (expected one of: "
+            close = difflib.get_close_matches(str(unknown[0]), sorted(self._seen), n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise self.error(f"unknown field {unknown[0]!r}{hint} (expected one of: "
                              f"{', '.join(sorted(self._seen))})")
 
 

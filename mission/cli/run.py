@@ -115,7 +115,9 @@ def run_command(args: argparse.Namespace) -> int:
     if mission.sim.faults:
         print(f"  faults        {mission.sim.faults.describe()}")
     print(f"  target seen   {seen}")
-    print(f"  landed        {'on the CoBot' if result.landed_on_cobot else 'on the floor' if result.landed else 'no'}, {err}")
+    where = ("never took off" if result.landed_on_cobot is None and result.landed else
+             "on the CoBot" if result.landed_on_cobot else "on the floor" if result.landed else "no")
+    print(f"  landed        {where}, {err}")
     print(f"  mission time  {result.mission_time_s:.1f} s in {result.ticks} ticks "
           f"({result.wall_time_s:.1f} s wall, {result.real_time_factor:.0f}x real time)")
     print(_files_line(out, ["result.json", "trajectory.png"], log) + (f"; video {video.path}" if video else ""))
@@ -132,10 +134,10 @@ def _files_line(out: Path, files: list[str], log: Path | None) -> str:
 def _check_log_options(args: argparse.Namespace) -> None:
     if args.no_log and args.log is not None:
         raise UsageError(f"cosearch run: --no-log and --log {args.log} contradict each other; give one of them")
-    if args.no_log and args.light is not None:
-        raise UsageError("cosearch run: --light sets how the log is written; drop it with --no-log")
     if args.light is not None and args.light < 1:
         raise UsageError("cosearch run: --light: expected a frame interval N >= 1")
+    if args.no_log and args.light is not None:
+        raise UsageError("cosearch run: --light sets how the log is written; drop it with --no-log")
     if args.log is not None:
         if args.log.suffix != ".mcap":
             raise UsageError(f"cosearch run: --log {args.log}: expected a file name ending in .mcap")
