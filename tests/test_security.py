@@ -223,9 +223,9 @@ def test_yaml_goes_through_a_safe_loader():
 
 
 def test_the_xml_parser_forbids_dtds_entities_and_external_references():
-    from mission import xml as tree_xml
+    from mission.xml import parse as tree_xml
 
-    source = inspect.getsource(tree_xml._parse_xml)
+    source = inspect.getsource(tree_xml.parse_xml)
     assert "DefusedXMLParser" in source
     for flag in ("forbid_dtd=True", "forbid_entities=True", "forbid_external=True"):
         assert flag in source, flag

@@ -1,0 +1,90 @@
+"""Building the py_trees tree of a checked `TreeDocument`: SubTree expansion (bounded in
+nodes and depth), SubTree remapping with the TreeNodesModel's defaults, and each node's
+construction through its registry spec."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from py_trees.behaviour import Behaviour
+
+from behaviours.base import PortError, convert_literal
+from mission.bt import SubTree
+from mission.registry import NodeRegistry
+from mission.xml.check import Checker, TreeDocument, parse_document
+from mission.xml.parse import TreeError, XmlElement
+
+MAX_NODES = 10_000         # nodes after expanding every SubTree
+MAX_TREE_DEPTH = 128       # node nesting after expanding every SubTree (py_trees ticks recursively)
+
+
+def _expanded_size(document: TreeDocument, tree_id: str, memo: dict[str, tuple[int, int]]) -> tuple[int, int]:
+    """(nodes, depth) of `tree_id` with every SubTree expanded, without building it."""
+    if tree_id in memo:
+        return memo[tree_id]
+
+    def measure(element: XmlElement) -> tuple[int, int]:
+        if element.tag == "SubTree":
+            nodes, depth = _expanded_size(document, element.attrs["ID"], memo)
+            return nodes + 1, depth + 1
+        nodes, depth = 1, 0
+        for child in element.children:
+            n, d = measure(child)
+            nodes, depth = nodes + n, max(depth, d)
+        return nodes, depth + 1
+
+    memo[tree_id] = measure(document.trees[tree_id].root)
+    return memo[tree_id]
+
+
+def build_tree(document: TreeDocument, registry: NodeRegistry, main_tree: str | None = None) -> Behaviour:
+    """Build the py_trees tree of a validated document; returns its root behaviour."""
+    main = document.main_tree(main_tree)
+    nodes, depth = _expanded_size(document, main, {})
+    line = document.trees[main].line
+    if nodes > MAX_NODES:
+        raise TreeError(f"{document.source}: line {line}: tree {main!r} expands to {nodes} nodes, more than the "
+                        f"limit of {MAX_NODES}")
+    if depth > MAX_TREE_DEPTH:
+        raise TreeError(f"{document.source}: line {line}: tree {main!r} nests {depth} nodes deep, more than the "
+                        f"limit of {MAX_TREE_DEPTH}")
+    checker = Checker(document.source, registry)
+
+    def build(element: XmlElement) -> Behaviour:
+        node_id, spec = checker.resolve(element)
+        name = element.attrs.get("name")
+        if spec is None:
+            model = document.subtree_models.get(node_id)
+            remapping = {k: v for k, v in element.attrs.items() if not k.startswith("_") and k not in ("ID", "name")}
+            autoremap = convert_literal(element.attrs.get("_autoremap", "false"), bool)
+            if model is not None and not autoremap:
+                # BT.CPP: a model port the instance does not remap takes the model's default
+                for port, default in model.ports.items():
+                    if port not in remapping and default is not None:
+                        remapping[port] = default
+            node: Behaviour = SubTree(node_id, build(document.trees[node_id].root), name=name,
+                                      autoremap=autoremap, remapping=remapping)
+        else:
+            ports = {k: v for k, v in element.attrs.items() if k not in ("name", "ID", "_description")}
+            children = [build(child) for child in element.children]
+            try:
+                node = spec.build(name if name is not None else node_id, children, ports)
+            except PortError as exc:
+                raise checker.error(element, str(exc)) from None
+        if "_description" in element.attrs:
+            node.bt_description = element.attrs["_description"]  # type: ignore[attr-defined]
+        return node
+
+    root = build(document.trees[main].root)
+    root.bt_tree_id = main  # type: ignore[attr-defined]  # export_tree keeps the tree's ID
+    return root
+
+
+def load_tree(path_or_text: str | Path | bytes, registry: NodeRegistry, main_tree: str | None = None,
+              source: str | None = None) -> Behaviour:
+    """Load a BT.CPP v4 file (a path, or XML text starting with '<') into a py_trees tree;
+    with `source`, `path_or_text` is XML text (str or bytes) named `source` in errors.
+
+    Raises TreeError (one sentence with file and line) for anything wrong in the file."""
+    return build_tree(parse_document(path_or_text, registry, source), registry, main_tree)
+
