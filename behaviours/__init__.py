@@ -5,9 +5,10 @@ talks to the robots only through the `robots` interfaces (via the MissionContext
 the node IDs of the XML contract."""
 
 from behaviours.cobot import CoBotNavigate
-from behaviours.context import MissionContext, MissionEvent, Sighting
+from behaviours.context import BLACKBOARD_KEYS, MissionContext, MissionEvent, Sighting
 from behaviours.flight import Hover, Land, TakeOff
 from behaviours.markers import CentreOnMarker, MarkerVisible
+from behaviours.mission_leaf import MissionLeaf
 from behaviours.safety import BatteryOk
 from behaviours.search import FlyLeg, FollowPattern, GoToLastSighting, ReverseTrajectory
 
@@ -19,9 +20,10 @@ def register_mission_leaves(registry):
     """Add the mission leaves to `registry` (a mission.registry.NodeRegistry); returns it."""
     for cls in MISSION_LEAVES:
         registry.register(cls)
+    registry.provide(*BLACKBOARD_KEYS)      # the runner writes them every tick
     return registry
 
 
-__all__ = ["MISSION_LEAVES", "BatteryOk", "CentreOnMarker", "CoBotNavigate", "FlyLeg", "FollowPattern", "GoToLastSighting", "Hover", "Land",
+__all__ = ["MISSION_LEAVES", "BatteryOk", "MissionLeaf", "CentreOnMarker", "CoBotNavigate", "FlyLeg", "FollowPattern", "GoToLastSighting", "Hover", "Land",
            "MarkerVisible", "MissionContext", "MissionEvent", "ReverseTrajectory", "Sighting", "TakeOff",
            "register_mission_leaves"]

@@ -377,7 +377,7 @@ class PortsMixin:
         if value is _MISSING:
             raise PortError(f"{self._label()}: port {name!r} reads {raw}, which is not set on the blackboard")
         try:
-            return convert_literal(value, spec.type)
+            return check_value(spec, value) if not is_reference(value) else convert_literal(value, spec.type)
         except ValueError as exc:
             raise PortError(f"{self._label()}: port {name!r} reads {raw}, which {exc}") from None
 

@@ -64,6 +64,12 @@ class NodeRegistry:
     def __init__(self) -> None:
         self._specs: dict[str, NodeSpec] = {}
         self._ids: dict[type, str] = {}
+        self.provided: set[str] = set()
+
+    def provide(self, *keys: str) -> None:
+        """Declare blackboard keys written outside the tree before its first tick (the
+        runner's `@observation`, ...): a tree may read them without writing them first."""
+        self.provided.update(keys)
 
     def register(self, cls: T, name: str | None = None, *, builtin: bool = False) -> T:
         """Register a Leaf (or a PortsMixin control/decorator) class under `name` (default:

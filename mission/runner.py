@@ -19,7 +19,7 @@ import py_trees
 from py_trees.behaviour import Behaviour
 from py_trees.common import Status
 
-from behaviours.base import reset_blackboard
+from behaviours.base import PortError, reset_blackboard
 from behaviours.context import BATTERY_LOW_KEY, COBOT_STATUS_KEY, COMMAND_KEY, OBSERVATION_KEY, MissionContext
 from behaviours.markers import CentreOnMarker, MarkerVisible
 from control import VelocityCommand
@@ -160,7 +160,13 @@ class MissionRunner:
                              daemon=True).start()
         try:
             while True:
-                self._tick()
+                try:
+                    self._tick()
+                except PortError as exc:     # a value only known in flight: one sentence, then land
+                    self.root.stop(Status.INVALID)
+                    status, reason = "failed", str(exc)
+                    self.context.log(self.backend.now_ns(), "runner", reason, "error")
+                    break
                 if self._abort is not None:
                     self.root.stop(Status.INVALID)
                     status, reason = "aborted", f"supervisor: {self._abort}"

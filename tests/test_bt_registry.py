@@ -86,7 +86,7 @@ GOOD = """<root BTCPP_format="4">
   <BehaviorTree ID="Main">
     <Sequence>
       <Move distance="1"/>
-      <SubTree ID="Check" obstacle="{seen}"/>
+      <SubTree ID="Check" obstacle="{obstacle}"/>
     </Sequence>
   </BehaviorTree>
   <BehaviorTree ID="Check"><IsClear/></BehaviorTree>

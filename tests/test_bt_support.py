@@ -87,6 +87,7 @@ def registry() -> NodeRegistry:
     reg = default_registry()
     for cls in (Move, IsClear):
         reg.register(cls)
+    reg.provide("obstacle")     # the tests write it from Python before ticking
     return reg
 
 

@@ -13,8 +13,8 @@ from py_trees.behaviour import Behaviour
 
 from behaviours.base import PortsMixin, format_value, is_reference, reset_blackboard
 from mission import bt
-from mission.xml import (MAX_BYTES, MAX_DEPTH, MAX_NODES, TreeError, export_tree, load_tree, parse_document,
-                         render_tree, to_dot, tree_nodes_model)
+from mission.xml import (MAX_BYTES, MAX_DEPTH, MAX_NODES, TreeError, build_tree, export_tree, load_tree,
+                         parse_document, render_tree, to_dot, tree_nodes_model)
 from tests.test_bt_support import S, IsClear, Move, registry, tick
 
 REG = registry()
@@ -384,6 +384,6 @@ def signature(node: Behaviour) -> tuple:
 def test_random_trees_survive_export_and_load(spec: tuple) -> None:
     root = build(spec, [0])
     first = export_tree(root, REG)
-    loaded = load_tree(first, REG)
+    loaded = build_tree(parse_document(first, REG), REG)   # random keys: no dataflow to check
     assert signature(loaded) == signature(root)
     assert export_tree(loaded, REG) == first

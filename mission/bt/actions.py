@@ -42,6 +42,13 @@ class SetBlackboard(Leaf):
         Port("output_key", str, description="Name of the blackboard entry where the value should be written"),
     )
 
+    @staticmethod
+    def blackboard_writes(ports: dict[str, str]) -> dict[str, str | None] | None:
+        """The key this node writes and the raw value (for the checks before flight), or None
+        when the key name is only known in flight (output_key="{k}")."""
+        key = ports.get("output_key", "")
+        return None if is_reference(key) else {key: ports.get("value")}
+
     def update(self) -> Status:
         key = self.port("output_key")
         try:

@@ -10,7 +10,7 @@ from typing import TextIO
 
 from mission.cli.common import EXIT_OK, EXIT_USAGE, add_leaves_option, cli_registry
 from mission.registry import NodeRegistry
-from mission.xml import (TreeError, build_tree, count_nodes, export_tree, parse_document, render_tree, to_dot,
+from mission.xml import (TreeError, build_tree, checked_document, count_nodes, export_tree, render_tree, to_dot,
                          tree_nodes_model)
 
 
@@ -68,10 +68,9 @@ def run_tree_command(args: argparse.Namespace, registry: NodeRegistry, out: Text
             return EXIT_OK
         if command not in ("validate", "show", "export"):
             raise TreeError("cosearch tree: expected an action, validate, show, export or nodes (see --help)")
-        document = parse_document(_tree_file(args.file), registry)
-        root = build_tree(document, registry, args.main_tree)
+        document, main = checked_document(_tree_file(args.file), registry, args.main_tree)
+        root = build_tree(document, registry, main)
         if command == "validate":
-            main = document.main_tree(args.main_tree)
             out.write(f"{document.source}: OK, tree {main!r}, {count_nodes(root)} nodes, "
                       f"{len(document.trees)} BehaviorTree{'s' if len(document.trees) != 1 else ''}\n")
         elif command == "show":

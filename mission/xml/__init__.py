@@ -2,7 +2,8 @@
 
 Modules by job: `parse` (safe reading into elements), `check` (structure, node IDs,
 ports, SubTrees), `build` (py_trees construction), `export` (XML and palette writing),
-`render` (text and DOT drawings).
+`render` (text and DOT drawings), `values` (what reaches each port through SubTrees and
+`{key}`s, checked before flight).
 
 Loading is safe: the text is parsed by defusedxml with DTDs (and so entities, internal or
 external) forbidden, nothing in it is executed or imported, and size, element count,
@@ -18,12 +19,13 @@ Rejected with a clear message: `<include>`, BT.CPP scripting attributes (`_skipI
 `_successIf`, `_failureIf`, `_while`, `_onSuccess`, `_onFailure`, `_onHalted`, `_post`).
 """
 
-from mission.xml.build import MAX_NODES, MAX_TREE_DEPTH, build_tree, load_tree
+from mission.xml.build import MAX_NODES, MAX_TREE_DEPTH, build_tree, checked_document, load_tree
 from mission.xml.check import TreeDefinition, TreeDocument, parse_document
 from mission.xml.export import export_tree, tree_nodes_model
 from mission.xml.parse import MAX_BYTES, MAX_DEPTH, MAX_ELEMENTS, TreeError, XmlElement
 from mission.xml.render import count_nodes, render_tree, to_dot
+from mission.xml.values import check_values
 
 __all__ = ["TreeError", "TreeDocument", "TreeDefinition", "XmlElement", "parse_document", "build_tree", "load_tree",
-           "export_tree", "tree_nodes_model", "to_dot", "render_tree", "count_nodes",
+           "check_values", "checked_document", "export_tree", "tree_nodes_model", "to_dot", "render_tree", "count_nodes",
            "MAX_BYTES", "MAX_ELEMENTS", "MAX_DEPTH", "MAX_NODES", "MAX_TREE_DEPTH"]

@@ -13,6 +13,7 @@ from mission.bt import SubTree
 from mission.registry import NodeRegistry
 from mission.xml.check import Checker, TreeDocument, parse_document
 from mission.xml.parse import TreeError, XmlElement
+from mission.xml.values import check_values
 
 MAX_NODES = 10_000         # nodes after expanding every SubTree
 MAX_TREE_DEPTH = 128       # node nesting after expanding every SubTree (py_trees ticks recursively)
@@ -37,9 +38,9 @@ def _expanded_size(document: TreeDocument, tree_id: str, memo: dict[str, tuple[i
     return memo[tree_id]
 
 
-def build_tree(document: TreeDocument, registry: NodeRegistry, main_tree: str | None = None) -> Behaviour:
-    """Build the py_trees tree of a validated document; returns its root behaviour."""
-    main = document.main_tree(main_tree)
+def check_size(document: TreeDocument, main: str) -> None:
+    """TreeError if tree `main` expands (every SubTree inlined) beyond MAX_NODES nodes or
+    MAX_TREE_DEPTH levels; measured without building anything."""
     nodes, depth = _expanded_size(document, main, {})
     line = document.trees[main].line
     if nodes > MAX_NODES:
@@ -48,6 +49,14 @@ def build_tree(document: TreeDocument, registry: NodeRegistry, main_tree: str | 
     if depth > MAX_TREE_DEPTH:
         raise TreeError(f"{document.source}: line {line}: tree {main!r} nests {depth} nodes deep, more than the "
                         f"limit of {MAX_TREE_DEPTH}")
+
+
+def build_tree(document: TreeDocument, registry: NodeRegistry, main_tree: str | None = None) -> Behaviour:
+    """Build the py_trees tree of a validated document; returns its root behaviour. The
+    values reaching ports through SubTrees and `{key}`s are not checked here:
+    `checked_document` and `load_tree` do that before building."""
+    main = document.main_tree(main_tree)
+    check_size(document, main)
     checker = Checker(document.source, registry)
 
     def build(element: XmlElement) -> Behaviour:
@@ -80,11 +89,25 @@ def build_tree(document: TreeDocument, registry: NodeRegistry, main_tree: str | 
     return root
 
 
+def checked_document(path_or_text: str | Path | bytes, registry: NodeRegistry, main_tree: str | None = None,
+                     source: str | None = None) -> tuple[TreeDocument, str]:
+    """Read and check a file for flight: structure, nodes and literal ports
+    (`parse_document`), the size of tree `main_tree` expanded, then every value reaching a
+    port through SubTree remapping or `{key}` and every key read before it is written
+    (mission.xml.values). Returns the document and the ID of the tree to run."""
+    document = parse_document(path_or_text, registry, source)
+    main = document.main_tree(main_tree)
+    check_size(document, main)
+    check_values(document, registry, main)
+    return document, main
+
+
 def load_tree(path_or_text: str | Path | bytes, registry: NodeRegistry, main_tree: str | None = None,
               source: str | None = None) -> Behaviour:
     """Load a BT.CPP v4 file (a path, or XML text starting with '<') into a py_trees tree;
     with `source`, `path_or_text` is XML text (str or bytes) named `source` in errors.
 
-    Raises TreeError (one sentence with file and line) for anything wrong in the file."""
-    return build_tree(parse_document(path_or_text, registry, source), registry, main_tree)
-
+    Everything `checked_document` checks is checked. Raises TreeError (one sentence with
+    file and line) for anything wrong in the file."""
+    document, main = checked_document(path_or_text, registry, main_tree, source)
+    return build_tree(document, registry, main)
