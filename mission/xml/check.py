@@ -191,7 +191,8 @@ class Checker:
             if not hint and node_id in self.declared:
                 hint = " (it is declared in the TreeNodesModel but cosearch has no such node)"
             elif not hint:
-                hint = "; `cosearch tree nodes` lists the registered nodes"
+                hint = ("; `cosearch tree nodes` lists the registered nodes (a leaf of your own: give its "
+                        "Python file with --leaves)")
             raise self.error(element, f"unknown node {node_id!r}{hint}")
         spec = self.registry.get(node_id)
         if element.tag in EXPLICIT_TAGS and element.tag != spec.kind:

@@ -1,0 +1,44 @@
+"""A leaf of your own: `Spin` turns the drone on the spot. Use it from XML with
+`cosearch run my_tree.xml --leaves docs/examples/spin_leaves.py` (README, "Your own leaves")."""
+
+import math
+
+from mission.api import MissionLeaf, Port, Status, VelocityCommand
+
+
+class Spin(MissionLeaf):
+    """Turn on the spot by `degrees` (positive = counter-clockwise), measured by the IMU yaw.
+
+    Ports: degrees (-360..360), speed (fraction of the maximum yaw rate, default 0.5).
+    RUNNING while turning, SUCCESS within 2 degrees of the goal, FAILURE on the ground or
+    when the drone reports no attitude."""
+
+    PORTS = (
+        Port("degrees", float, description="how far to turn, counter-clockwise", minimum=-360.0, maximum=360.0),
+        Port("speed", float, 0.5, "fraction of the maximum yaw rate", minimum=0.05, maximum=1.0),
+    )
+
+    def initialise(self) -> None:
+        self._last = None
+        self._turned = 0.0
+
+    def update(self) -> Status:
+        if self.grounded():
+            return Status.FAILURE
+        attitude = self.observation.navdata.attitude
+        if attitude is None:
+            self.feedback_message = "the drone reports no attitude to turn by"
+            return Status.FAILURE
+        yaw = attitude[2]
+        if self._last is not None:     # sum the wrapped steps: a full turn is 360 degrees, not 0
+            self._turned += math.remainder(yaw - self._last, math.tau)
+        self._last = yaw
+        remaining = math.radians(self.port("degrees")) - self._turned
+        if abs(remaining) < math.radians(2.0):
+            self.feedback_message = f"turned {math.degrees(self._turned):.0f} deg"
+            return Status.SUCCESS
+        # Slow down over the last 20 degrees so the turn does not overshoot.
+        rate = math.copysign(self.port("speed") * min(1.0, abs(remaining) / math.radians(20.0)), remaining)
+        self.command(VelocityCommand(yaw_rate=rate))
+        self.feedback_message = f"{math.degrees(remaining):.0f} deg to go"
+        return Status.RUNNING
