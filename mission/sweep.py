@@ -1,5 +1,8 @@
 """Monte Carlo sweeps: N seeded missions of one task, in parallel, summarised.
 
+What each task reports (metric names, units, summary.png, the paper's table):
+mission.sweep_report.
+
 `run_sweep(SweepSpec(...), out)` runs the trials on a process pool (or a Dask cluster), appends each finished
 trial's row to `OUT/trials.csv` as it completes (so Ctrl-C keeps them), then rewrites the
 file in trial order and writes `summary.json` and `summary.png`.
@@ -39,6 +42,8 @@ from pathlib import Path
 
 import numpy as np
 
+from mission.sweep_report import paper_table, save_plot, task_metrics
+
 PAPER_CONFIG = Path(__file__).with_name("configs") / "paper.yaml"
 
 # task -> (tree, default world, config: None = bundled default, "paper" = configs/paper.yaml)
@@ -52,13 +57,6 @@ PAPER_TASKS = ("centre", "forward", "forward-return")
 CONTROLLERS = ("paper", "improved")
 KEEP_LOGS = ("failed", "all", "none")
 EXECUTORS = ("process", "dask")
-
-# Section 6 of the paper: 20 trials each, marker 2.0 m ahead.
-PAPER_RESULTS: dict[str, dict] = {
-    "centre": {"mean_s": 0.7, "sd_s": None, "note": "reported as 0.7 ms/s (unit ambiguous in the paper)"},
-    "forward": {"mean_s": 9.40, "sd_s": 0.82, "note": "forward search and hover"},
-    "forward-return": {"mean_s": 16.25, "sd_s": 3.55, "note": "forward search, return and land"},
-}
 
 CSV_FIELDS = ("trial", "seed", "success", "status", "reason", "target_seen_s", "paper_time_s",
               "mission_time_s", "landing_error_m", "landed_on_cobot", "path_length_m", "ticks", "log")
@@ -329,6 +327,7 @@ def summarise(spec: SweepSpec, rows: list[dict]) -> dict:
         "task": spec.task, "tree": spec.tree, "world": spec.world_name, "controller": spec.controller,
         "noise": spec.noise, "config": spec.config_path or "<bundled default>", "sweep_seed": spec.seed,
         "faults": list(spec.faults),
+        "metrics": [{"key": m.key, "name": m.name, "unit": m.unit} for m in task_metrics(spec.task)],
         "trials_requested": spec.trials, "trials_done": len(rows), "successes": len(ok),
         "success_rate": len(ok) / len(rows) if rows else None,
         "seeds": [r["seed"] for r in rows],
@@ -363,39 +362,6 @@ def write_rows(path: Path, rows: list[dict], append: bool = False) -> None:
 def read_rows(path: Path) -> list[dict]:
     with Path(path).open(newline="") as f:
         return list(csv.DictReader(f))
-
-
-def save_plot(summary: dict, rows: list[dict], path: Path) -> Path:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.ticker import MaxNLocator
-
-    ok = [r for r in rows if r["success"]]
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-    panels = [("mission_time_s", "mission time (s)", 1.0), ("landing_error_m", "landing error (cm)", 100.0)]
-    for ax, (key, label, scale) in zip(axes, panels):
-        values = [r[key] * scale for r in ok if r[key] is not None]
-        if values:
-            ax.hist(values, bins=min(20, max(5, len(values) // 2)), color="tab:blue", edgecolor="white")
-            s = summary[key]
-            ax.axvline(s["median"] * scale, color="tab:orange", label=f"median {s['median'] * scale:.2f}")
-            ax.axvline(s["p95"] * scale, color="tab:red", linestyle="--", label=f"p95 {s['p95'] * scale:.2f}")
-            ax.legend()
-        else:
-            ax.text(0.5, 0.5, "no successful trials" if not ok else "not measured", ha="center",
-                    va="center", transform=ax.transAxes)
-        ax.set_xlabel(label)
-        ax.set_ylabel("trials")
-        ax.yaxis.set_major_locator(MaxNLocator(integer=True))
-    rate = summary["success_rate"]
-    fig.suptitle(f"{summary['task']} ({summary['controller']} controller, {summary['world']}): "
-                 f"{summary['successes']}/{summary['trials_done']} succeeded"
-                 + (f" ({rate:.0%})" if rate is not None else "") + f", sweep seed {summary['sweep_seed']}")
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
 
 
 def versions() -> dict:
@@ -506,47 +472,5 @@ def run_paper(trials: int, seed: int, out: Path, *, jobs: int | None = None, noi
     return results, False
 
 
-def _f(v: float | None, digits: int = 2) -> str:
-    return "-" if v is None else f"{v:.{digits}f}"
-
-
-def paper_table(results: list[SweepResult]) -> str:
-    """Markdown: the paper's numbers beside ours, one row per task and controller."""
-    lines = ["| experiment | controller | success | paper mean (s) | paper sd (s) | ours mean (s) | ours sd (s) "
-             "| ours median (s) | ours p95 (s) | mission time mean (s) | landing error median (cm) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in results:
-        s, p = r.summary, PAPER_RESULTS.get(r.spec.task, {})
-        t, m, e = s["paper_time_s"], s["mission_time_s"], s["landing_error_m"]
-        lines.append(f"| {r.spec.task} | {r.spec.controller} | {s['successes']}/{s['trials_done']} "
-                     f"| {_f(p.get('mean_s'))}{'*' if r.spec.task == 'centre' else ''} | {_f(p.get('sd_s'))} "
-                     f"| {_f(t['mean'])} | {_f(t['sd'])} | {_f(t['median'])} | {_f(t['p95'])} "
-                     f"| {_f(m['mean'])} | {_f(e['median'] * 100 if e['median'] is not None else None, 1)} |")
-    return "\n".join(lines)
-
-
-def summary_lines(summary: dict) -> list[str]:
-    """The printed summary table of one sweep."""
-    def row(name: str, s: dict, scale: float = 1.0, unit: str = "s") -> str:
-        if not s["n"]:
-            return f"  {name:<18} -"
-        return (f"  {name:<18} mean {s['mean'] * scale:7.2f} {unit}  sd {s['sd'] * scale:6.2f}  "
-                f"median {s['median'] * scale:7.2f}  p95 {s['p95'] * scale:7.2f}  (n={s['n']})")
-
-    rate = summary["success_rate"]
-    out = [f"  success rate       {summary['successes']}/{summary['trials_done']}"
-           + (f" ({rate:.0%})" if rate is not None else "")
-           + ("" if summary["statuses"].keys() <= {"succeeded"} else
-              "  [" + ", ".join(f"{k} {v}" for k, v in summary["statuses"].items()) + "]"),
-           row("mission time", summary["mission_time_s"])]
-    if summary["paper_time_s"]["n"]:
-        out.append(row("paper metric", summary["paper_time_s"]))
-    e = summary["landing_error_m"]
-    out.append(f"  landing error      median {e['median'] * 100:.1f} cm  p95 {e['p95'] * 100:.1f} cm"
-               if e["n"] else "  landing error      -")
-    return out
-
-
-__all__ = ["SweepSpec", "SweepResult", "SweepError", "TASKS", "PAPER_TASKS", "PAPER_RESULTS", "trial_seeds",
-           "run_sweep", "run_paper", "paper_table", "summary_lines", "summarise", "stats", "read_rows",
-           "run_trial", "validate"]
+__all__ = ["SweepSpec", "SweepResult", "SweepError", "TASKS", "PAPER_TASKS", "trial_seeds", "run_sweep",
+           "run_paper", "summarise", "stats", "read_rows", "run_trial", "validate"]

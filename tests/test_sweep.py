@@ -132,3 +132,46 @@ def test_bad_arguments_exit_2_with_one_line(argv, tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert err.startswith("cosearch") and len(err.splitlines()) == 1, err
     assert not (tmp_path / "out").exists()
+
+
+def _summary(task: str, successes: int = 3) -> dict:
+    rows = [{"success": i < successes, "paper_time_s": 9.0 + i, "mission_time_s": 20.0 + i,
+             "landing_error_m": 1.9 + 0.01 * i} for i in range(4)]
+    ok = [r for r in rows if r["success"]]
+    return rows, {"task": task, "controller": "paper", "world": "paper", "sweep_seed": 0, "successes": len(ok),
+                  "trials_done": 4, "success_rate": len(ok) / 4,
+                  "statuses": {"succeeded": len(ok), "not_found": 4 - len(ok)},
+                  **{k: stats([r[k] for r in ok]) for k in ("paper_time_s", "mission_time_s", "landing_error_m")}}
+
+
+def test_each_task_reports_its_own_metrics():
+    from mission.sweep_report import summary_lines
+
+    _, forward = _summary("forward")
+    text = "\n".join(summary_lines(forward))
+    assert "search and hover time: mean 10.00 s" in text and "paper 9.40 s, sd 0.82" in text
+    assert "landing" not in text and "launch pad" not in text    # a forward search lands where it hovers
+    _, back = _summary("forward-return")
+    assert "distance from the launch pad at landing: mean 191.00 cm" in "\n".join(summary_lines(back))
+    _, cobot = _summary("cobot")
+    assert "landing error (from the pad centre): mean 191.00 cm" in "\n".join(summary_lines(cobot))
+
+
+def test_summary_png_at_small_n_is_drawn(tmp_path):
+    from mission.sweep_report import save_plot
+
+    rows, summary = _summary("forward")
+    path = save_plot(summary, rows, tmp_path / "summary.png")
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    again = save_plot(summary, rows, tmp_path / "again.png")
+    assert again.read_bytes() == path.read_bytes()       # the jitter is seeded
+
+
+def test_a_failed_trial_line_gives_its_reason(capsys):
+    from mission.cli.sweep import _Progress
+
+    progress = _Progress(2, "forward")
+    progress.tty, progress.bar = False, None
+    progress.update("forward", {"seed": 5, "success": False, "status": "not_found", "reason": "target not found",
+                                "mission_time_s": 31.0}, 1, 2)
+    assert "seed 5: not_found (target not found), 31.0 s" in capsys.readouterr().err

@@ -77,7 +77,8 @@ class _Progress:
             self.tasks[label] = self.bar.add_task(label, total=total, last="")
 
     def update(self, label: str, row: dict, done: int, total: int) -> None:
-        text = f"seed {row['seed']}: {row['status']}, {row['mission_time_s']:.1f} s"
+        why = "" if row["success"] else f" ({row['reason']})"
+        text = f"seed {row['seed']}: {row['status']}{why}, {row['mission_time_s']:.1f} s"
         if self.bar is not None:
             self.add(label, total)
             self.bar.update(self.tasks[label], completed=done, last=text)
@@ -90,8 +91,8 @@ class _Progress:
 
 
 def run_sweep_command(args: argparse.Namespace) -> int:
-    from mission.sweep import (PAPER_TASKS, CONTROLLERS, SweepError, SweepSpec, paper_table, run_paper,
-                               run_sweep, summary_lines, trial_seeds, validate)
+    from mission.sweep import PAPER_TASKS, CONTROLLERS, SweepError, SweepSpec, run_paper, run_sweep, trial_seeds, validate
+    from mission.sweep_report import paper_table, summary_lines
 
     out = args.out or Path("runs") / time.strftime("sweep-%Y%m%d-%H%M%S")
     if out.exists() and not out.is_dir():
@@ -173,28 +174,13 @@ def fault_condition(text: str) -> tuple[str, ...]:
     return () if text.strip() == "none" else tuple(part.strip() for part in text.split("+"))
 
 
-def fault_table(results: list) -> str:
-    """Markdown: one row per fault condition with its success rate and what happened."""
-    lines = ["| fault | success | outcomes | mission time median (s) | landing error median (cm) |",
-             "|---|---|---|---|---|"]
-    for r in results:
-        s = r.summary
-        rate = s["success_rate"]
-        t, e = s["mission_time_s"], s["landing_error_m"]
-        lines.append(f"| {' + '.join(r.spec.faults) or 'none'} | {s['successes']}/{s['trials_done']}"
-                     + (f" ({rate:.0%})" if rate is not None else "") + " | "
-                     + ", ".join(f"{k} {v}" for k, v in s["statuses"].items()) + " | "
-                     + ("-" if t["median"] is None else f"{t['median']:.1f}") + " | "
-                     + ("-" if e["median"] is None else f"{e['median'] * 100:.1f}") + " |")
-    return "\n".join(lines)
-
-
 def _fault_sweeps(args: argparse.Namespace, task: str, out: Path, jobs: int, pool: dict) -> int:
     """`--fault ...`: the same seeds under each fault condition, one sweep folder each."""
     import json
     import re
 
     from mission.sweep import SweepError, SweepSpec, run_sweep, validate
+    from mission.sweep_report import fault_table
 
     specs = []
     for text in args.fault:

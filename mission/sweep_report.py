@@ -1,0 +1,161 @@
+"""What a sweep reports, per task: the metrics that mean something for it (with names and
+units), the printed summary, summary.png and the paper's table.
+
+A task's metrics: the paper's three experiments report the paper's time (section 6) and,
+for the one that lands back home, the distance from the launch pad; the others (cobot or
+a tree file) the mission time and the landing error on the pad. A forward search lands
+where it hovers, so its distance from the launch pad is not reported as an error."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+# Section 6 of the paper: 20 trials each, marker 2.0 m ahead.
+PAPER_RESULTS: dict[str, dict] = {
+    "centre": {"mean_s": 0.7, "sd_s": None, "note": "reported as 0.7 ms/s (unit ambiguous in the paper)"},
+    "forward": {"mean_s": 9.40, "sd_s": 0.82, "note": "forward search and hover"},
+    "forward-return": {"mean_s": 16.25, "sd_s": 3.55, "note": "forward search, return and land"},
+}
+STRIP_PLOT_MAX_N = 15      # up to this many values a panel shows every trial, not a histogram
+
+
+@dataclass(frozen=True)
+class Metric:
+    """One reported quantity: its trials.csv column, what it measures, its unit and the
+    factor from the column's SI value to that unit."""
+
+    key: str
+    name: str
+    unit: str
+    scale: float = 1.0
+
+
+MISSION_TIME = Metric("mission_time_s", "mission time", "s")
+PAD_ERROR = Metric("landing_error_m", "landing error (from the pad centre)", "cm", 100.0)
+TASK_METRICS: dict[str, tuple[Metric, ...]] = {
+    "centre": (Metric("paper_time_s", "centring time", "s"), MISSION_TIME),
+    "forward": (Metric("paper_time_s", "search and hover time", "s"), MISSION_TIME),
+    "forward-return": (Metric("paper_time_s", "search, return and land time", "s"),
+                       Metric("landing_error_m", "distance from the launch pad at landing", "cm", 100.0)),
+}
+
+
+def task_metrics(task: str) -> tuple[Metric, ...]:
+    """The metrics of a task (a paper task's, or mission time and landing error)."""
+    return TASK_METRICS.get(task, (MISSION_TIME, PAD_ERROR))
+
+
+def _num(v: float | None, digits: int = 2) -> str:
+    return "-" if v is None else f"{v:.{digits}f}"
+
+
+def summary_lines(summary: dict) -> list[str]:
+    """The printed summary of one sweep: success rate and the task's metrics."""
+    rate = summary["success_rate"]
+    out = [f"  success rate       {summary['successes']}/{summary['trials_done']}"
+           + (f" ({rate:.0%})" if rate is not None else "")
+           + ("" if summary["statuses"].keys() <= {"succeeded"} else
+              "  [" + ", ".join(f"{k} {v}" for k, v in summary["statuses"].items()) + "]")]
+    paper = PAPER_RESULTS.get(summary["task"])
+    for metric in task_metrics(summary["task"]):
+        s, k, u = summary[metric.key], metric.scale, metric.unit
+        line = (f"  {metric.name}: -" if not s["n"] else
+                f"  {metric.name}: mean {s['mean'] * k:.2f} {u}, sd {s['sd'] * k:.2f}, median {s['median'] * k:.2f}, "
+                f"p95 {s['p95'] * k:.2f} (n={s['n']})")
+        if paper is not None and metric.key == "paper_time_s":
+            line += f"; paper {paper['mean_s']:.2f} s" + (f", sd {paper['sd_s']:.2f}" if paper["sd_s"] else "")
+        out.append(line)
+    return out
+
+
+def paper_table(results: list) -> str:
+    """Markdown: the paper's numbers beside ours, one row per task and controller."""
+    lines = ["| experiment | controller | success | paper mean (s) | paper sd (s) | ours mean (s) | ours sd (s) "
+             "| ours median (s) | ours p95 (s) | mission time mean (s) | distance from the launch pad at landing, "
+             "median (cm) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in results:
+        s, p = r.summary, PAPER_RESULTS.get(r.spec.task, {})
+        t, m, e = s["paper_time_s"], s["mission_time_s"], s["landing_error_m"]
+        lands = any(x.key == "landing_error_m" for x in task_metrics(r.spec.task))
+        error = e["median"] * 100 if lands and e["median"] is not None else None
+        lines.append(f"| {r.spec.task} | {r.spec.controller} | {s['successes']}/{s['trials_done']} "
+                     f"| {_num(p.get('mean_s'))}{'*' if r.spec.task == 'centre' else ''} | {_num(p.get('sd_s'))} "
+                     f"| {_num(t['mean'])} | {_num(t['sd'])} | {_num(t['median'])} | {_num(t['p95'])} "
+                     f"| {_num(m['mean'])} | {_num(error, 1)} |")
+    return "\n".join(lines)
+
+
+def fault_table(results: list) -> str:
+    """Markdown: one row per fault condition with its success rate, what happened and the
+    medians of the task's metrics."""
+    metrics = task_metrics(results[0].spec.task) if results else ()
+    lines = ["| fault | success | outcomes | " + " | ".join(f"{m.name} median ({m.unit})" for m in metrics) + " |",
+             "|---|---|---|" + "---|" * len(metrics)]
+    for r in results:
+        s = r.summary
+        rate = s["success_rate"]
+        medians = [s[m.key]["median"] for m in metrics]
+        lines.append(f"| {' + '.join(r.spec.faults) or 'none'} | {s['successes']}/{s['trials_done']}"
+                     + (f" ({rate:.0%})" if rate is not None else "") + " | "
+                     + ", ".join(f"{k} {v}" for k, v in s["statuses"].items()) + " | "
+                     + " | ".join(_num(v * m.scale if v is not None else None, 1) for v, m in zip(medians, metrics))
+                     + " |")
+    return "\n".join(lines)
+
+
+def save_plot(summary: dict, rows: list[dict], path):
+    """summary.png: one panel per metric of the task over the successful trials, in its
+    unit; every trial as a point with a box when there are few (<= STRIP_PLOT_MAX_N), a
+    histogram otherwise; the paper's figure (mean, and +-1 sd) as a reference line."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ok = [r for r in rows if r["success"]]
+    metrics = task_metrics(summary["task"])
+    paper = PAPER_RESULTS.get(summary["task"])
+    fig, axes = plt.subplots(1, len(metrics), figsize=(5 * len(metrics), 4))
+    for ax, metric in zip(np.atleast_1d(axes), metrics):
+        values = np.array([r[metric.key] * metric.scale for r in ok if r[metric.key] is not None], dtype=float)
+        label = f"{metric.name} ({metric.unit})"
+        if values.size == 0:
+            ax.text(0.5, 0.5, "no successful trials" if not ok else "not measured", ha="center", va="center",
+                    transform=ax.transAxes)
+        elif values.size <= STRIP_PLOT_MAX_N:
+            # Seeded jitter: the same sweep draws the same picture.
+            jitter = np.random.default_rng(summary["sweep_seed"]).uniform(-0.12, 0.12, values.size)
+            ax.boxplot(values, orientation="horizontal", positions=[0], widths=0.5, showfliers=False,
+                       medianprops={"color": "tab:orange"})
+            ax.plot(values, jitter, "o", color="tab:blue", alpha=0.8, label=f"one trial (n={values.size})")
+            ax.set_yticks([])
+        else:
+            ax.hist(values, bins=min(20, max(5, values.size // 2)), color="tab:blue", edgecolor="white")
+            ax.set_ylabel("trials")
+        if values.size:
+            median = float(np.median(values))
+            ax.axvline(median, color="tab:orange", label=f"median {median:.2f} {metric.unit}")
+            if values.size > STRIP_PLOT_MAX_N:
+                p95 = float(np.percentile(values, 95))
+                ax.axvline(p95, color="tab:red", linestyle="--", label=f"p95 {p95:.2f} {metric.unit}")
+        if paper is not None and metric.key == "paper_time_s":
+            mean, sd = paper["mean_s"], paper["sd_s"]
+            ax.axvline(mean, color="black", linestyle=":", lw=2,
+                       label=f"paper {mean:.2f} s" + (f" (sd {sd:.2f})" if sd else ""))
+            if sd:
+                ax.axvspan(mean - sd, mean + sd, color="grey", alpha=0.15, label="paper mean +- 1 sd")
+        ax.set_xlabel(label)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8)
+    rate = summary["success_rate"]
+    failed = summary["trials_done"] - summary["successes"]
+    fig.suptitle(f"{summary['task']} ({summary['controller']} controller, {summary['world']}): "
+                 f"{summary['successes']}/{summary['trials_done']} succeeded"
+                 + (f" ({rate:.0%})" if rate is not None else "") + f", sweep seed {summary['sweep_seed']}"
+                 + (f"; {failed} failed trial{'s' if failed != 1 else ''} not plotted" if failed else ""))
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
