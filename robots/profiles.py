@@ -86,7 +86,16 @@ class NavDataNoise:
 
 @dataclass(frozen=True)
 class Drift:
-    """Per-flight drift: ranges [min, max] from which each flight draws its own values."""
+    """One drift model: ranges [min, max] from which each flight draws its own values.
+
+    sigma_mps, correlation_s, bias_mps, episode_*: the disturbance velocity (an
+    Ornstein-Uhlenbeck process, a per-flight bias, now and then a strong episode) that
+    moves the drone in commanded flight. estimator_sigma_mps, estimator_correlation_s: the
+    error of the firmware's optical-flow velocity estimate (also Ornstein-Uhlenbeck), which
+    navdata reports. hover_holds_estimate: the firmware's hover mode (an all-zero command)
+    holds the estimated ground velocity at zero, so in hover the disturbance is rejected
+    and the drone drifts by the estimator's error only (the AR.Drone's hover, Bristeau et
+    al. 2011); false keeps the disturbance in hover too (the `harsh` model)."""
 
     sigma_mps: tuple[float, float]
     correlation_s: tuple[float, float]
@@ -95,6 +104,9 @@ class Drift:
     episode_probability: float
     episode_speed_mps: tuple[float, float]
     episode_duration_s: tuple[float, float]
+    estimator_sigma_mps: tuple[float, float] = (0.0, 0.0)
+    estimator_correlation_s: tuple[float, float] = (1.0, 1.0)
+    hover_holds_estimate: bool = False
 
 
 @dataclass(frozen=True)
@@ -109,6 +121,7 @@ class NoiseLevel:
     jpeg_quality: int
     drift_scale: float
     latency_jitter: bool
+    drift: str = "calibrated"     # which of the profile's drift models this level flies
 
 
 @dataclass(frozen=True)
@@ -120,7 +133,7 @@ class PlatformProfile:
     latency: Latency
     battery: Battery
     navdata: NavDataNoise
-    drift: Drift
+    drift: dict[str, Drift]          # drift models by name; each noise level names one
     noise: dict[str, NoiseLevel]
 
     def noise_level(self, level: str) -> NoiseLevel:
@@ -128,6 +141,10 @@ class PlatformProfile:
             raise ConfigError(f"noise level {level!r} is not defined by profile {self.name!r} "
                               f"(expected one of {', '.join(self.noise)})")
         return self.noise[level]
+
+    def drift_for(self, level: NoiseLevel) -> Drift:
+        """The drift model a noise level flies."""
+        return self.drift[level.drift]
 
 
 def profile_names() -> list[str]:
@@ -186,15 +203,12 @@ def parse_profile(data: object, source: str) -> PlatformProfile:
                            velocity_sigma_mps=nav.number("velocity_sigma_mps", lo=0, hi=10),
                            has_velocity=has_velocity)
     nav.reject_unknown()
-    dr = top.sub("drift")
-    drift = Drift(sigma_mps=dr.range("sigma_mps", lo=0, hi=10),
-                  correlation_s=dr.range("correlation_s", lo=0.01, hi=3600),
-                  bias_mps=dr.range("bias_mps", lo=0, hi=10),
-                  takeoff_offset_m=dr.range("takeoff_offset_m", lo=0, hi=10),
-                  episode_probability=dr.number("episode_probability", lo=0, hi=1),
-                  episode_speed_mps=dr.range("episode_speed_mps", lo=0, hi=10),
-                  episode_duration_s=dr.range("episode_duration_s", lo=0, hi=3600))
-    dr.reject_unknown()
+    models = top.sub("drift")
+    drift = {}
+    for model in models.data:
+        if not isinstance(model, str):
+            raise models.error(f"drift model names must be strings, got {model!r}")
+        drift[model] = _parse_drift(models.sub(model))
     levels = top.sub("noise")
     noise = {}
     for level in levels.data:
@@ -211,7 +225,11 @@ def parse_profile(data: object, source: str) -> PlatformProfile:
                                   drop_rate=f.number("drop_rate", lo=0, hi=1),
                                   freeze_rate=f.number("freeze_rate", lo=0, hi=1),
                                   jpeg_quality=f.integer("jpeg_quality", lo=0, hi=100),
-                                  drift_scale=f.number("drift_scale", lo=0, hi=10), **flags)
+                                  drift_scale=f.number("drift_scale", lo=0, hi=10),
+                                  drift=f.string("drift"), **flags)
+        if noise[level].drift not in drift:
+            raise f.error(f"expected one of the profile's drift models ({', '.join(drift)}), "
+                          f"got {noise[level].drift!r}", "drift")
         f.reject_unknown()
     for level in NOISE_LEVELS:
         if level not in noise:
@@ -222,3 +240,21 @@ def parse_profile(data: object, source: str) -> PlatformProfile:
                               navdata=navdata, drift=drift, noise=noise)
     top.reject_unknown()
     return profile
+
+
+def _parse_drift(dr: Fields) -> Drift:
+    hold = dr.raw("hover_holds_estimate")
+    if not isinstance(hold, bool):
+        raise dr.error("expected true or false", "hover_holds_estimate")
+    drift = Drift(sigma_mps=dr.range("sigma_mps", lo=0, hi=10),
+                  correlation_s=dr.range("correlation_s", lo=0.01, hi=3600),
+                  bias_mps=dr.range("bias_mps", lo=0, hi=10),
+                  takeoff_offset_m=dr.range("takeoff_offset_m", lo=0, hi=10),
+                  episode_probability=dr.number("episode_probability", lo=0, hi=1),
+                  episode_speed_mps=dr.range("episode_speed_mps", lo=0, hi=10),
+                  episode_duration_s=dr.range("episode_duration_s", lo=0, hi=3600),
+                  estimator_sigma_mps=dr.range("estimator_sigma_mps", lo=0, hi=10),
+                  estimator_correlation_s=dr.range("estimator_correlation_s", lo=0.01, hi=3600),
+                  hover_holds_estimate=hold)
+    dr.reject_unknown()
+    return drift

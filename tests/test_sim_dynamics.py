@@ -98,8 +98,9 @@ def test_takeoff_climbs_to_altitude_and_drifts(paper_scene, ardrone):
         # 1.0 m above the deck it took off from: the deck is 0.35 m above the floor.
         assert sim.drone.s.z == pytest.approx(0.35 + 1.0, abs=1e-6)
         offsets.append(math.hypot(sim.drone.s.x - start[0], sim.drone.s.y - start[1]))
-    # 10-30 cm in a random direction (the first half second of flight drifts a little more)
-    assert all(0.08 <= o <= 0.36 for o in offsets), offsets
+    # 2-10 cm in a random direction (calibrated: the paper's task 1 starts with the
+    # marker in view); the first half second of flight drifts a little more
+    assert all(0.01 <= o <= 0.15 for o in offsets), offsets
     assert np.std(offsets) > 0.01
 
 
@@ -120,21 +121,77 @@ def test_noise_none_means_no_drift(paper_scene, ardrone):
     assert math.hypot(sim.drone.s.x - start.x, sim.drone.s.y - start.y) < 1e-9
 
 
-def test_hover_drifts_at_nominal_noise(paper_scene, ardrone):
+def _hover_drift(scene, profile, noise: str, seeds=range(8)) -> list[float]:
     drifts = []
-    for seed in range(8):
-        sim = Simulation(paper_scene, ardrone, seed=seed, noise="nominal")
+    for seed in seeds:
+        sim = Simulation(scene, profile, seed=seed, noise=noise)
         sim.drone.takeoff()
         fly(sim, 2.5)
         x0, y0 = sim.drone.s.x, sim.drone.s.y
         fly(sim, 10.0)
         drifts.append(math.hypot(sim.drone.s.x - x0, sim.drone.s.y - y0))
-    assert 0.05 < np.median(drifts) < 1.5
+    return drifts
+
+
+def test_hover_drifts_by_the_estimator_error_only(paper_scene, ardrone):
+    """The firmware holds its optical-flow estimate at zero, so a 10 s hover at nominal
+    moves the drone by the estimator's error (centimetres), while the harsh model, whose
+    hover ignores the disturbance, wanders several times farther."""
+    nominal = np.median(_hover_drift(paper_scene, ardrone, "nominal"))
+    harsh = np.median(_hover_drift(paper_scene, ardrone, "harsh"))
+    assert 0.005 < nominal < 0.15, nominal
+    assert harsh > 3 * nominal, (nominal, harsh)
+
+
+def test_hover_holds_the_estimate_against_a_steady_disturbance(ardrone):
+    """With a constant disturbance and a constant estimator error, the hover that holds
+    the estimate settles at ground velocity = -error; the harsh hover (braking the air
+    velocity) lets the disturbance through."""
+    for holds, expected in ((True, (-0.01, 0.004)), (False, (0.03, -0.02))):
+        model = FlightModel(ardrone.dynamics, hover_holds_estimate=holds)
+        s = DroneState(z=1.0, vx=0.2, drift_x=0.03, drift_y=-0.02, estimate_error_x=0.01,
+                       estimate_error_y=-0.004)
+        for _ in range(int(10 / 0.005)):
+            model.step(s, VelocityCommand(), 0.005)
+        assert s.ground_velocity == pytest.approx(expected, abs=1e-4), holds
+
+
+def test_hover_navdata_velocity_reads_about_zero(paper_scene, ardrone):
+    """What the hover holds at zero is navdata's velocity estimate."""
+    sim = Simulation(paper_scene, ardrone, seed=3, noise="nominal")
+    sim.drone.takeoff()
+    fly(sim, 6.0)
+    estimate = []
+    for _ in range(90):
+        fly(sim, 1 / 30)
+        estimate.append(sim.drone.read().navdata.velocity)
+    assert np.hypot(*np.mean(estimate, axis=0)) < 0.015   # white noise 0.03 m/s over 90 frames
+
+
+def test_disturbance_acts_in_commanded_flight(paper_scene, ardrone):
+    """The same 8 s leg at the paper's command ends at different places on different
+    seeds at nominal drift, and exactly on the line without noise."""
+    ends = []
+    for seed in range(6):
+        sim = Simulation(paper_scene, ardrone, seed=seed, noise="nominal")
+        sim.drone.takeoff()
+        fly(sim, 2.5)
+        y0 = sim.drone.s.y
+        fly(sim, 8.0, VelocityCommand(vx=0.05))
+        ends.append(sim.drone.s.y - y0)
+    assert np.std(ends) > 0.01
 
 
 def test_drift_parameters_within_profile_ranges(ardrone):
     rng = np.random.default_rng(0)
-    draws = [FlightDrift.draw(ardrone.drift, 1.0, rng) for _ in range(2000)]
+    calibrated = ardrone.drift["calibrated"]
+    draws = [FlightDrift.draw(calibrated, 1.0, rng) for _ in range(500)]
+    for field in ("sigma_mps", "correlation_s", "estimator_sigma_mps", "estimator_correlation_s"):
+        lo, hi = getattr(calibrated, field)
+        assert all(lo - 1e-12 <= getattr(d, field) <= hi + 1e-12 for d in draws), field
+    assert all(d.hover_holds_estimate for d in draws)
+    harsh = ardrone.drift["harsh"]
+    draws = [FlightDrift.draw(harsh, 1.0, rng) for _ in range(2000)]
     assert all(0.02 <= d.sigma_mps <= 0.05 for d in draws)
     assert all(2.0 <= d.correlation_s <= 5.0 for d in draws)
     assert all(0.01 - 1e-12 <= math.hypot(*d.bias) <= 0.03 + 1e-12 for d in draws)
@@ -143,8 +200,10 @@ def test_drift_parameters_within_profile_ranges(ardrone):
     assert 0.10 <= len(episodes) / len(draws) <= 0.15          # about 1 flight in 8
     # strong enough to push a marker out of a 0.5 m footprint
     assert all(math.hypot(*e.velocity) * e.duration_s >= 0.3 for e in episodes)
-    none = FlightDrift.draw(ardrone.drift, 0.0, rng)
+    assert not any(d.hover_holds_estimate for d in draws)
+    none = FlightDrift.draw(calibrated, 0.0, rng)
     assert none.sigma_mps == 0 and none.bias == (0.0, 0.0) and none.episode is None
+    assert none.estimator_sigma_mps == 0
 
 
 def test_battery_drains_in_flight(paper_scene, ardrone):

@@ -6,10 +6,12 @@ description: Parrot AR.Drone 2.0, bottom camera 640x360 at 30 Hz
 camera:
   width: 640
   height: 360
-  fx: 700.0          # about 49 x 29 deg field of view
-  fy: 702.0
-  cx: 319.5
-  cy: 180.0
+  # ardrone_autonomy's bottom-camera calibration (data/camera_info/ardrone_bottom.yaml,
+  # 640x360): the principal point sits 39 px below the frame centre.
+  fx: 700.49         # about 49 x 29 deg field of view
+  fy: 701.65
+  cx: 319.51
+  cy: 218.74
   frame_rate: 30.0
   exposure_s: 0.010  # motion blur length = ground speed * exposure
 dynamics:
@@ -37,13 +39,37 @@ navdata:
   velocity_sigma_mps: 0.03   # the firmware's optical-flow velocity estimate
   has_velocity: true
 drift:
-  sigma_mps: [0.02, 0.05]      # correlated velocity disturbance (Ornstein-Uhlenbeck)
-  correlation_s: [2.0, 5.0]
-  bias_mps: [0.01, 0.03]       # constant per flight
-  takeoff_offset_m: [0.10, 0.30]
-  episode_probability: 0.125   # about 1 flight in 8 gets a strong drift episode
-  episode_speed_mps: [0.20, 0.35]
-  episode_duration_s: [1.5, 3.0]
+  # Fitted (docs/RESULTS.md, "The drift model"): the paper's task 2 (forward search and
+  # hover, 9.40 s mean, sd 0.82 over 20 runs) flown with the paper's protocol and
+  # controller; task 3 is the held-out check. Only the magnitudes below were fitted; the
+  # structure is the firmware's: hover holds the optical-flow velocity estimate at zero
+  # (Bristeau et al. 2011, "The navigation and control technology inside the AR.Drone"),
+  # so the disturbance moves the drone only in commanded flight and in hover it drifts by
+  # the estimator's error.
+  calibrated:
+    sigma_mps: [0.01, 0.03]          # fitted
+    correlation_s: [2.0, 5.0]        # fitted
+    bias_mps: [0.0, 0.02]            # fitted
+    takeoff_offset_m: [0.02, 0.10]   # fitted to task 1 (the marker is in view at once)
+    episode_probability: 0.0
+    episode_speed_mps: [0.20, 0.35]
+    episode_duration_s: [1.5, 3.0]
+    estimator_sigma_mps: [0.005, 0.015]  # fitted
+    estimator_correlation_s: [2.0, 5.0]
+    hover_holds_estimate: true
+  # The drift before calibration, kept for robustness tests: no source, harsher than the
+  # paper's own results allow, and the hover does not act against it.
+  harsh:
+    sigma_mps: [0.02, 0.05]
+    correlation_s: [2.0, 5.0]
+    bias_mps: [0.01, 0.03]
+    takeoff_offset_m: [0.10, 0.30]
+    episode_probability: 0.125
+    episode_speed_mps: [0.20, 0.35]
+    episode_duration_s: [1.5, 3.0]
+    estimator_sigma_mps: [0.0, 0.0]
+    estimator_correlation_s: [1.0, 1.0]
+    hover_holds_estimate: false
 noise:
   none:
     sensor_sigma: 0.0
@@ -52,6 +78,7 @@ noise:
     drop_rate: 0.0
     freeze_rate: 0.0
     jpeg_quality: 0
+    drift: calibrated
     drift_scale: 0.0
     latency_jitter: false
   nominal:
@@ -61,6 +88,7 @@ noise:
     drop_rate: 0.01            # per frame
     freeze_rate: 0.005
     jpeg_quality: 0            # 0 = no compression artefacts
+    drift: calibrated
     drift_scale: 1.0
     latency_jitter: true
   harsh:
@@ -70,5 +98,6 @@ noise:
     drop_rate: 0.05
     freeze_rate: 0.02
     jpeg_quality: 45
+    drift: harsh
     drift_scale: 2.0
     latency_jitter: true

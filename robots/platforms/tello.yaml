@@ -43,13 +43,30 @@ navdata:
   velocity_sigma_mps: 0.05  # vgx/vgy are whole dm/s
   has_velocity: true
 drift:
-  sigma_mps: [0.02, 0.04]
-  correlation_s: [2.0, 5.0]
-  bias_mps: [0.01, 0.02]
-  takeoff_offset_m: [0.05, 0.20]
-  episode_probability: 0.125
-  episode_speed_mps: [0.20, 0.35]
-  episode_duration_s: [1.5, 3.0]
+  # Not fitted on a Tello: its vision positioning system holds a hover on optical flow as
+  # the AR.Drone does, so it takes the AR.Drone's calibrated structure and magnitudes.
+  calibrated:
+    sigma_mps: [0.01, 0.03]
+    correlation_s: [2.0, 5.0]
+    bias_mps: [0.0, 0.02]
+    takeoff_offset_m: [0.02, 0.10]
+    episode_probability: 0.0
+    episode_speed_mps: [0.20, 0.35]
+    episode_duration_s: [1.5, 3.0]
+    estimator_sigma_mps: [0.005, 0.015]
+    estimator_correlation_s: [2.0, 5.0]
+    hover_holds_estimate: true
+  harsh:
+    sigma_mps: [0.02, 0.04]
+    correlation_s: [2.0, 5.0]
+    bias_mps: [0.01, 0.02]
+    takeoff_offset_m: [0.05, 0.20]
+    episode_probability: 0.125
+    episode_speed_mps: [0.20, 0.35]
+    episode_duration_s: [1.5, 3.0]
+    estimator_sigma_mps: [0.0, 0.0]
+    estimator_correlation_s: [1.0, 1.0]
+    hover_holds_estimate: false
 noise:
   none:
     sensor_sigma: 0.0
@@ -58,6 +75,7 @@ noise:
     drop_rate: 0.0
     freeze_rate: 0.0
     jpeg_quality: 0
+    drift: calibrated
     drift_scale: 0.0
     latency_jitter: false
   nominal:
@@ -67,6 +85,7 @@ noise:
     drop_rate: 0.02
     freeze_rate: 0.01
     jpeg_quality: 60
+    drift: calibrated
     drift_scale: 1.0
     latency_jitter: true
   harsh:
@@ -76,5 +95,6 @@ noise:
     drop_rate: 0.06
     freeze_rate: 0.03
     jpeg_quality: 35
+    drift: harsh
     drift_scale: 2.0
     latency_jitter: true

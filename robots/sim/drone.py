@@ -58,9 +58,9 @@ class SimDrone(Drone):
         self._renderer = renderer
         self._cobot = cobot
         self._now = clock
-        drift_rng, drift_proc_rng, link_rng, camera_rng, nav_rng, video_rng = rngs
-        self.drift = FlightDrift.draw(profile.drift, noise.drift_scale, drift_rng)
-        self._drift = DriftProcess(self.drift, drift_proc_rng)
+        drift_rng, drift_proc_rng, link_rng, camera_rng, nav_rng, video_rng, estimator_rng = rngs
+        self.drift = FlightDrift.draw(profile.drift_for(noise), noise.drift_scale, drift_rng)
+        self._drift = DriftProcess(self.drift, drift_proc_rng, estimator_rng)
         self._link = CommandLink(profile.latency, noise.latency_jitter, link_rng)
         cam = profile.camera
         self._camera_noise = CameraNoise(noise, camera_rng, cam.height, cam.width)
@@ -68,7 +68,7 @@ class SimDrone(Drone):
         lo, hi = profile.latency.video_delay_s
         u = video_rng.random()
         self.video_delay_ns = int(((lo + (hi - lo) * u) if noise.latency_jitter else (lo + hi) / 2) * 1e9)
-        self._model = FlightModel(profile.dynamics)
+        self._model = FlightModel(profile.dynamics, hover_holds_estimate=self.drift.hover_holds_estimate)
 
         self.state = FlightState.LANDED
         self.s = DroneState()
@@ -205,7 +205,8 @@ class SimDrone(Drone):
 
     def _set_drift(self, now: int, dt: float) -> None:
         s = self.s
-        s.drift_x, s.drift_y = self._drift.velocity(self._flight_time_s, dt)
+        (s.drift_x, s.drift_y), (s.estimate_error_x, s.estimate_error_y) = self._drift.velocity(
+            self._flight_time_s, dt)
         if self.faults:
             gx, gy = self.faults.gust_velocity(now)
             s.drift_x += gx
@@ -271,7 +272,7 @@ class SimDrone(Drone):
         s = self.s
         s.z = surface + LEG_HEIGHT_M
         s.vx = s.vy = s.vz = s.yaw_rate = s.roll = s.pitch = 0.0
-        s.drift_x = s.drift_y = 0.0
+        s.drift_x = s.drift_y = s.estimate_error_x = s.estimate_error_y = 0.0
         self.state = FlightState.LANDED
         self._link.clear()
         c = self._cobot.pose
@@ -336,6 +337,11 @@ class SimDrone(Drone):
         if nav.has_velocity:
             fwd, left = self.body_velocity()
             if self.state != FlightState.LANDED:
+                # The firmware's optical-flow estimate: its slow error (the one the hover
+                # holds at zero) plus white noise.
+                c, sn = math.cos(s.yaw), math.sin(s.yaw)
+                fwd += c * s.estimate_error_x + sn * s.estimate_error_y
+                left += -sn * s.estimate_error_x + c * s.estimate_error_y
                 fwd += nav.velocity_sigma_mps * n[1]
                 left += nav.velocity_sigma_mps * n[2]
             velocity = (fwd, left)

@@ -4,8 +4,14 @@ The model is tum_ardrone's (Engel et al. 2012): roll and pitch follow the comman
 (command * max_tilt) first-order with tau ~0.1 s; horizontal velocity obeys
 v' = drag * (gain * sin(tilt) - v) along each world axis of the thrust's lean (0.58 and
 17.8 for the ARDrone 2.0); climb rate and yaw rate are first-order toward their commands.
-Drift is added to the ground velocity: a per-flight constant bias, an Ornstein-Uhlenbeck
-disturbance and, on some flights, one strong episode.
+
+Drift (a profile's drift model, robots.profiles.Drift): in commanded flight a disturbance
+velocity is added to the ground velocity: a per-flight constant bias, an Ornstein-Uhlenbeck
+process and, on some flights, one strong episode. The firmware's hover mode (an all-zero
+command) brakes on its optical-flow estimate of the ground velocity; with
+hover_holds_estimate it holds that estimate at zero, so the disturbance (which the optical
+flow sees) is rejected and the drone drifts at minus the estimator's error, itself an
+Ornstein-Uhlenbeck process that navdata's velocity carries too.
 """
 
 from __future__ import annotations
@@ -36,6 +42,8 @@ class DroneState:
     yaw_rate: float = 0.0
     drift_x: float = 0.0     # disturbance velocity added on top (world axes)
     drift_y: float = 0.0
+    estimate_error_x: float = 0.0   # error of the firmware's ground-velocity estimate (world axes)
+    estimate_error_y: float = 0.0
 
     @property
     def ground_velocity(self) -> tuple[float, float]:
@@ -51,10 +59,13 @@ def _blend(dt: float, tau: float) -> float:
 
 
 class FlightModel:
-    """Integrates the tilt/velocity model for one sub-step."""
+    """Integrates the tilt/velocity model for one sub-step. hover_holds_estimate: the
+    hover mode brakes the estimated ground velocity (disturbance and estimator error
+    included) rather than the air velocity."""
 
-    def __init__(self, dynamics: Dynamics) -> None:
+    def __init__(self, dynamics: Dynamics, hover_holds_estimate: bool = False) -> None:
         self.p = dynamics
+        self.hover_holds_estimate = hover_holds_estimate
 
     def step(self, s: DroneState, command: VelocityCommand, dt: float) -> None:
         p = self.p
@@ -84,15 +95,23 @@ class FlightModel:
 
 
     def _hover_tilt(self, s: DroneState) -> tuple[float, float]:
-        """Firmware hover mode: the lean that makes the air velocity decay with hover_tau_s.
+        """Firmware hover mode: the lean that makes the braked velocity decay with hover_tau_s.
 
-        From v' = drag (gain sin(tilt) - v) and v' = -v / tau: sin(tilt) = v (1 - 1/(drag tau)) / gain.
-        The drift disturbance is the residual the firmware cannot see, so it stays."""
+        From v' = drag (gain sin(tilt) - v) and v' = -w / tau, with w the velocity the
+        firmware brakes: sin(tilt) = (v - w / (drag tau)) / gain. Braking the air velocity
+        (w = v) leaves the disturbance in place (the harsh model). Holding the estimate
+        (w = v + disturbance + estimator error) drives w to zero, so the ground velocity
+        settles at minus the estimator's error."""
         p = self.p
-        k = (1.0 - 1.0 / (p.velocity_drag_per_s * p.hover_tau_s)) / p.velocity_gain_mps
         c, sn = math.cos(s.yaw), math.sin(s.yaw)
-        lean_f = k * (c * s.vx + sn * s.vy)
-        lean_l = k * (-sn * s.vx + c * s.vy)
+        wx, wy = s.vx, s.vy
+        if self.hover_holds_estimate:
+            wx += s.drift_x + s.estimate_error_x
+            wy += s.drift_y + s.estimate_error_y
+        k = 1.0 / (p.velocity_drag_per_s * p.hover_tau_s)
+        ax, ay = (s.vx - k * wx) / p.velocity_gain_mps, (s.vy - k * wy) / p.velocity_gain_mps
+        lean_f = c * ax + sn * ay
+        lean_l = -sn * ax + c * ay
         limit = math.sin(p.max_tilt_rad)
         pitch = math.asin(max(-limit, min(limit, lean_f)))
         roll = -math.asin(max(-limit, min(limit, lean_l)))
@@ -115,10 +134,15 @@ class FlightDrift:
     bias: tuple[float, float]
     takeoff_offset: tuple[float, float]
     episode: DriftEpisode | None
+    estimator_sigma_mps: float = 0.0
+    estimator_correlation_s: float = 1.0
+    hover_holds_estimate: bool = False
 
     @classmethod
     def draw(cls, drift: Drift, scale: float, rng: np.random.Generator) -> "FlightDrift":
-        u = [float(v) for v in rng.random(10)]   # fixed number of draws whatever the scale
+        # A fixed number of draws whatever the scale; the estimator's two came last, so the
+        # first ten are what they were before it existed.
+        u = [float(v) for v in rng.random(12)]
         lerp = lambda r, t: r[0] + (r[1] - r[0]) * t  # noqa: E731
         bias_dir = u[2] * math.tau
         bias = lerp(drift.bias_mps, u[3]) * scale
@@ -136,18 +160,35 @@ class FlightDrift:
                    correlation_s=float(lerp(drift.correlation_s, u[1])),
                    bias=(float(bias * math.cos(bias_dir)), float(bias * math.sin(bias_dir))),
                    takeoff_offset=(float(off * math.cos(off_dir)), float(off * math.sin(off_dir))),
-                   episode=episode)
+                   episode=episode,
+                   estimator_sigma_mps=float(lerp(drift.estimator_sigma_mps, u[10]) * scale),
+                   estimator_correlation_s=float(lerp(drift.estimator_correlation_s, u[11])),
+                   hover_holds_estimate=drift.hover_holds_estimate)
 
 
 class DriftProcess:
-    """The disturbance velocity over a flight: bias + OU process + episode."""
+    """Over a flight: the disturbance velocity (bias + OU process + episode) and the error
+    of the firmware's velocity estimate (an OU process on its own generator)."""
 
-    def __init__(self, params: FlightDrift, rng: np.random.Generator) -> None:
+    def __init__(self, params: FlightDrift, rng: np.random.Generator,
+                 estimator_rng: np.random.Generator) -> None:
         self.params = params
         self._rng = rng
+        self._estimator_rng = estimator_rng
         self._ou = [0.0, 0.0]
+        self._estimate_error = [0.0, 0.0]
 
-    def velocity(self, flight_time_s: float, dt: float) -> tuple[float, float]:
+    def velocity(self, flight_time_s: float, dt: float) -> tuple[tuple[float, float], tuple[float, float]]:
+        """(disturbance, estimator error) velocities after `dt` more seconds, world axes."""
+        p = self.params
+        a = math.exp(-dt / p.estimator_correlation_s)
+        kick = p.estimator_sigma_mps * math.sqrt(1.0 - a * a)
+        n = self._estimator_rng.standard_normal(2)
+        self._estimate_error[0] = self._estimate_error[0] * a + kick * n[0]
+        self._estimate_error[1] = self._estimate_error[1] * a + kick * n[1]
+        return self._disturbance(flight_time_s, dt), (self._estimate_error[0], self._estimate_error[1])
+
+    def _disturbance(self, flight_time_s: float, dt: float) -> tuple[float, float]:
         p = self.params
         a = math.exp(-dt / p.correlation_s)
         kick = p.sigma_mps * math.sqrt(1.0 - a * a)

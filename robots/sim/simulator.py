@@ -27,6 +27,8 @@ RNG_STREAMS = ("drift", "drift_process", "link", "camera", "navdata", "video")
 # The faults' stream is child number len(RNG_STREAMS): SeedSequence children depend only on
 # their index, so spawning one more leaves every noise stream as it was.
 FAULT_STREAM = len(RNG_STREAMS)
+# The optical-flow estimator's error came after the faults, on the child after theirs.
+ESTIMATOR_STREAM = FAULT_STREAM + 1
 
 
 @dataclass(frozen=True)
@@ -77,8 +79,9 @@ class Simulation:
         self.seed = seed
         self.noise = noise
         level = profile.noise_level(noise)
-        children = np.random.SeedSequence(seed).spawn(len(RNG_STREAMS) + 1)
+        children = np.random.SeedSequence(seed).spawn(ESTIMATOR_STREAM + 1)
         rngs = [np.random.default_rng(child) for child in children[:FAULT_STREAM]]
+        rngs.append(np.random.default_rng(children[ESTIMATOR_STREAM]))
         self.faults: FaultSchedule = schedule_for(self.world, faults, children[FAULT_STREAM])
         self.clock = SimClock(profile.camera.frame_rate)
         self.cobot = SimCoBot(self.world, self.faults, lambda: self.clock.now_ns)
