@@ -7,12 +7,17 @@ the one command of the tick, go through the blackboard (`BLACKBOARD_KEYS`)."""
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 
-from control import ImageFrameController, PatternRegistry, SpeedModel, Trajectory, default_patterns, make_controller
+from control import ImageFrameController, PaperController, PatternRegistry, SpeedModel, Trajectory, default_patterns, make_controller
 from perception import Vision
 from robots.interfaces import CoBot, Drone
+from robots.profiles import CameraIntrinsics
+
+# The AR.Drone 2.0's bottom camera (ardrone_autonomy's calibration), for contexts built
+# without a profile (unit tests); missions pass their profile's camera.
+ARDRONE2_CAMERA = CameraIntrinsics(width=640, height=360, fx=700.49, fy=701.65, cx=319.51, cy=218.74,
+                                   frame_rate=30.0, exposure_s=0.010)
 
 # Root-scope keys the runner writes every tick and the leaves read ("@" = root scope).
 OBSERVATION_KEY = "@observation"
@@ -59,13 +64,28 @@ class MissionContext:
     last_seen: dict[str, tuple[float, float]] = field(default_factory=dict)  # marker -> odometry (fwd, left) m
     events: list[MissionEvent] = field(default_factory=list)
     commands_conflicting: int = 0
+    camera: CameraIntrinsics = ARDRONE2_CAMERA  # the profile's bottom camera
 
-    def make_controller(self, threshold_px: float | None = None) -> ImageFrameController:
-        """A fresh controller of this mission's preset (optionally with its own threshold)."""
-        controller = make_controller(self.controller)
-        if threshold_px is None:
-            return controller
-        return ImageFrameController(dataclasses.replace(controller.gains, threshold_px=threshold_px))
+    def make_controller(self, threshold_px: float | None = None) -> ImageFrameController | PaperController:
+        """A fresh controller of this mission's preset, with the profile's focal length
+        (and optionally its own threshold)."""
+        overrides = {"focal_px": self.camera.fx}
+        if threshold_px is not None:
+            overrides["threshold_px"] = threshold_px
+        return make_controller(self.controller, **overrides)
+
+    def metres_from_pixel(self, u: float, v: float, altitude_m: float) -> tuple[float, float]:
+        """Where the floor point seen at pixel (u, v) is relative to the drone, (forward,
+        left) metres, from the profile's intrinsics (image up = forward, left = left)."""
+        cam = self.camera
+        alt = max(altitude_m, 0.2)
+        return (cam.cy - v) * alt / cam.fy, (cam.cx - u) * alt / cam.fx
+
+    def pixel_from_metres(self, forward_m: float, left_m: float, altitude_m: float) -> tuple[float, float]:
+        """The pixel at which a floor point (forward, left) metres from the drone appears."""
+        cam = self.camera
+        alt = max(altitude_m, 0.2)
+        return cam.cx - left_m * cam.fx / alt, cam.cy - forward_m * cam.fy / alt
 
     def log(self, stamp_ns: int, node: str, text: str, level: str = "info") -> None:
         self.events.append(MissionEvent(stamp_ns, level, node, text))

@@ -7,11 +7,8 @@ from py_trees.common import Status
 from behaviours.base import Port
 from behaviours.mission_leaf import MissionLeaf
 from control import VelocityCommand
+from control.descent import REFERENCE_ALTITUDE_M, DescentScaling
 from control.image_controller import level_pixel
-
-REFERENCE_ALTITUDE_M = 1.0     # the altitude the paper flew and tuned k = 0.0005 at
-STUCK_S = 1.0                  # a marker this still, outside the threshold, means the drone is stuck
-STILL_PX = 2.0
 
 
 class MarkerVisible(MissionLeaf):
@@ -50,10 +47,8 @@ class CentreOnMarker(MissionLeaf):
     leaves the firmware's blind landing less time to drift), FAILURE when the marker has
     been out of view for longer than lost_timeout (the drone hovers while it is lost).
 
-    While descending below the reference altitude the error is scaled down (the paper's k
-    would oscillate there); a marker that then sits still outside the threshold for
-    STUCK_S gets a tick on the unscaled error, so the drone cannot park in the band where
-    the scaled error is inside the controller's hover threshold."""
+    While descending below the reference altitude the error is scaled down by
+    control.descent.DescentScaling (the paper's k would oscillate there)."""
 
     PORTS = (
         Port("marker", str, description="marker name from the mission config"),
@@ -67,8 +62,7 @@ class CentreOnMarker(MissionLeaf):
     def initialise(self) -> None:
         self._controller = self.context.make_controller(threshold_px=self.port("threshold_px"))
         self._inside = 0
-        self._still: tuple[float, float] | None = None     # where the marker has stayed put
-        self._still_frames = 0
+        self._descent = DescentScaling()
         self._last_seen = self.now()
         self._start = self.now()
 
@@ -89,7 +83,8 @@ class CentreOnMarker(MissionLeaf):
             return Status.RUNNING
         self._last_seen = self.now()
         threshold = self.port("threshold_px")
-        error = ((found.u - 320.0) ** 2 + (found.v - 180.0) ** 2) ** 0.5
+        cu, cv = self._controller.gains.centre
+        error = ((found.u - cu) ** 2 + (found.v - cv) ** 2) ** 0.5
         self._inside = self._inside + 1 if error <= threshold else 0
         descend_to = self.port("descend_to")
         climb = 0.0
@@ -107,31 +102,10 @@ class CentreOnMarker(MissionLeaf):
         if gains.level_with_attitude and nav.attitude is not None:
             aim = level_pixel(aim, nav.attitude[:2], gains.focal_px)   # before the altitude scaling
         if descend_to > 0 and nav.altitude_m < REFERENCE_ALTITUDE_M:
-            # Pixels per metre grow as the drone descends, and so would the P law's gain
-            # until it oscillates: feed the error as it would look from the reference
-            # altitude the paper's k was tuned at.
-            scale = max(nav.altitude_m, 0.1) / REFERENCE_ALTITUDE_M
-            if self._stuck(found, error, threshold, dt):
-                # Outside the threshold yet still for STUCK_S: the scaled error sits in the
-                # controller's hover band (the firmware's brake holds the drone there, and
-                # with no drift, as in the noise-free simulator, nothing would move it), so
-                # fly this tick on the unscaled error.
-                scale = 1.0
-            aim = (320.0 + (aim[0] - 320.0) * scale, 180.0 + (aim[1] - 180.0) * scale)
+            aim = self._descent.aim(aim, gains.centre, nav.altitude_m, threshold, dt)
         command = self._controller.command(aim, dt, nav.altitude_m)
         if climb:
             command = VelocityCommand(command.vx, command.vy, climb, command.yaw_rate)
         self.command(command)
         self.feedback_message = f"centring on {marker}: {error:.0f} px"
         return Status.RUNNING
-
-    def _stuck(self, found, error: float, threshold: float, dt: float) -> bool:
-        """The marker outside the threshold and within STILL_PX of one place for STUCK_S."""
-        if error <= threshold:
-            self._still, self._still_frames = None, 0
-            return False
-        if self._still is None or abs(found.u - self._still[0]) > STILL_PX or abs(found.v - self._still[1]) > STILL_PX:
-            self._still, self._still_frames = (found.u, found.v), 0
-            return False
-        self._still_frames += 1
-        return self._still_frames * dt >= STUCK_S

@@ -11,8 +11,6 @@ from control import VelocityCommand
 from perception import Detection
 from robots.interfaces import CoBotStatus, Observation
 
-FOCAL_PX = 700.0   # bottom camera focal length the image-frame maths assume (DESIGN.md)
-
 
 class MissionLeaf(Leaf):
     """A Leaf that flies: helpers over the MissionContext and the blackboard."""
@@ -46,11 +44,9 @@ class MissionLeaf(Leaf):
             self.log(f"first sighting of {marker!r} at ({found.u:.0f}, {found.v:.0f}) px")
         position = self.context.odometry_position
         if found is not None and position is not None:
-            # Where the marker is on the odometry map: here plus its offset in the image
-            # (image up = forward, image left = left), in metres at this altitude.
-            alt = max(obs.navdata.altitude_m, 0.2)
-            self.context.last_seen[marker] = (position[0] + (180.0 - found.v) * alt / FOCAL_PX,
-                                              position[1] + (320.0 - found.u) * alt / FOCAL_PX)
+            # Where the marker is on the odometry map: here plus its offset in the image.
+            fwd, left = self.context.metres_from_pixel(found.u, found.v, obs.navdata.altitude_m)
+            self.context.last_seen[marker] = (position[0] + fwd, position[1] + left)
         return found
 
     def fly_toward(self, point: tuple[float, float], controller, limit_px: float = 100.0) -> bool:
@@ -59,13 +55,12 @@ class MissionLeaf(Leaf):
         Returns True when the point is within the controller's threshold."""
         here = self.context.odometry_position
         nav = self.observation.navdata
-        alt = max(nav.altitude_m, 0.2)
-        fwd, left = point[0] - here[0], point[1] - here[1]
-        target = (320.0 - left * FOCAL_PX / alt, 180.0 - fwd * FOCAL_PX / alt)
-        distance = ((target[0] - 320.0) ** 2 + (target[1] - 180.0) ** 2) ** 0.5
+        target = self.context.pixel_from_metres(point[0] - here[0], point[1] - here[1], nav.altitude_m)
+        cu, cv = controller.gains.centre
+        distance = ((target[0] - cu) ** 2 + (target[1] - cv) ** 2) ** 0.5
         if distance > limit_px:
             scale = limit_px / distance
-            target = (320.0 + (target[0] - 320.0) * scale, 180.0 + (target[1] - 180.0) * scale)
+            target = (cu + (target[0] - cu) * scale, cv + (target[1] - cv) * scale)
         if controller.within_threshold(target):
             return True
         self.command(controller.command(target, self.context.frame_period_s, nav.altitude_m,

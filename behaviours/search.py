@@ -50,7 +50,7 @@ class _ImaginedFlight(MissionLeaf):
         ux, uy = leg.unit
         dx, dy = position[0] - self._leg_start[0], position[1] - self._leg_start[1]
         cross = -uy * dx + ux * dy              # metres to the left of the leg's line
-        shift = cross * 700.0 / max(altitude_m, 0.2)
+        shift = cross * self.context.camera.fx / max(altitude_m, 0.2)
         # Steer right of here by `cross`: body (uy, -ux) * cross, i.e. image (+ux, -uy) * shift
         # (image u = -body left, v = -body forward).
         return (target[0] + shift * ux, target[1] - shift * uy)

@@ -1,8 +1,11 @@
-"""Pure control maths for cosearch: image-frame P controller, imagined targets,
-search-pattern legs and trajectory recording. No I/O, no other cosearch package."""
+"""Pure control maths for cosearch: the paper's P controller (eq. 1-4), the improved PID,
+descent gain scaling, imagined targets, search-pattern legs and trajectory recording. No I/O,
+no other cosearch package."""
 
 from control.command import VelocityCommand
+from control.descent import DescentGains, DescentScaling
 from control.image_controller import ControllerGains, ControlTerms, ImageFrameController, make_controller
+from control.paper_controller import PaperController
 from control.imagined import IMAGE_CENTRE, Direction, direction_of, imagined_target, unit_vector
 from control.patterns import (
     ExecutorState,
@@ -31,6 +34,9 @@ __all__ = [
     "ControllerGains",
     "ControlTerms",
     "ImageFrameController",
+    "PaperController",
+    "DescentGains",
+    "DescentScaling",
     "make_controller",
     "IMAGE_CENTRE",
     "Direction",

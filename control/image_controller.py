@@ -1,4 +1,8 @@
-"""Image-frame controller: fly so the target pixel comes to the image centre (paper eq. 1-4).
+"""Image-frame controllers: fly so the target pixel comes to the image centre.
+
+The paper's law as published is control.paper_controller.PaperController; this module
+holds the gains both use and ImageFrameController, the improved PID behind the same
+interface. make_controller(name) returns either.
 
 The drone sits at the image centre (cu, cv) = (320, 180); the target, a detected marker or an
 imagined point, is at (u, v). With the error e = target - current in pixels (eq. 1-2),
@@ -30,6 +34,7 @@ the (vx, vy) vector is scaled down as a whole rather than clipped per axis.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Optional
@@ -307,12 +312,16 @@ def level_pixel(uv: PixelPoint, attitude: tuple[float, float], focal_px: float) 
 _PRESETS = ("improved", "paper")
 
 
-def make_controller(name: str) -> ImageFrameController:
-    """A fresh controller for a preset name: "paper" or "improved"."""
+def make_controller(name: str, **overrides):
+    """A fresh controller for a preset name: "paper" (PaperController, eq. 1-4) or
+    "improved" (ImageFrameController, the PID); `overrides` replace fields of its gains
+    (focal_px from the platform's camera, a leaf's threshold_px)."""
+    from control.paper_controller import PaperController   # it imports this module's gains
+
     key = name.strip().lower() if isinstance(name, str) else name
     if key == "paper":
-        return ImageFrameController(ControllerGains.paper())
+        return PaperController(dataclasses.replace(ControllerGains.paper(), **overrides))
     if key == "improved":
-        return ImageFrameController(ControllerGains.improved())
+        return ImageFrameController(dataclasses.replace(ControllerGains.improved(), **overrides))
     raise ValueError(f"Unknown controller {name!r}; expected one of: {', '.join(_PRESETS)}.")
 

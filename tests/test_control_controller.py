@@ -11,6 +11,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import numpy as np
+
 from control import ControllerGains, ImageFrameController, VelocityCommand, imagined_target, make_controller
 
 DT = 1 / 30
@@ -314,3 +316,34 @@ def test_improved_tolerates_latency_and_drift():
     assert imp_t < 5.0 and imp_over < 0.1 and imp_err < 5.0
     paper_t, _, paper_err = centre_on(ControllerGains.paper(), (0.3, 0.0), 1.0, delay_ticks=6, bias=(0.1, 0.25))
     assert paper_err > 50.0
+
+
+def test_paper_controller_is_equations_1_to_4():
+    """PaperController is what make_controller("paper") flies, and it is the P law of
+    eq. 1-4: vx = -k e_v, vy = -k e_u, zero inside 50 px, the same numbers as the general
+    PID class with the paper's gains."""
+    from control import PaperController
+    paper = make_controller("paper")
+    assert isinstance(paper, PaperController)
+    general = ImageFrameController(ControllerGains.paper())
+    rng = np.random.default_rng(4)
+    for u, v in rng.uniform([-400, -300], [1000, 700], size=(200, 2)):
+        a, b = paper.command((u, v), DT), general.command((u, v), DT)
+        assert (a.vx, a.vy) == (b.vx, b.vy)
+    assert paper.command((320, 80), DT).vx == pytest.approx(0.05)
+    assert paper.command((320 + 30, 180 + 30), DT) == VelocityCommand.hover()
+    assert isinstance(make_controller("improved", focal_px=510.0), ImageFrameController)
+    assert make_controller("improved", focal_px=510.0).gains.focal_px == 510.0
+
+
+def test_descent_scaling_scales_below_the_reference_altitude_and_frees_a_stuck_drone():
+    from control import DescentScaling
+    d = DescentScaling()
+    centre = (320.0, 180.0)
+    assert d.aim((420.0, 180.0), centre, 1.2, 50.0, DT) == (420.0, 180.0)
+    assert d.aim((420.0, 180.0), centre, 0.5, 50.0, DT) == pytest.approx((370.0, 180.0))
+    # still 80 px out for a second at 0.5 m: the scaled 40 px would hover for ever
+    stuck = DescentScaling()
+    aims = [stuck.aim((400.0, 180.0), centre, 0.5, 50.0, DT) for _ in range(40)]
+    assert aims[0] == pytest.approx((360.0, 180.0))
+    assert (400.0, 180.0) in aims[25:]
