@@ -65,6 +65,9 @@ class MissionContext:
     events: list[MissionEvent] = field(default_factory=list)
     commands_conflicting: int = 0
     camera: CameraIntrinsics = ARDRONE2_CAMERA  # the profile's bottom camera
+    # The planned end point (odometry map) of the last imagined flight and when it ended,
+    # so a FlyLeg that follows on the next tick continues the polygon from there.
+    planned_end: tuple[tuple[float, float], int] | None = None
 
     def make_controller(self, threshold_px: float | None = None) -> ImageFrameController | PaperController:
         """A fresh controller of this mission's preset, with the profile's focal length

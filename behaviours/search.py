@@ -18,9 +18,21 @@ class _ImaginedFlight(MissionLeaf):
     def _start(self, legs: list[Leg]) -> None:
         self._executor = PatternExecutor(legs, self.context.speed, close_on=self.context.close_legs_on)
         self._controller = self.context.make_controller()
-        self._origin = self.context.odometry_position
-        self._leg_index = -1
-        self._leg_start: tuple[float, float] | None = None
+        self._origin = self._chained_origin()
+
+    def _chained_origin(self) -> tuple[float, float] | None:
+        """Where this flight's geometry starts on the odometry map: the planned end of the
+        imagined flight that finished on the previous tick (so hand-written FlyLeg
+        sequences fly the polygon they spell, not one that restarts wherever each leg
+        closed), else here."""
+        here = self.context.odometry_position
+        previous = self.context.planned_end
+        if here is None or previous is None:
+            return here
+        point, stamp_ns = previous
+        if self.now() - stamp_ns <= 1.5 * self.context.frame_period_s * 1e9:
+            return point
+        return here
 
     def _fly(self) -> Status:
         dt = self.context.frame_period_s
@@ -28,6 +40,9 @@ class _ImaginedFlight(MissionLeaf):
         target = self._executor.step(dt, self._measured())
         if target is None:
             self.feedback_message = f"{self._executor.state.leg_count} leg(s) flown"
+            if self._origin is not None and self._executor.legs:
+                end = self._executor.planned_end
+                self.context.planned_end = ((self._origin[0] + end[0], self._origin[1] + end[1]), self.now())
             return Status.SUCCESS
         target = self._hold_track(target, nav.altitude_m)
         command = self._controller.command(target, dt, nav.altitude_m, imagined=True)
@@ -39,16 +54,16 @@ class _ImaginedFlight(MissionLeaf):
 
     def _hold_track(self, target: tuple[float, float], altitude_m: float) -> tuple[float, float]:
         """With visual odometry, shift the imagined marker sideways by the cross-track
-        drift (in pixels at this altitude), so the P law steers back onto the leg's line."""
+        error from the leg's planned line (through its planned start point, in pixels at
+        this altitude), so the P law steers back onto the line the pattern names."""
         position = self.context.odometry_position
         leg = self._executor.current_leg
-        if self.context.close_legs_on != "odometry" or position is None or leg is None:
+        if (self.context.close_legs_on != "odometry" or position is None or leg is None or self._origin is None
+                or self._executor.state.phase != "flying"):
             return target
-        if self._executor.state.leg_index != self._leg_index:
-            self._leg_index = self._executor.state.leg_index
-            self._leg_start = position
+        start = self._executor.leg_start
         ux, uy = leg.unit
-        dx, dy = position[0] - self._leg_start[0], position[1] - self._leg_start[1]
+        dx, dy = position[0] - self._origin[0] - start[0], position[1] - self._origin[1] - start[1]
         cross = -uy * dx + ux * dy              # metres to the left of the leg's line
         shift = cross * self.context.camera.fx / max(altitude_m, 0.2)
         # Steer right of here by `cross`: body (uy, -ux) * cross, i.e. image (+ux, -uy) * shift

@@ -434,6 +434,7 @@ def default_patterns() -> PatternRegistry:
 # --------------------------------------------------------------------------- executor
 
 FLYING = "flying"
+BRAKING = "braking"
 DONE = "done"
 CLOSE_ON = ("time", "odometry")
 
@@ -444,7 +445,7 @@ class ExecutorState:
 
     leg_index: int
     leg_count: int
-    phase: str  # "flying" | "done"
+    phase: str  # "flying" | "braking" | "done"
     elapsed_s: float  # time flown in the current leg
     leg_duration_s: float  # planned duration of the current leg (0 when done)
     progress_m: Optional[float] = None  # odometry: measured progress along the leg
@@ -465,9 +466,19 @@ class PatternExecutor:
     Progress is measured from the planned vertex, so along-track errors do not accumulate
     from leg to leg. A leg that takes timeout_factor times its planned duration ends anyway
     (odometry lost).
+
+    With odometry, corners are flown where the pattern puts them: a leg closes when the
+    firmware's hover brake would stop the drone on the leg's end point (progress + speed x
+    (tilt_tau + hover_tau) >= length), and the executor then hands out the image centre (an
+    imagined target at zero error, so the controller commands the hover) until the measured
+    speed along the leg is below BRAKE_DONE_MPS (or BRAKE_MAX_S passed). Coasting into the
+    next leg instead would round every corner by about speed x 1/drag (0.4 m at the
+    paper's speed).
     """
 
     SPEED_FILTER_TAU_S = 0.2  # low-pass on the odometry velocity used for the coast
+    BRAKE_DONE_MPS = 0.03     # a leg's braking ends below this speed along the leg
+    BRAKE_MAX_S = 2.0         # ... or after this long (5 hover time constants)
 
     def __init__(
         self,
@@ -501,6 +512,7 @@ class PatternExecutor:
         self._since_measurement = 0.0
         self._velocity: Optional[np.ndarray] = None  # odometry velocity estimate
         self._progress: Optional[float] = None
+        self._braking_s: Optional[float] = None     # time braking at the current leg's end
 
     @property
     def done(self) -> bool:
@@ -515,7 +527,7 @@ class PatternExecutor:
         return ExecutorState(
             leg_index=self._index,
             leg_count=len(self.legs),
-            phase=DONE if self.done else FLYING,
+            phase=DONE if self.done else (BRAKING if self._braking_s is not None else FLYING),
             elapsed_s=self._elapsed,
             leg_duration_s=0.0 if self.done else self._durations[self._index],
             progress_m=self._progress,
@@ -529,14 +541,40 @@ class PatternExecutor:
             raise ValueError(f"dt_s must be a positive finite number of seconds, got {dt_s!r}")
         if measured_displacement is not None:
             self._measure(np.asarray(measured_displacement, dtype=float).reshape(2))
-        while not self.done and self._leg_finished(dt_s, measured_displacement is not None):
+        fresh = measured_displacement is not None
+        while not self.done and self._leg_finished(dt_s, fresh):
+            if self.close_on == "odometry" and fresh and not self._braked(dt_s):
+                break
             self._advance()
         if self.done:
             return None
         self._elapsed += dt_s
         self._total += dt_s
         self._since_measurement += dt_s
+        if self._braking_s is not None:
+            return self.centre
         return self.legs[self._index].target(self.centre)
+
+    @property
+    def planned_end(self) -> tuple[float, float]:
+        """The last leg's planned end point, (forward, left) metres from the pattern's start."""
+        return (float(self._vertices[-1][0]), float(self._vertices[-1][1]))
+
+    @property
+    def leg_start(self) -> tuple[float, float]:
+        """The current leg's planned start point, (forward, left) metres from the pattern's
+        start (where the cross-track line runs through)."""
+        vertex = self._vertices[min(self._index, len(self.legs) - 1)] if self.legs else np.zeros(2)
+        return (float(vertex[0]), float(vertex[1]))
+
+    def _braked(self, dt_s: float) -> bool:
+        """Brake at the end of a leg: True once the drone has (nearly) stopped along it."""
+        if self._braking_s is None:
+            self._braking_s = 0.0
+        else:
+            self._braking_s += dt_s
+        along = 0.0 if self._velocity is None else abs(float(self._velocity @ np.asarray(self.legs[self._index].unit)))
+        return along < self.BRAKE_DONE_MPS or self._braking_s >= self.BRAKE_MAX_S - 1e-9
 
     def _measure(self, position: np.ndarray) -> None:
         if not np.all(np.isfinite(position)):
@@ -559,17 +597,16 @@ class PatternExecutor:
         if fresh:
             start = self._vertices[self._index]
             self._progress = float((self._last_measured - start) @ np.asarray(leg.unit))
-        if self._elapsed >= self.timeout_factor * duration:
+        if self._braking_s is not None or self._elapsed >= self.timeout_factor * duration:
             return True
         if self._progress is None:
             return leg.length(self.speed_model) == 0.0
         if self._velocity is not None:
             along = max(0.0, float(self._velocity @ np.asarray(leg.unit)))
-            coast = self.speed_model.coast_distance(along)
         else:
-            speed = self.speed_model.speed_for_offset(leg.offset_px)
-            coast = self.speed_model.coast_distance(speed, self._elapsed)
-        return self._progress + coast >= leg.length(self.speed_model)
+            along = self.speed_model.speed_for_offset(leg.offset_px) * (
+                1.0 - math.exp(-self.speed_model.drag * self._elapsed))
+        return self._progress + self.speed_model.brake_distance(along) >= leg.length(self.speed_model)
 
     def _advance(self) -> None:
         if self.close_on == "time":
@@ -577,6 +614,7 @@ class PatternExecutor:
         self._index += 1
         self._elapsed = 0.0
         self._progress = None
+        self._braking_s = None
         if self.close_on == "odometry" and not self.done:
             # Progress of the new leg from the last measurement, toward its planned end point.
             start = self._vertices[self._index]

@@ -70,6 +70,11 @@ class SpeedModel:
         """Seconds of travel lost when a flight ends in firmware hover instead of coasting."""
         return max(0.0, 1.0 / self.drag + self.tilt_tau - self.hover_tau)
 
+    def brake_distance(self, speed_mps: float) -> float:
+        """How far the drone travels after a hover (all-zero) command at `speed_mps`: the
+        tilt lag, then the firmware's hover brake v' = -v / hover_tau."""
+        return float(speed_mps) * (self.tilt_tau + self.hover_tau)
+
     def speed_for_offset(self, offset_px: float) -> float:
         """Steady-state speed (m/s) flying toward an imagined target offset_px away."""
         return self.steady_speed(self.command_for_offset(offset_px))
@@ -80,13 +85,3 @@ class SpeedModel:
         if speed <= 0.0:
             raise ValueError(f"offset_px {offset_px!r} gives no forward speed; use a positive offset")
         return float(distance_m) / speed
-
-    def coast_distance(self, speed_mps: float, flown_s: float = math.inf) -> float:
-        """How far the drone still travels if the command stops now (linear model).
-
-        A first-order velocity lag 1/drag behind a tilt lag tilt_tau trails the commanded
-        path by speed * (1/drag + tilt_tau) at steady state; flown_s < inf scales that by how
-        far the velocity has risen since the leg started (1 - exp(-drag * t)).
-        """
-        rise = 1.0 if math.isinf(flown_s) else 1.0 - math.exp(-self.drag * max(0.0, flown_s))
-        return float(speed_mps) * (1.0 / self.drag + self.tilt_tau) * rise

@@ -34,15 +34,23 @@ V100 = 17.8 * math.sin(0.0005 * 100 * 0.26)  # steady speed at a 100 px offset, 
 
 class ToyDrone:
     """Noise-free tum_ardrone model (tilt tau 0.1 s, v' = 0.58 (gain sin(tilt) - v)); gain
-    can differ from the SpeedModel's to play a mis-modelled drone."""
+    can differ from the SpeedModel's to play a mis-modelled drone. hover_brake: an all-zero
+    command is the firmware's hover, v' = -v / 0.5 (else the drone coasts freely)."""
 
-    def __init__(self, gain=17.8, substeps=4):
-        self.gain, self.sub = gain, substeps
+    def __init__(self, gain=17.8, substeps=4, hover_brake=False):
+        self.gain, self.sub, self.hover_brake = gain, substeps, hover_brake
         self.pos, self.vel, self.tilt = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]
 
     def step(self, cmd: VelocityCommand, dt: float) -> None:
         h = dt / self.sub
         a_tilt, a_vel = 1 - math.exp(-h / 0.1), 1 - math.exp(-0.58 * h)
+        if self.hover_brake and cmd.vx == 0 and cmd.vy == 0:
+            for _ in range(self.sub):
+                for i in range(2):
+                    self.tilt[i] = 0.0
+                    self.vel[i] *= math.exp(-h / 0.5)
+                    self.pos[i] += self.vel[i] * h
+            return
         for _ in range(self.sub):
             for i, c in enumerate((cmd.vx, cmd.vy)):
                 self.tilt[i] += (c * 0.26 - self.tilt[i]) * a_tilt
@@ -348,28 +356,39 @@ def test_odometry_closes_legs_on_distance_when_the_speed_model_is_wrong():
     timed = fly_executor(PatternExecutor(legs), ToyDrone(gain=fast), SpeedModel(), odometry=False)
     assert timed[0] == pytest.approx(2.6, abs=0.05)  # time closing overshoots by 30 %
     ex = PatternExecutor(legs, close_on="odometry")
-    measured = fly_executor(ex, ToyDrone(gain=fast), SpeedModel(), odometry=True)
+    measured = fly_executor(ex, ToyDrone(gain=fast, hover_brake=True), SpeedModel(), odometry=True)
     assert measured[0] == pytest.approx(2.0, abs=0.1)
     assert ex.state.phase == "done"
 
 
 def test_odometry_progress_in_state_and_timeout():
-    # Steady flight at the model's speed: the leg ends once progress + coast reaches 1 m.
+    # Steady flight at the model's speed: the leg starts braking once progress + the hover
+    # brake's distance reaches 1 m, hovers (the image centre) until the drone has stopped
+    # along the leg, then the next leg starts.
     ex = PatternExecutor([Leg("forward", distance_m=1.0), Leg("back", distance_m=1.0)], close_on="odometry")
-    coast = V100 * (1 / 0.58 + 0.1)
-    x, closed_at = 0.0, None
+    brake = V100 * (0.1 + 0.5)
+    x, braking_at = 0.0, None
     for _ in range(200):
-        ex.step(DT, (x, 0.0))
-        if ex.state.leg_index == 1:
-            closed_at = x
+        target = ex.step(DT, (x, 0.0))
+        if ex.state.phase == "braking":
+            braking_at = x
+            assert target == (320, 180)
             break
         assert ex.state.progress_m == pytest.approx(x)
         x += V100 * DT
-    assert closed_at == pytest.approx(1.0 - coast, abs=V100 * DT + 1e-6)
+    assert braking_at == pytest.approx(1.0 - brake, abs=V100 * DT + 1e-6)
+    v, braked_s = V100, 0.0
+    while ex.state.leg_index == 0:            # the firmware's hover brake, v' = -v / 0.5
+        v *= math.exp(-DT / 0.5)
+        x += v * DT
+        ex.step(DT, (x, 0.0))
+        braked_s += DT
+    assert ex.state.phase == "flying"
+    assert braked_s < PatternExecutor.BRAKE_MAX_S - 0.3    # it saw the drone stop
+    assert x == pytest.approx(1.0, abs=0.04)
     # The next leg's progress counts from the planned vertex (1, 0), not from where the leg
-    # closed or from the start: still coasting forward at 0.6 m, it is 0.4 m "into" the leg.
+    # closed or from the start: at 0.6 m it is 0.4 m "into" the leg back.
     ex.step(DT, (0.6, 0.05))
-    assert ex.state.leg_index == 1
     assert ex.state.progress_m == pytest.approx(0.4)
     # No odometry at all: the leg ends after timeout_factor x its planned duration.
     lost = PatternExecutor([Leg("forward", distance_m=1.0)], close_on="odometry", timeout_factor=2.0)

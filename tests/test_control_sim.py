@@ -71,11 +71,12 @@ def test_reversed_trajectory_returns_to_start(paper_scene, ardrone, pattern, par
     assert error <= 0.05, (error, far)
 
 
-@pytest.mark.parametrize("roll,pitch", [(0.0, 0.12), (0.12, 0.0), (-0.08, -0.15), (0.1, 0.1)])
+# (with cy = 218.7 a pitch of -0.15 would push the marker past the bottom edge)
+@pytest.mark.parametrize("roll,pitch", [(0.0, 0.12), (0.12, 0.0), (-0.08, -0.10), (0.1, 0.1)])
 def test_levelling_undoes_the_tilt_shift_of_the_simulated_bottom_camera(roll, pitch):
     """A marker straight below a tilted drone shows up far off centre; levelled with the
     IMU attitude it is back at the centre (what the improved controller feeds its PID)."""
-    from control.image_controller import ControllerGains, level_pixel
+    from control.image_controller import level_pixel
     from mission.worlds import resolve_world
     from perception import Vision
     from robots.profiles import load_profile
@@ -90,6 +91,7 @@ def test_levelling_undoes_the_tilt_shift_of_the_simulated_bottom_camera(roll, pi
     frame = renderer.render(CameraPose(x=target.x, y=target.y, z=1.0, yaw=0.0, pitch=pitch, roll=roll))
     seen = Vision({"target": {"colour": "pink"}}).get("target", frame, 0)
     assert seen is not None
-    assert math.hypot(seen.u - 320, seen.v - 180) > 50          # the tilt alone moves it this far
-    u, v = level_pixel((seen.u, seen.v), (roll, pitch), ControllerGains.improved().focal_px)
-    assert math.hypot(u - 320, v - 180) < 6
+    cam = profile.camera      # straight below is the principal point (cx, cy)
+    assert math.hypot(seen.u - cam.cx, seen.v - cam.cy) > 50          # the tilt alone moves it this far
+    u, v = level_pixel((seen.u, seen.v), (roll, pitch), cam.fx)
+    assert math.hypot(u - cam.cx, v - cam.cy) < 6
