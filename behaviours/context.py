@@ -59,6 +59,7 @@ class MissionContext:
     close_legs_on: str = "time"               # "time" (the paper) | "odometry"
     odometry_position: tuple[float, float] | None = None   # integrated VO (forward, left), m
     trajectory: Trajectory = field(default_factory=Trajectory)
+    leg_trajectory: Trajectory = field(default_factory=Trajectory)  # the imagined-target legs only
     sightings: dict[str, Sighting] = field(default_factory=dict)
     centred: dict[str, int] = field(default_factory=dict)    # marker -> mission time centred
     last_seen: dict[str, tuple[float, float]] = field(default_factory=dict)  # marker -> odometry (fwd, left) m

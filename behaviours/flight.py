@@ -32,6 +32,7 @@ class TakeOff(MissionLeaf):
             self.log(f"taking off to {self._target:.2f} m")
             # The take-off point is the start of the trajectory and of visual odometry.
             self.context.trajectory = Trajectory()
+            self.context.leg_trajectory = Trajectory()
             if self.context.odometry_position is not None:
                 self.context.odometry_position = (0.0, 0.0)
 

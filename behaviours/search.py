@@ -47,6 +47,7 @@ class _ImaginedFlight(MissionLeaf):
         target = self._hold_track(target, nav.altitude_m)
         command = self._controller.command(target, dt, nav.altitude_m, imagined=True)
         self.command(command)
+        self.context.leg_trajectory.record(command, dt)
         st = self._executor.state
         self.feedback_message = (f"leg {st.leg_index + 1}/{st.leg_count} {st.phase} "
                                  f"{st.elapsed_s:.1f}/{st.leg_duration_s:.1f} s")
@@ -178,25 +179,42 @@ class FollowPattern(_ImaginedFlight):
 class ReverseTrajectory(MissionLeaf):
     """Fly back to where the trajectory started: the paper's way home (section 4.3).
 
-    No ports. With the paper's open-loop legs (config close_legs_on: time) it plays the
-    mission trajectory (everything FlyLeg, FollowPattern and CentreOnMarker flew, hovers
-    left out) in reverse order with every command negated, corrected for the firmware's
-    hover braking (Trajectory.reversed_braking). With close_legs_on: odometry it flies
-    toward an imagined marker placed where visual odometry says the start is, so drift
-    is corrected on the way. RUNNING while flying back, SUCCESS at the start. When halted
-    (the home marker came into view) the trajectory keeps only the part not yet flown
-    back, so it still describes the way from home to here."""
+    Ports: include (all | legs, default all): the record to reverse, everything FlyLeg,
+    FollowPattern and CentreOnMarker flew, or only the imagined-target legs (the paper's
+    "reversing the trajectory of imagined target points"); offset_px (default 100, the
+    paper's speed): how far out the imagined marker toward the start may sit when flying
+    home on odometry. With the paper's open-loop legs (config close_legs_on: time) it plays
+    the record (hovers left out) in reverse order with every command negated, corrected
+    for the firmware's hover braking (Trajectory.reversed_braking). With close_legs_on:
+    odometry it flies toward an imagined marker placed where visual odometry says the
+    start is, so drift is corrected on the way. RUNNING while flying back, SUCCESS at the
+    start. When halted (the home marker came into view) the record keeps only the part not
+    yet flown back, so it still describes the way from home to here."""
 
     HOME_FRAMES = 5   # frames within the controller's threshold of the estimated start
+    INCLUDE = ("all", "legs")
+    PORTS = (
+        Port("include", str, "all", "all (legs and centring) or legs (imagined-target legs only, the paper's)"),
+        Port("offset_px", float, 100.0, "odometry: the imagined marker toward the start at most this far out",
+             minimum=1.0, maximum=1000.0),
+    )
+
+    def __init__(self, name: str | None = None, **ports: Any) -> None:
+        super().__init__(name, **ports)
+        if not is_reference(ports.get("include", "")) and self.port("include") not in self.INCLUDE:
+            raise PortError(f"{self._label()}: port 'include' expects all or legs, got {self.port('include')!r}")
 
     def initialise(self) -> None:
-        self._record = self.context.trajectory.without_hover()
+        self._legs_only = self.port("include") == "legs"
+        source = self.context.leg_trajectory if self._legs_only else self.context.trajectory
+        self._record = source.without_hover()
         self._player = SegmentPlayer(self._record.reversed_braking(self.context.speed))
         self._controller = self.context.make_controller()
         self._near = 0
         self._use_odometry = (self.context.close_legs_on == "odometry"
                               and self.context.odometry_position is not None)
         self.log(f"reversing {self._record.duration_s:.1f} s of trajectory"
+                 + (" (legs only)" if self._legs_only else "")
                  + (" on visual odometry" if self._use_odometry else ""))
 
     def update(self) -> Status:
@@ -206,12 +224,12 @@ class ReverseTrajectory(MissionLeaf):
 
     def _home_on_odometry(self) -> Status:
         fwd, left = self.context.odometry_position
-        if self.fly_toward((0.0, 0.0), self._controller):
+        if self.fly_toward((0.0, 0.0), self._controller, limit_px=self.port("offset_px")):
             self._near += 1
         else:
             self._near = 0
         if self._near >= self.HOME_FRAMES:
-            self.context.trajectory = Trajectory()
+            self._set_record(Trajectory())
             self.feedback_message = "over the start (visual odometry)"
             return Status.SUCCESS
         if self._near:
@@ -222,7 +240,7 @@ class ReverseTrajectory(MissionLeaf):
     def _replay(self) -> Status:
         command = self._player.step(self.context.frame_period_s)
         if command is None:
-            self.context.trajectory = Trajectory()
+            self._set_record(Trajectory())
             self.feedback_message = "back at the start of the trajectory"
             return Status.SUCCESS
         self.command(command, record=False)
@@ -230,9 +248,15 @@ class ReverseTrajectory(MissionLeaf):
                                  f"{self._player.played_s:.1f}/{self._record.duration_s:.1f} s")
         return Status.RUNNING
 
+    def _set_record(self, trajectory: Trajectory) -> None:
+        if self._legs_only:
+            self.context.leg_trajectory = trajectory
+        else:
+            self.context.trajectory = trajectory
+
     def halt(self) -> None:
         if not self._use_odometry:
-            self.context.trajectory = self._record.truncated(self._player.played_s)
+            self._set_record(self._record.truncated(self._player.played_s))
 
 
 class GoToLastSighting(MissionLeaf):

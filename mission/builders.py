@@ -1,5 +1,6 @@
 """Python builders for the bundled missions: the joint CoBot + drone search, the paper's
-three experiments, and one search per pattern. Each returns a py_trees root built from the
+three experiments as cosearch flies them, the same three exactly as the paper's sections
+4 and 6 describe them (`paper_*`), and one search per pattern. Each returns a py_trees root built from the
 same node classes the XML loads, so `export_tree(builder())` is its bundled XML.
 
 "Until found" is ReactiveFallback(MarkerVisible, ForceFailure(pattern)): the condition is
@@ -156,6 +157,51 @@ def expanding_square_search(step: float = 0.7, legs: int = 10, place: str = "off
     return cobot_search(place, "expanding_square", step=step, legs=legs)
 
 
+# The paper's protocol, exactly as sections 4 and 6 describe it (flown with configs/paper.yaml).
+PAPER_THRESHOLD_PX = 50.0      # "within a threshold of 50 units of pixel distance" (6.2)
+PAPER_SEARCH_M = 3.0           # the forward leg; the marker is 2.0 m ahead (6.2, 6.3)
+
+
+def paper_centre(marker: str) -> Behaviour:
+    """Navigation to a marker in the vision frame (4.3.1): toward its centre until it is
+    within the 50 px threshold (the first frame inside counts)."""
+    return CentreOnMarker(name=f"CentreOn{marker.capitalize()}", marker=marker, threshold_px=PAPER_THRESHOLD_PX,
+                          hold_frames=1)
+
+
+def paper_centre_on_marker(altitude: float = 1.0) -> Behaviour:
+    """Paper task 1 (4.3.1, 6.1): take off from the marker (only the take-off drift moves
+    it off centre), navigate to its centre, land. No search: the marker is in view."""
+    return Sequence([TakeOff(name="TakeOff", altitude=altitude), paper_centre("target"), Land(name="Land")],
+                    name="PaperCentreOnMarker")
+
+
+def paper_forward_search(altitude: float = 1.0) -> Behaviour:
+    """Paper task 2 (4.4, 6.2): forward search toward the imagined marker (320, 80) until
+    the marker is seen, navigate to it until within 50 px, hover above it, land."""
+    return Sequence([TakeOff(name="TakeOff", altitude=altitude),
+                     until_found("target", FlyLeg(name="ForwardLeg", direction="forward", distance=PAPER_SEARCH_M)),
+                     paper_centre("target"),
+                     Hover(name="HoverOverTarget", duration=HOVER_OVER_TARGET_S, marker="target"),
+                     Land(name="Land")], name="PaperForwardSearch")
+
+
+def paper_forward_return_land(altitude: float = 1.0) -> Behaviour:
+    """Paper task 3 (4.5, 6.3): forward search; "after detecting the marker" reverse the
+    trajectory of imagined target points until home is seen ("equivalent to the forward
+    search problem where home is another distinctively colored marker", so a reversed
+    trajectory that ends short of home goes on searching backward); navigate to the home
+    marker's centre (50 px) and land on it."""
+    way_back = Sequence([ReverseTrajectory(name="ReverseImaginedTrajectory", include="legs"),
+                         FlyLeg(name="BackwardSearch", direction="back", distance=PAPER_SEARCH_M)],
+                        name="SearchBackward")
+    return Sequence([TakeOff(name="TakeOff", altitude=altitude),
+                     until_found("target", FlyLeg(name="ForwardLeg", direction="forward", distance=PAPER_SEARCH_M)),
+                     until_found("home", way_back, name="ReverseUntilHome"),
+                     paper_centre("home"),
+                     Land(name="Land")], name="PaperForwardReturnLand")
+
+
 # The bundled trees: file name -> builder (mission/trees/NAME.xml == export of the builder).
 BUNDLED: dict[str, Callable[[], Behaviour]] = {
     "cobot_search": cobot_search,
@@ -165,4 +211,7 @@ BUNDLED: dict[str, Callable[[], Behaviour]] = {
     "square_search": square_search,
     "lawnmower_search": lawnmower_search,
     "expanding_square_search": expanding_square_search,
+    "paper_centre_on_marker": paper_centre_on_marker,
+    "paper_forward_search": paper_forward_search,
+    "paper_forward_return_land": paper_forward_return_land,
 }

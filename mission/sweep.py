@@ -8,13 +8,23 @@ Seeds: trial i of a sweep with seed S flies with seed `trial_seeds(S, N)[i]`, th
 of `numpy.random.SeedSequence(S).generate_state(N)` (uint32). The list is prefix-stable:
 the first 20 seeds of a 100-trial sweep are the seeds of the 20-trial sweep with the same S.
 
-Paper metric (`paper_time_s` column), the time comparable to the paper's section 6 table:
-- centre: the CentreOnMarker time for the target, from its first tick to centred (the
-  "centred on 'target' after X s" event);
-- forward: from the start of the forward leg (the tick after TakeOff succeeded) to the
-  drone centred over the target;
-- forward-return: from the start of the forward leg to landed (the end of the mission);
+Paper metric (`paper_time_s` column, exact seconds; `paper_clock_s`, whole seconds as the
+paper's log stamped them), the time comparable to the paper's section 6 table. Each task
+exists twice: `paper-X` is the paper's protocol (its bundled `paper_*` tree, configs/
+paper.yaml), `X` is cosearch's own method (its tree, the default config). The clocks:
+- centre, paper-centre: from the first tick of centring (the marker in view after
+  take-off) to centred, the "centred on 'target' after X s" event ("time taken to reach
+  the center of marker", 6.1);
+- forward, paper-forward: from the start of the forward leg (the tick after TakeOff
+  succeeded) to centred over the target (within 50 px, 6.2);
+- forward-return, paper-forward-return: from the start of the forward leg to the Land
+  command over home (the "landing" event; the firmware's blind descent that follows is
+  in mission_time_s);
 - cobot or a tree file: not defined (empty).
+The paper's log stamps whole seconds ("due to the precision of timestamp being 1ms [sic:
+1 s], it is possible that 0.9ms is considered as 0ms", 6.1), so paper_clock_s =
+floor(phase + stop) - floor(phase + start), with phase in [0, 1) drawn from the trial's
+seed (where in its second the paper's clock stood is unknown).
 """
 
 from __future__ import annotations
@@ -43,24 +53,37 @@ PAPER_CONFIG = Path(__file__).with_name("configs") / "paper.yaml"
 
 # task -> (tree, default world, config: None = bundled default, "paper" = configs/paper.yaml)
 TASKS: dict[str, tuple[str, str, str | None]] = {
-    "centre": ("centre_on_marker", "centre", "paper"),
-    "forward": ("forward_search", "paper", "paper"),
-    "forward-return": ("forward_return_land", "paper", "paper"),
+    "centre": ("centre_on_marker", "paper_centre", None),
+    "forward": ("forward_search", "paper", None),
+    "forward-return": ("forward_return_land", "paper", None),
+    "paper-centre": ("paper_centre_on_marker", "paper_centre", "paper"),
+    "paper-forward": ("paper_forward_search", "paper", "paper"),
+    "paper-forward-return": ("paper_forward_return_land", "paper", "paper"),
     "cobot": ("cobot_search", "office", None),
 }
 PAPER_TASKS = ("centre", "forward", "forward-return")
+# --paper: per experiment, the paper's method in cosearch and cosearch's own, with its controller.
+PAPER_ROWS = (("paper-{}", "paper"), ("{}", "improved"))
 CONTROLLERS = ("paper", "improved")
 KEEP_LOGS = ("failed", "all", "none")
 EXECUTORS = ("process", "dask")
 
 # Section 6 of the paper: 20 trials each, marker 2.0 m ahead.
 PAPER_RESULTS: dict[str, dict] = {
-    "centre": {"mean_s": 0.7, "sd_s": None, "note": "reported as 0.7 ms/s (unit ambiguous in the paper)"},
-    "forward": {"mean_s": 9.40, "sd_s": 0.82, "note": "forward search and hover"},
-    "forward-return": {"mean_s": 16.25, "sd_s": 3.55, "note": "forward search, return and land"},
+    "centre": {"mean_s": 0.7, "sd_s": 0.47, "success": "20/20",
+               "sentence": "14 out of 20 times, drone takes 1 ms and 6 out of 20 times, it takes 0 ms to reach "
+                           "the center of marker [...] mean is around 0.7 and standard deviation is 0.4702 (6.1)"},
+    "forward": {"mean_s": 9.40, "sd_s": 0.82, "success": "20/20",
+                "sentence": "Drone performs forward search and hovers above the marker once it reaches within a "
+                            "threshold of 50 units of pixel distance [...] standard deviation of 0.8208 with a "
+                            "mean of 9.40 (6.2)"},
+    "forward-return": {"mean_s": 16.25, "sd_s": 3.55, "success": "20/20",
+                       "sentence": "a standard deviation of 3.5522 and mean of 16.2500 [...] For 17 times, time "
+                                   "reported is similar with a standard deviation of 1.1663, but there are two "
+                                   "cases where the time taken is 25 ms and one case where it is 22 ms (6.3)"},
 }
 
-CSV_FIELDS = ("trial", "seed", "success", "status", "reason", "target_seen_s", "paper_time_s",
+CSV_FIELDS = ("trial", "seed", "success", "status", "reason", "target_seen_s", "paper_time_s", "paper_clock_s",
               "mission_time_s", "landing_error_m", "landed_on_cobot", "path_length_m", "ticks", "log")
 
 
@@ -159,26 +182,38 @@ def _config(path: str | None):
 _CENTRED = re.compile(r"centred on 'target' after ([0-9.]+) s")
 
 
-def paper_time(task: str, result, leg_start_s: float | None) -> float | None:
-    """The time comparable to the paper's number for this task (see the module docstring)."""
+def paper_interval(task: str, result, leg_start_s: float | None) -> tuple[float, float] | None:
+    """(start, stop) mission seconds of the paper's clock for this task (module docstring)."""
     if result.status != "succeeded":
         return None
-    if task == "centre":
-        for e in result.events:
-            m = _CENTRED.search(e["text"])
-            if m:
-                return float(m.group(1))
+    experiment = task.removeprefix("paper-")
+    for e in result.events if experiment == "centre" else ():
+        m = _CENTRED.search(e["text"])
+        if m:
+            return e["t_s"] - float(m.group(1)), e["t_s"]
+    if leg_start_s is None or experiment not in ("forward", "forward-return"):
         return None
-    if leg_start_s is None:
-        return None
-    if task == "forward":
-        for e in result.events:
-            if _CENTRED.search(e["text"]):
-                return e["t_s"] - leg_start_s
-        return None
-    if task == "forward-return":
-        return result.mission_time_s - leg_start_s if result.landed else None
+    for e in result.events:
+        if experiment == "forward" and _CENTRED.search(e["text"]):
+            return leg_start_s, e["t_s"]
+        if experiment == "forward-return" and e["text"] == "landing" and result.landed:
+            return leg_start_s, e["t_s"]
     return None
+
+
+def paper_time(task: str, result, leg_start_s: float | None) -> float | None:
+    """The time comparable to the paper's number for this task, exact seconds."""
+    interval = paper_interval(task, result, leg_start_s)
+    return None if interval is None else interval[1] - interval[0]
+
+
+def paper_clock(task: str, result, leg_start_s: float | None, seed: int) -> int | None:
+    """The same time as the paper's whole-second log stamps would show it."""
+    interval = paper_interval(task, result, leg_start_s)
+    if interval is None:
+        return None
+    phase = float(np.random.default_rng([seed, 0x1c1c]).random())
+    return math.floor(phase + interval[1]) - math.floor(phase + interval[0])
 
 
 def _faults(specs: tuple[str, ...]) -> list:
@@ -223,6 +258,7 @@ def run_trial(spec: SweepSpec, index: int, seed: int, log_dir: str | None) -> di
         "trial": index, "seed": seed, "success": result.status == "succeeded", "status": result.status,
         "reason": result.reason, "target_seen_s": result.target_seen_s,
         "paper_time_s": paper_time(spec.task, result, marks.get("leg")),
+        "paper_clock_s": paper_clock(spec.task, result, marks.get("leg"), seed),
         "mission_time_s": result.mission_time_s, "landing_error_m": result.landing_error_m,
         "landed_on_cobot": result.landed_on_cobot, "path_length_m": result.path_length_m,
         "ticks": result.ticks, "log": str(log) if log else "", "wall_time_s": result.wall_time_s,
@@ -319,6 +355,7 @@ def summarise(spec: SweepSpec, rows: list[dict]) -> dict:
         "seeds": [r["seed"] for r in rows],
         "mission_time_s": stats([r["mission_time_s"] for r in ok]),
         "paper_time_s": stats([r["paper_time_s"] for r in ok]),
+        "paper_clock_s": stats([r["paper_clock_s"] for r in ok]),
         "target_seen_s": stats([r["target_seen_s"] for r in ok]),
         "landing_error_m": stats([r["landing_error_m"] for r in ok]),
         "path_length_m": stats([r["path_length_m"] for r in ok]),
@@ -467,12 +504,15 @@ def run_sweep(spec: SweepSpec, out: Path, *, jobs: int | None = None,
 def run_paper(trials: int, seed: int, out: Path, *, jobs: int | None = None, noise: str = "nominal",
               keep_logs: str = "failed", on_trial: Callable[[str, dict, int, int], None] | None = None,
               executor: str = "process", scheduler: str | None = None) -> tuple[list[SweepResult], bool]:
-    """The paper's three experiments with both controllers, paper-faithful config."""
+    """The paper's three experiments, each flown twice: the paper's protocol (its `paper_*`
+    tree, configs/paper.yaml, the paper's controller) and cosearch's own method (its tree,
+    the default config, the improved controller)."""
     results = []
-    for task in PAPER_TASKS:
-        for controller in CONTROLLERS:
+    for experiment in PAPER_TASKS:
+        for pattern, controller in PAPER_ROWS:
+            task = pattern.format(experiment)
             spec = SweepSpec(task, trials=trials, seed=seed, controller=controller, noise=noise,
-                             config=str(PAPER_CONFIG), keep_logs=keep_logs)
+                             keep_logs=keep_logs)
             label = f"{task}/{controller}"
             cb = (lambda row, d, n, label=label: on_trial(label, row, d, n)) if on_trial else None
             result = run_sweep(spec, Path(out) / f"{task}-{controller}", jobs=jobs, on_trial=cb,
@@ -484,9 +524,10 @@ def run_paper(trials: int, seed: int, out: Path, *, jobs: int | None = None, noi
     (Path(out) / "paper_table.md").write_text(table + "\n")
     (Path(out) / "summary.json").write_text(json.dumps(
         {"trials": trials, "sweep_seed": seed, "seeds": trial_seeds(seed, trials), "noise": noise,
-         "config": str(PAPER_CONFIG), "versions": versions(),
-         "sweeps": [{k: r.summary[k] for k in ("task", "controller", "success_rate", "trials_done",
-                                                "paper_time_s", "mission_time_s", "landing_error_m")}
+         "versions": versions(),
+         "sweeps": [{k: r.summary[k] for k in ("task", "controller", "config", "success_rate", "trials_done",
+                                                "paper_time_s", "paper_clock_s", "mission_time_s",
+                                                "landing_error_m")}
                     for r in results]}, indent=2) + "\n")
     return results, False
 
@@ -495,18 +536,40 @@ def _f(v: float | None, digits: int = 2) -> str:
     return "-" if v is None else f"{v:.{digits}f}"
 
 
+ROW_NAMES = {"paper": "paper's method in cosearch", "improved": "cosearch's method"}
+
+
 def paper_table(results: list[SweepResult]) -> str:
-    """Markdown: the paper's numbers beside ours, one row per task and controller."""
-    lines = ["| experiment | controller | success | paper mean (s) | paper sd (s) | ours mean (s) | ours sd (s) "
-             "| ours median (s) | ours p95 (s) | mission time mean (s) | landing error median (cm) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in results:
-        s, p = r.summary, PAPER_RESULTS.get(r.spec.task, {})
-        t, m, e = s["paper_time_s"], s["mission_time_s"], s["landing_error_m"]
-        lines.append(f"| {r.spec.task} | {r.spec.controller} | {s['successes']}/{s['trials_done']} "
-                     f"| {_f(p.get('mean_s'))}{'*' if r.spec.task == 'centre' else ''} | {_f(p.get('sd_s'))} "
-                     f"| {_f(t['mean'])} | {_f(t['sd'])} | {_f(t['median'])} | {_f(t['p95'])} "
-                     f"| {_f(m['mean'])} | {_f(e['median'] * 100 if e['median'] is not None else None, 1)} |")
+    """Markdown: per experiment the paper's published row, then each flown row."""
+    lines = ["| experiment | row | success | clock mean (s) | clock sd (s) | exact mean (s) | exact sd (s) "
+             "| exact p95 (s) | mission time mean (s) | landing error p95 (cm) |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for experiment in PAPER_TASKS:
+        p = PAPER_RESULTS[experiment]
+        lines.append(f"| {experiment} | the paper | {p['success']} | {_f(p['mean_s'])} | {_f(p['sd_s'])} "
+                     f"| - | - | - | - | - |")
+        for r in results:
+            if r.spec.task.removeprefix("paper-") != experiment:
+                continue
+            s = r.summary
+            c, t, m, e = s["paper_clock_s"], s["paper_time_s"], s["mission_time_s"], s["landing_error_m"]
+            landing = _f(e["p95"] * 100 if e["p95"] is not None else None, 1) if experiment == "forward-return" else "-"
+            lines.append(f"| {experiment} | {ROW_NAMES.get(r.spec.controller, r.spec.controller)} "
+                         f"| {s['successes']}/{s['trials_done']} | {_f(c['mean'])} | {_f(c['sd'])} "
+                         f"| {_f(t['mean'])} | {_f(t['sd'])} | {_f(t['p95'])} | {_f(m['mean'])} | {landing} |")
+    return "\n".join(lines)
+
+
+def metric_notes() -> str:
+    """The clocks beside the paper's sentences, for the table's readers."""
+    lines = ["What each clock measures (mission/sweep.py), beside what the paper says:", ""]
+    clocks = {"centre": "first tick of centring (marker in view after take-off) -> within 50 px",
+              "forward": "start of the forward leg (the tick after take-off) -> within 50 px of the target",
+              "forward-return": "start of the forward leg -> the Land command over home"}
+    for experiment in PAPER_TASKS:
+        lines.append(f"- **{experiment}**: {clocks[experiment]}. The paper: \"{PAPER_RESULTS[experiment]['sentence']}\"")
+    lines.append("- *clock*: whole seconds, as the paper's log stamped them (its \"ms\" are seconds: 0.7 ms to "
+                 "centre and 25 ms to fly 4 m cannot be milliseconds); *exact*: the same interval unrounded.")
     return "\n".join(lines)
 
 
@@ -532,6 +595,6 @@ def summary_lines(summary: dict) -> list[str]:
     return out
 
 
-__all__ = ["SweepSpec", "SweepResult", "SweepError", "TASKS", "PAPER_TASKS", "PAPER_RESULTS", "trial_seeds",
-           "run_sweep", "run_paper", "paper_table", "summary_lines", "summarise", "stats", "read_rows",
+__all__ = ["SweepSpec", "SweepResult", "SweepError", "TASKS", "PAPER_TASKS", "PAPER_ROWS", "PAPER_RESULTS",
+           "trial_seeds", "run_sweep", "run_paper", "paper_table", "metric_notes", "summary_lines", "summarise", "stats", "read_rows",
            "run_trial", "validate"]

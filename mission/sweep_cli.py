@@ -29,9 +29,11 @@ def add_sweep_command(subparsers, parser_class) -> argparse.ArgumentParser:
         description="Exit code: 0 when every trial succeeded (always 0 for a completed --paper run), "
                     "1 when some failed, 2 for a bad argument, 130 when interrupted (finished rows kept).")
     sweep.add_argument("--task", default=None,
-                       help="centre, forward, forward-return, cobot or a tree .xml file (default forward-return)")
+                       help="centre, forward, forward-return (cosearch's trees, default config), paper-centre, "
+                            "paper-forward, paper-forward-return (the paper's protocol, configs/paper.yaml), cobot "
+                            "or a tree .xml file (default forward-return)")
     sweep.add_argument("--paper", action="store_true",
-                       help="the paper's three experiments with both controllers, beside the paper's numbers")
+                       help="the paper's three experiments, the paper's method and cosearch's, beside the paper's numbers")
     sweep.add_argument("--trials", type=positive_int, default=20, help="number of trials (default 20)")
     sweep.add_argument("--seed", type=non_negative_int, default=0, help="sweep seed; trial seeds derive from it (default 0)")
     sweep.add_argument("--jobs", type=positive_int, default=None, help="worker processes (default: the core count)")
@@ -39,7 +41,7 @@ def add_sweep_command(subparsers, parser_class) -> argparse.ArgumentParser:
     sweep.add_argument("--noise", choices=NOISE_LEVELS, default="nominal")
     sweep.add_argument("--world", default=None, help="world for a tree file task (default: the task's, office)")
     sweep.add_argument("--config", type=Path, default=None,
-                       help="mission config YAML (default: configs/paper.yaml for the paper tasks, else bundled)")
+                       help="mission config YAML (default: configs/paper.yaml for the paper-* tasks, else bundled)")
     sweep.add_argument("--out", type=Path, default=None, help="output folder (default runs/sweep-<timestamp>)")
     sweep.add_argument("--executor", choices=("process", "dask"), default=None,
                        help="process: a local process pool (default); dask: a Dask cluster (cosearch[distributed])")
@@ -93,8 +95,8 @@ class _Progress:
 
 
 def run_sweep_command(args: argparse.Namespace) -> int:
-    from mission.sweep import (PAPER_TASKS, CONTROLLERS, SweepError, SweepSpec, paper_table, run_paper,
-                               run_sweep, summary_lines, trial_seeds, validate)
+    from mission.sweep import (PAPER_ROWS, PAPER_TASKS, SweepError, SweepSpec, metric_notes, paper_table,
+                               run_paper, run_sweep, summary_lines, trial_seeds, validate)
 
     out = args.out or Path("runs") / time.strftime("sweep-%Y%m%d-%H%M%S")
     if out.exists() and not out.is_dir():
@@ -106,16 +108,17 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     pool = {"executor": executor, "scheduler": args.scheduler}
     if args.paper:
         if args.task is not None or args.world is not None or args.config is not None:
-            return _usage("--paper runs its own tasks with configs/paper.yaml; drop --task, --world and --config")
+            return _usage("--paper runs its own tasks, worlds and configs; drop --task, --world and --config")
         if args.fault:
             return _usage("--paper runs the paper's experiments as published, without faults; drop --fault")
-        for task in PAPER_TASKS:
-            for controller in CONTROLLERS:
+        for experiment in PAPER_TASKS:
+            for pattern, controller in PAPER_ROWS:
                 try:
-                    validate(SweepSpec(task, trials=args.trials, controller=controller))
+                    validate(SweepSpec(pattern.format(experiment), trials=args.trials, controller=controller))
                 except SweepError as exc:
                     return _usage(str(exc))
-        progress = _Progress(args.trials, f"{PAPER_TASKS[0]}/{CONTROLLERS[0]}")
+        first_task, first_controller = PAPER_ROWS[0][0].format(PAPER_TASKS[0]), PAPER_ROWS[0][1]
+        progress = _Progress(args.trials, f"{first_task}/{first_controller}")
         try:
             results, interrupted = run_paper(args.trials, args.seed, out, jobs=jobs, noise=args.noise,
                                              keep_logs=args.keep_logs, on_trial=progress.update, **pool)
@@ -124,10 +127,12 @@ def run_sweep_command(args: argparse.Namespace) -> int:
         finally:
             progress.stop()
         print(f"cosearch sweep --paper: {args.trials} trials per experiment, sweep seed {args.seed} "
-              f"(trial seeds {trial_seeds(args.seed, min(args.trials, 3))}...), noise {args.noise}, "
-              f"configs/paper.yaml")
+              f"(trial seeds {trial_seeds(args.seed, min(args.trials, 3))}...), noise {args.noise}; "
+              f"the paper's method: paper_* trees, configs/paper.yaml, paper controller; cosearch's: its trees, "
+              f"the default config, improved controller")
         print(paper_table(results))
-        print("* the paper gives the centring time as '0.7' with an ambiguous unit (ms/s); read as seconds.")
+        print()
+        print(metric_notes())
         if interrupted:
             print(f"cosearch sweep: interrupted; finished trials kept in {out}/", file=sys.stderr)
             return 130

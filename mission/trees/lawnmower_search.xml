@@ -131,6 +131,8 @@
             <description>Is the named marker in this tick's frame?</description>
         </Condition>
         <Action ID="ReverseTrajectory">
+            <input_port name="include" type="std::string" default="all">all (legs and centring) or legs (imagined-target legs only, the paper's)</input_port>
+            <input_port name="offset_px" type="double" default="100.0">odometry: the imagined marker toward the start at most this far out</input_port>
             <description>Fly back to where the trajectory started: the paper's way home (section 4.3).</description>
         </Action>
         <Action ID="TakeOff">
