@@ -14,9 +14,17 @@ import numpy as np
 
 # Section 6 of the paper: 20 trials each, marker 2.0 m ahead.
 PAPER_RESULTS: dict[str, dict] = {
-    "centre": {"mean_s": 0.7, "sd_s": None, "note": "reported as 0.7 ms/s (unit ambiguous in the paper)"},
-    "forward": {"mean_s": 9.40, "sd_s": 0.82, "note": "forward search and hover"},
-    "forward-return": {"mean_s": 16.25, "sd_s": 3.55, "note": "forward search, return and land"},
+    "centre": {"mean_s": 0.7, "sd_s": 0.47, "success": "20/20",
+               "sentence": "14 out of 20 times, drone takes 1 ms and 6 out of 20 times, it takes 0 ms to reach "
+                           "the center of marker [...] mean is around 0.7 and standard deviation is 0.4702 (6.1)"},
+    "forward": {"mean_s": 9.40, "sd_s": 0.82, "success": "20/20",
+                "sentence": "Drone performs forward search and hovers above the marker once it reaches within a "
+                            "threshold of 50 units of pixel distance [...] standard deviation of 0.8208 with a "
+                            "mean of 9.40 (6.2)"},
+    "forward-return": {"mean_s": 16.25, "sd_s": 3.55, "success": "20/20",
+                       "sentence": "a standard deviation of 3.5522 and mean of 16.2500 [...] For 17 times, time "
+                                   "reported is similar with a standard deviation of 1.1663, but there are two "
+                                   "cases where the time taken is 25 ms and one case where it is 22 ms (6.3)"},
 }
 STRIP_PLOT_MAX_N = 15      # up to this many values a panel shows every trial, not a histogram
 
@@ -43,8 +51,9 @@ TASK_METRICS: dict[str, tuple[Metric, ...]] = {
 
 
 def task_metrics(task: str) -> tuple[Metric, ...]:
-    """The metrics of a task (a paper task's, or mission time and landing error)."""
-    return TASK_METRICS.get(task, (MISSION_TIME, PAD_ERROR))
+    """The metrics of a task (`paper-forward` reports what `forward` does; a tree file or
+    `cobot`: mission time and landing error)."""
+    return TASK_METRICS.get(task.removeprefix("paper-"), (MISSION_TIME, PAD_ERROR))
 
 
 def _num(v: float | None, digits: int = 2) -> str:
@@ -58,7 +67,7 @@ def summary_lines(summary: dict) -> list[str]:
            + (f" ({rate:.0%})" if rate is not None else "")
            + ("" if summary["statuses"].keys() <= {"succeeded"} else
               "  [" + ", ".join(f"{k} {v}" for k, v in summary["statuses"].items()) + "]")]
-    paper = PAPER_RESULTS.get(summary["task"])
+    paper = PAPER_RESULTS.get(summary["task"].removeprefix("paper-"))
     for metric in task_metrics(summary["task"]):
         s, k, u = summary[metric.key], metric.scale, metric.unit
         line = (f"  {metric.name}: -" if not s["n"] else
@@ -70,21 +79,40 @@ def summary_lines(summary: dict) -> list[str]:
     return out
 
 
+ROW_NAMES = {"paper": "paper's method in cosearch", "improved": "cosearch's method"}
+
+
 def paper_table(results: list) -> str:
-    """Markdown: the paper's numbers beside ours, one row per task and controller."""
-    lines = ["| experiment | controller | success | paper mean (s) | paper sd (s) | ours mean (s) | ours sd (s) "
-             "| ours median (s) | ours p95 (s) | mission time mean (s) | distance from the launch pad at landing, "
-             "median (cm) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in results:
-        s, p = r.summary, PAPER_RESULTS.get(r.spec.task, {})
-        t, m, e = s["paper_time_s"], s["mission_time_s"], s["landing_error_m"]
-        lands = any(x.key == "landing_error_m" for x in task_metrics(r.spec.task))
-        error = e["median"] * 100 if lands and e["median"] is not None else None
-        lines.append(f"| {r.spec.task} | {r.spec.controller} | {s['successes']}/{s['trials_done']} "
-                     f"| {_num(p.get('mean_s'))}{'*' if r.spec.task == 'centre' else ''} | {_num(p.get('sd_s'))} "
-                     f"| {_num(t['mean'])} | {_num(t['sd'])} | {_num(t['median'])} | {_num(t['p95'])} "
-                     f"| {_num(m['mean'])} | {_num(error, 1)} |")
+    """Markdown: per experiment the paper's published row, then each flown row."""
+    lines = ["| experiment | row | success | clock mean (s) | clock sd (s) | exact mean (s) | exact sd (s) "
+             "| exact p95 (s) | mission time mean (s) | landing error p95 (cm) |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for experiment in PAPER_RESULTS:
+        p = PAPER_RESULTS[experiment]
+        lines.append(f"| {experiment} | the paper | {p['success']} | {_num(p['mean_s'])} | {_num(p['sd_s'])} "
+                     f"| - | - | - | - | - |")
+        for r in results:
+            if r.spec.task.removeprefix("paper-") != experiment:
+                continue
+            s = r.summary
+            c, t, m, e = s["paper_clock_s"], s["paper_time_s"], s["mission_time_s"], s["landing_error_m"]
+            landing = _num(e["p95"] * 100 if e["p95"] is not None else None, 1) if experiment == "forward-return" else "-"
+            lines.append(f"| {experiment} | {ROW_NAMES.get(r.spec.controller, r.spec.controller)} "
+                         f"| {s['successes']}/{s['trials_done']} | {_num(c['mean'])} | {_num(c['sd'])} "
+                         f"| {_num(t['mean'])} | {_num(t['sd'])} | {_num(t['p95'])} | {_num(m['mean'])} | {landing} |")
+    return "\n".join(lines)
+
+
+def metric_notes() -> str:
+    """The clocks beside the paper's sentences, for the table's readers."""
+    lines = ["What each clock measures (mission/sweep.py, paper_interval), beside what the paper says:", ""]
+    clocks = {"centre": "first tick of centring (marker in view after take-off) -> within 50 px",
+              "forward": "start of the forward leg (the tick after take-off) -> within 50 px of the target",
+              "forward-return": "start of the forward leg -> the Land command over home"}
+    for experiment in PAPER_RESULTS:
+        lines.append(f"- **{experiment}**: {clocks[experiment]}. The paper: \"{PAPER_RESULTS[experiment]['sentence']}\"")
+    lines.append("- *clock*: whole seconds, as the paper's log stamped them (its \"ms\" are seconds: 0.7 ms to "
+                 "centre and 25 ms to fly 4 m cannot be milliseconds); *exact*: the same interval unrounded.")
     return "\n".join(lines)
 
 
@@ -116,7 +144,7 @@ def save_plot(summary: dict, rows: list[dict], path):
 
     ok = [r for r in rows if r["success"]]
     metrics = task_metrics(summary["task"])
-    paper = PAPER_RESULTS.get(summary["task"])
+    paper = PAPER_RESULTS.get(summary["task"].removeprefix("paper-"))
     fig, axes = plt.subplots(1, len(metrics), figsize=(5 * len(metrics), 4))
     for ax, metric in zip(np.atleast_1d(axes), metrics):
         values = np.array([r[metric.key] * metric.scale for r in ok if r[metric.key] is not None], dtype=float)
