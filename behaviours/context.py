@@ -9,7 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from control import ImageFrameController, PaperController, PatternRegistry, SpeedModel, Trajectory, default_patterns, make_controller
+from control import (ImageFrameController, PaperController, PatternRegistry, SpeedModel, Trajectory, default_patterns,
+                     make_controller, rotate)
 from perception import Vision
 from robots.interfaces import CoBot, Drone
 from robots.profiles import CameraIntrinsics
@@ -69,6 +70,11 @@ class MissionContext:
     # The planned end point (odometry map) of the last imagined flight and when it ended,
     # so a FlyLeg that follows on the next tick continues the polygon from there.
     planned_end: tuple[tuple[float, float], int] | None = None
+    # The frame legs, the odometry map and the trajectory are in: the IMU yaw when TakeOff
+    # started (None before, or without attitude), and how far the drone has yawed since
+    # (counter-clockwise, rad; the runner updates it every tick).
+    takeoff_yaw_rad: float | None = None
+    heading_rad: float = 0.0
 
     def make_controller(self, threshold_px: float | None = None) -> ImageFrameController | PaperController:
         """A fresh controller of this mission's preset, with the profile's focal length
@@ -90,6 +96,14 @@ class MissionContext:
         cam = self.camera
         alt = max(altitude_m, 0.2)
         return cam.cx - left_m * cam.fx / alt, cam.cy - forward_m * cam.fy / alt
+
+    def body_to_map(self, forward: float, left: float) -> tuple[float, float]:
+        """A body-frame (forward, left) vector in the take-off frame (odometry map)."""
+        return rotate(forward, left, self.heading_rad)
+
+    def map_to_body(self, forward: float, left: float) -> tuple[float, float]:
+        """A take-off-frame (odometry map) vector in the drone's body frame now."""
+        return rotate(forward, left, -self.heading_rad)
 
     def log(self, stamp_ns: int, node: str, text: str, level: str = "info") -> None:
         self.events.append(MissionEvent(stamp_ns, level, node, text))

@@ -30,7 +30,11 @@ class TakeOff(MissionLeaf):
         if self.observation.navdata.state == FlightState.LANDED:
             self.context.drone.takeoff()
             self.log(f"taking off to {self._target:.2f} m")
-            # The take-off point is the start of the trajectory and of visual odometry.
+            # The take-off point and heading are the origin of the trajectory, of visual
+            # odometry and of the frame legs fly in.
+            attitude = self.observation.navdata.attitude
+            self.context.takeoff_yaw_rad = attitude[2] if attitude is not None else None
+            self.context.heading_rad = 0.0
             self.context.trajectory = Trajectory()
             self.context.leg_trajectory = Trajectory()
             if self.context.odometry_position is not None:

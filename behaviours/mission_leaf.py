@@ -7,7 +7,7 @@ from typing import Any
 
 from behaviours.base import Leaf
 from behaviours.context import COBOT_STATUS_KEY, COMMAND_KEY, OBSERVATION_KEY, MissionContext, Sighting
-from control import VelocityCommand
+from control import VelocityCommand, rotate_command
 from perception import Detection
 from robots.interfaces import CoBotStatus, FlightState, Observation
 
@@ -45,17 +45,19 @@ class MissionLeaf(Leaf):
         position = self.context.odometry_position
         if found is not None and position is not None:
             # Where the marker is on the odometry map: here plus its offset in the image.
-            fwd, left = self.context.metres_from_pixel(found.u, found.v, obs.navdata.altitude_m)
+            fwd, left = self.context.body_to_map(*self.context.metres_from_pixel(found.u, found.v,
+                                                                                   obs.navdata.altitude_m))
             self.context.last_seen[marker] = (position[0] + fwd, position[1] + left)
         return found
 
     def fly_toward(self, point: tuple[float, float], controller, limit_px: float = 100.0) -> bool:
-        """One tick toward `point` on the odometry map by an imagined marker placed where
-        the point would appear in the image (at most `limit_px` out: the paper's speed).
+        """One tick toward `point` on the odometry map (take-off frame) by an imagined
+        marker placed where the point would appear in the image at today's heading (at most `limit_px` out: the paper's speed).
         Returns True when the point is within the controller's threshold."""
         here = self.context.odometry_position
         nav = self.observation.navdata
-        target = self.context.pixel_from_metres(point[0] - here[0], point[1] - here[1], nav.altitude_m)
+        target = self.context.pixel_from_metres(*self.context.map_to_body(point[0] - here[0], point[1] - here[1]),
+                                                nav.altitude_m)
         cu, cv = controller.gains.centre
         distance = ((target[0] - cu) ** 2 + (target[1] - cv) ** 2) ** 0.5
         if distance > limit_px:
@@ -83,8 +85,9 @@ class MissionLeaf(Leaf):
             self.context.commands_conflicting += 1
             return
         self.write_key(COMMAND_KEY, (command, self.name))
-        if record:
-            self.context.trajectory.record(command, self.context.frame_period_s)
+        if record:     # in the take-off frame, so the way back retraces the path whatever the yaw
+            self.context.trajectory.record(rotate_command(command, self.context.heading_rad),
+                                           self.context.frame_period_s)
 
     def log(self, text: str, level: str = "info") -> None:
         self.context.log(self.now(), self.name, text, level)

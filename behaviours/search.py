@@ -9,16 +9,47 @@ from py_trees.common import Status
 
 from behaviours.base import Port, PortError, is_reference
 from behaviours.mission_leaf import MissionLeaf
-from control import Direction, Leg, PatternExecutor, SegmentPlayer, Trajectory, VelocityCommand, default_patterns
+from control import (Direction, Leg, PatternExecutor, SegmentPlayer, Trajectory, VelocityCommand, default_patterns, rotate,
+                     rotate_command)
+
+
+FRAMES = ("takeoff", "heading")
+FRAME_PORT = Port("frame", str, "takeoff", "the legs' frame: takeoff (the take-off heading, whatever a leaf did "
+                  "to the yaw since) or heading (the heading when this flight starts)")
 
 
 class _ImaginedFlight(MissionLeaf):
-    """Flies a PatternExecutor's imagined targets with this mission's controller preset."""
+    """Flies a PatternExecutor's imagined targets with this mission's controller preset.
+
+    The legs are laid out in the frame the `frame` port names and flown in it whatever the
+    drone's heading: the imagined marker is placed where the leg's direction appears in
+    today's camera image (MissionContext.heading_rad), so a yawed drone still flies the
+    leg's direction over the floor."""
+
+    def _check_frame(self, ports: dict[str, Any]) -> None:
+        if not is_reference(ports.get("frame", "")) and self.port("frame") not in FRAMES:
+            raise PortError(f"{self._label()}: port 'frame' expects takeoff or heading, got {self.port('frame')!r}")
 
     def _start(self, legs: list[Leg]) -> None:
         self._executor = PatternExecutor(legs, self.context.speed, close_on=self.context.close_legs_on)
         self._controller = self.context.make_controller()
         self._origin = self._chained_origin()
+        self._frame_rad = self.context.heading_rad if self.port("frame") == "heading" else 0.0
+
+    def _in_leg_frame(self, forward: float, left: float) -> tuple[float, float]:
+        """A take-off-frame (odometry map) vector in this flight's leg frame."""
+        return rotate(forward, left, -self._frame_rad)
+
+    def _to_camera(self, target: tuple[float, float]) -> tuple[float, float]:
+        """An imagined marker laid out in the leg frame, where it appears in today's image."""
+        turned = self.context.heading_rad - self._frame_rad
+        if turned == 0.0:
+            return target
+        # About the controller's centre, where an imagined marker means "no motion".
+        cu, cv = self._controller.gains.centre
+        cam = self.context.camera
+        forward, left = rotate((cv - target[1]) / cam.fy, (cu - target[0]) / cam.fx, -turned)
+        return cu - left * cam.fx, cv - forward * cam.fy
 
     def _chained_origin(self) -> tuple[float, float] | None:
         """Where this flight's geometry starts on the odometry map: the planned end of the
@@ -43,13 +74,13 @@ class _ImaginedFlight(MissionLeaf):
         if target is None:
             self.feedback_message = f"{self._executor.state.leg_count} leg(s) flown"
             if self._origin is not None and self._executor.legs:
-                end = self._executor.planned_end
+                end = rotate(*self._executor.planned_end, self._frame_rad)
                 self.context.planned_end = ((self._origin[0] + end[0], self._origin[1] + end[1]), self.now())
             return Status.SUCCESS
-        target = self._hold_track(target, nav.altitude_m)
+        target = self._to_camera(self._hold_track(target, nav.altitude_m))
         command = self._controller.command(target, dt, nav.altitude_m, imagined=True)
         self.command(command)
-        self.context.leg_trajectory.record(command, dt)
+        self.context.leg_trajectory.record(rotate_command(command, self.context.heading_rad), dt)
         st = self._executor.state
         self.feedback_message = (f"leg {st.leg_index + 1}/{st.leg_count} {st.phase} "
                                  f"{st.elapsed_s:.1f}/{st.leg_duration_s:.1f} s")
@@ -66,7 +97,8 @@ class _ImaginedFlight(MissionLeaf):
             return target
         start = self._executor.leg_start
         ux, uy = leg.unit
-        dx, dy = position[0] - self._origin[0] - start[0], position[1] - self._origin[1] - start[1]
+        dx, dy = self._in_leg_frame(position[0] - self._origin[0], position[1] - self._origin[1])
+        dx, dy = dx - start[0], dy - start[1]
         cross = -uy * dx + ux * dy              # metres to the left of the leg's line
         shift = cross * self.context.camera.fx / max(altitude_m, 0.2)
         # Steer right of here by `cross`: body (uy, -ux) * cross, i.e. image (+ux, -uy) * shift
@@ -78,7 +110,7 @@ class _ImaginedFlight(MissionLeaf):
         now = self.context.odometry_position
         if self.context.close_legs_on != "odometry" or now is None or self._origin is None:
             return None
-        return (now[0] - self._origin[0], now[1] - self._origin[1])
+        return self._in_leg_frame(now[0] - self._origin[0], now[1] - self._origin[1])
 
 
 class FlyLeg(_ImaginedFlight):
@@ -86,7 +118,9 @@ class FlyLeg(_ImaginedFlight):
 
     Ports: direction (forward | back | left | right | an angle such as 45deg, counter-
     clockwise from forward), distance (m) or duration (s), exactly one of them; offset_px
-    (default 100, the paper's (320, 80) for forward). The leg's duration for a distance is
+    (default 100, the paper's (320, 80) for forward); frame (takeoff, the default: the
+    direction is taken from the take-off heading, whatever a leaf did to the yaw since;
+    heading: from the heading when the leg starts). The leg's duration for a distance is
     distance / steady-state speed at the commanded value (control.SpeedModel). Records the
     commands in the mission trajectory. RUNNING while flying, SUCCESS when the leg is done, FAILURE when the
     drone is on the ground (no TakeOff before it)."""
@@ -97,10 +131,12 @@ class FlyLeg(_ImaginedFlight):
         Port("duration", float, 0.0, "seconds along the leg (or set distance)", minimum=0.0, maximum=3600.0),
         Port("offset_px", float, 100.0, "imagined marker's distance from the image centre", minimum=0.0,
              maximum=1000.0),
+        FRAME_PORT,
     )
 
     def __init__(self, name: str | None = None, **ports: Any) -> None:
         super().__init__(name, **ports)
+        self._check_frame(ports)
         literal = [ports.get(k) for k in ("distance", "duration") if not is_reference(ports.get(k, ""))]
         if len(literal) == 2 and (self.port("distance") > 0) == (self.port("duration") > 0):
             raise PortError(f"{self._label()}: set exactly one of 'distance' or 'duration' (> 0)")
@@ -142,16 +178,18 @@ class FollowPattern(_ImaginedFlight):
 
     Ports: pattern (forward | square | lawnmower | expanding_square | waypoints, or one the
     mission registered) and that pattern's parameters, e.g. pattern="expanding_square"
-    step="0.5" legs="8"; only the parameters set are passed to the generator. The pattern
+    step="0.5" legs="8"; only the parameters set are passed to the generator; frame as for
+    FlyLeg (default takeoff). The pattern
     in flight is a small state machine (leg index, phase) shown as this node's feedback.
     RUNNING while flying, SUCCESS when the last leg ends, FAILURE for bad parameters or
     when the drone is on the ground."""
 
-    PORTS = (Port("pattern", str, description="registered pattern name"),) + PATTERN_PARAMS
+    PORTS = (Port("pattern", str, description="registered pattern name"),) + PATTERN_PARAMS + (FRAME_PORT,)
 
     def __init__(self, name: str | None = None, **ports: Any) -> None:
         super().__init__(name, **ports)
-        params = {k: v for k, v in ports.items() if k != "pattern"}
+        self._check_frame(ports)
+        params = {k: v for k, v in ports.items() if k not in ("pattern", "frame")}
         pattern = ports.get("pattern")
         builtin = default_patterns()
         # Check built-in patterns now, so a wrong tree fails when it is loaded.
@@ -163,7 +201,7 @@ class FollowPattern(_ImaginedFlight):
                 raise PortError(f"{self._label()}: {exc}") from None
 
     def initialise(self) -> None:
-        params = {k: self.port(k) for k in self.port_values() if k != "pattern"}
+        params = {k: self.port(k) for k in self.port_values() if k not in ("pattern", "frame")}
         try:
             legs = self.context.patterns.legs(self.port("pattern"), **params)
         except ValueError as exc:
@@ -250,7 +288,8 @@ class ReverseTrajectory(MissionLeaf):
             self._set_record(Trajectory())
             self.feedback_message = "back at the start of the trajectory"
             return Status.SUCCESS
-        self.command(command, record=False)
+        # The record is in the take-off frame: fly it in today's heading (the path, not the commands).
+        self.command(rotate_command(command, -self.context.heading_rad), record=False)
         self.feedback_message = (f"segment {self._player.index + 1}/{len(self._player.segments)}, "
                                  f"{self._player.played_s:.1f}/{self._record.duration_s:.1f} s")
         return Status.RUNNING

@@ -4,6 +4,7 @@ no other cosearch package."""
 
 from control.command import VelocityCommand
 from control.descent import DescentGains, DescentScaling
+from control.heading import heading_change, rotate, rotate_command
 from control.image_controller import ControllerGains, ControlTerms, ImageFrameController, make_controller
 from control.paper_controller import PaperController
 from control.imagined import IMAGE_CENTRE, Direction, direction_of, imagined_target, unit_vector
@@ -31,6 +32,9 @@ from control.trajectory import Segment, SegmentPlayer, Trajectory, leg_segment
 
 __all__ = [
     "VelocityCommand",
+    "heading_change",
+    "rotate",
+    "rotate_command",
     "ControllerGains",
     "ControlTerms",
     "ImageFrameController",

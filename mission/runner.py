@@ -22,12 +22,15 @@ from py_trees.common import Status
 from behaviours.base import PortError, reset_blackboard
 from behaviours.context import BATTERY_LOW_KEY, COBOT_STATUS_KEY, COMMAND_KEY, OBSERVATION_KEY, MissionContext
 from behaviours.markers import CentreOnMarker, MarkerVisible
-from control import VelocityCommand
+from control import VelocityCommand, heading_change
 from mission.supervisor import SafetyLimits, SafetySupervisor
 from perception import VisualOdometry
 from robots.interfaces import CoBot, CoBotStatus, Drone, FlightState, LinkStatus, Observation
 
 LANDING_GRACE_S = 15.0     # how long the runner waits for a safety landing to finish
+# Visual odometry measures shifts: a frame pair turned by more than this (0.5 deg, 15 deg/s
+# at 30 fps) is a rotation it cannot read, so that step is left out.
+TURNING_RAD_PER_TICK = math.radians(0.5)
 
 
 class Backend(Protocol):
@@ -198,12 +201,16 @@ class MissionRunner:
         storage.set(COMMAND_KEY.replace("@", "/"), None)
         storage.set(BATTERY_LOW_KEY.replace("@", "/"), self.supervisor.battery_low)
         self._flew = self._flew or obs.navdata.state != FlightState.LANDED
+        turned = self._update_heading(obs)
         if self.odometry is not None:
             step = self.odometry.update(obs.frame, obs.navdata.altitude_m)
             x, y = self.context.odometry_position or (0.0, 0.0)
-            # Only in level flight: climbing off the deck changes the scale every frame.
-            if step is not None and obs.navdata.state == FlightState.FLYING:
-                x, y = x + step.dx, y + step.dy
+            # Only in level flight: climbing off the deck changes the scale every frame, and
+            # a turning frame pair is a rotation, not a shift. Steps go on the map in the
+            # take-off frame.
+            if step is not None and obs.navdata.state == FlightState.FLYING and turned <= TURNING_RAD_PER_TICK:
+                dx, dy = self.context.body_to_map(step.dx, step.dy)
+                x, y = x + dx, y + dy
             self.context.odometry_position = (x, y)
         self.tree.tick()
         issued = storage.get(COMMAND_KEY.replace("@", "/"))
@@ -223,6 +230,17 @@ class MissionRunner:
             observer(tick)
         self.ticks += 1
         backend.advance()
+
+    def _update_heading(self, obs: Observation) -> float:
+        """The drone's yaw since take-off (MissionContext.heading_rad) from the IMU; returns
+        how far it turned since the last tick (rad)."""
+        context = self.context
+        attitude = obs.navdata.attitude
+        if context.takeoff_yaw_rad is None or attitude is None:
+            return 0.0
+        previous = context.heading_rad
+        context.heading_rad = heading_change(attitude[2], context.takeoff_yaw_rad)
+        return abs(math.remainder(context.heading_rad - previous, math.tau))
 
     def _track(self, truth) -> None:
         xy = (truth.drone.x, truth.drone.y)
