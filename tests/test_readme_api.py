@@ -28,9 +28,7 @@ def test_the_readme_python_example_runs_as_written(tmp_path):
                           timeout=300)
     assert done.returncode == 0, done.stderr
     lines = done.stdout.splitlines()
-    assert lines[0] == "7 nodes"
-    assert lines[1].strip() == '<BehaviorTree ID="OutAndBack">'
-    assert lines[2].startswith("succeeded True"), lines[2]
-    assert lines[3] == "1.0 ['succeeded', 'succeeded']"
+    assert lines == ["9 nodes", '<Sequence name="OutAndBack">', "succeeded True", "True",
+                     "1.0 ['succeeded', 'succeeded']"]
     exported = (tmp_path / "api-demo" / "exported.xml").read_text()
     assert '<Action ID="Spin">' in exported and '<input_port name="degrees" type="double">' in exported

@@ -239,3 +239,45 @@ def test_a_misspelt_world_field_names_the_typo(tmp_path, capsys):
 def test_a_misspelt_world_name_gets_a_suggestion(tmp_path, capsys):
     assert main(["run", "--world", "papr", "--out", str(tmp_path)]) == 2
     assert "unknown world 'papr'; did you mean 'paper'?" in one_sentence(capsys)
+
+
+# --- heading ------------------------------------------------------------------------------
+
+TURN_AND_FLY = """<root BTCPP_format="4" main_tree_to_execute="Main">
+  <BehaviorTree ID="Main">
+    <Sequence>
+      <TakeOff altitude="1.0"/>
+      <Spin degrees="90"/>
+      <FlyLeg direction="forward" distance="1.0"/>
+      <ReverseTrajectory/>
+      <CentreOnMarker marker="home" threshold_px="30" hold_frames="15" descend_to="0.45"/>
+      <Land/>
+    </Sequence>
+  </BehaviorTree>
+</root>
+"""
+
+
+@pytest.mark.parametrize("config", [None, "paper"])
+def test_a_yawed_drone_flies_the_leg_in_the_take_off_frame_and_lands_on_the_cobot(tmp_path, config):
+    import math
+
+    from mission.api import mission, node_registry
+
+    registry = node_registry([SPIN])
+    flight = mission(write(tmp_path, TURN_AND_FLY), "paper", seed=0, registry=registry,
+                     config=ROOT / "mission" / "configs" / "paper.yaml" if config else None)
+    truth = []
+    flight.runner.observers.append(lambda t: truth.append((t.truth.drone.x, t.truth.drone.y, t.truth.drone.yaw,
+                                                           type(t.root.tip()).__name__)))
+    result = flight.run()
+    assert result.status == "succeeded" and result.landed_on_cobot, result.reason
+    x0, y0, yaw0, _ = truth[0]
+    leg = [(x, y, yaw) for x, y, yaw, tip in truth if tip == "FlyLeg"]
+    assert abs(math.degrees(math.remainder(leg[0][2] - yaw0, math.tau)) - 90) < 5    # Spin turned it
+    # The leg went forward of the take-off heading, not forward of the turned body (which
+    # would be to the left): 1 m on odometry; open loop at the paper's speed, a time leg
+    # falls short by the firmware's braking (about 0.6 m without any turn, too).
+    along = [(x - x0) * math.cos(yaw0) + (y - y0) * math.sin(yaw0) for x, y, _ in leg]
+    across = [-(x - x0) * math.sin(yaw0) + (y - y0) * math.cos(yaw0) for x, y, _ in leg]
+    assert (0.8 if config is None else 0.4) < max(along) < 1.4 and max(abs(a) for a in across) < 0.25

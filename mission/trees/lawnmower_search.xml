@@ -112,6 +112,7 @@
             <input_port name="turn" type="std::string" default="left">left (counter-clockwise) or right</input_port>
             <input_port name="points" type="std::string" default="">waypoints: 'x,y; x,y' body-frame metres from the start</input_port>
             <input_port name="offset_px" type="double" default="100.0">imagined marker's distance from the image centre</input_port>
+            <input_port name="frame" type="std::string" default="takeoff">the legs' frame: takeoff (the take-off heading, whatever a leaf did to the yaw since) or heading (the heading when this flight starts)</input_port>
             <description>Fly a registered search pattern's legs one after another.</description>
         </Action>
         <Action ID="GoToLastSighting">
