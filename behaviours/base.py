@@ -72,8 +72,9 @@ _CPP_TYPE_NAMES = {str: "std::string", int: "int", float: "double", bool: "bool"
 _TYPE_WORDS = {str: "a string", int: "an integer", float: "a number", bool: "true or false"}
 
 _PORT_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
-# Blackboard keys: no '/' or '.', which py_trees uses for namespaces and attributes.
-_KEY = re.compile(r"@?[A-Za-z_][A-Za-z0-9_]*\Z")
+# Blackboard keys as BT.CPP allows them in ports ({goal.x}, {my-key}); '.' is stored as
+# '%2E' because py_trees reads '.' as attribute access and '/' as its namespace separator.
+_KEY = re.compile(r"@?[A-Za-z_][A-Za-z0-9_.\-]*\Z")
 _INT = re.compile(r"[+-]?[0-9]+\Z")
 _TRUE = {"true", "True", "TRUE", "1"}
 _FALSE = {"false", "False", "FALSE", "0"}
@@ -97,7 +98,7 @@ def reference_key(value: str) -> str:
     """The key of a `"{key}"` reference; ValueError if the key is not a valid name."""
     key = value[1:-1]
     if not _KEY.match(key):
-        raise ValueError(f"{value!r} is not a valid blackboard reference (keys are letters, digits and _, "
+        raise ValueError(f"{value!r} is not a valid blackboard reference (keys are letters, digits, _, . and -, "
                          f"optionally starting with @ for the root blackboard)")
     return key
 
@@ -233,13 +234,13 @@ class Scope:
     def resolve(self, key: str) -> str:
         """The absolute py_trees key that `key` means in this scope."""
         if key.startswith("@"):
-            return self.root.namespace + key[1:]
+            return self.root.namespace + key[1:].replace(".", "%2E")
         if key not in self.constants and self.parent is not None:
             if key in self.remapping:
                 return self.parent.resolve(self.remapping[key])
             if self.autoremap and not key.startswith("_"):
                 return self.parent.resolve(key)
-        return self.namespace + key
+        return self.namespace + key.replace(".", "%2E")
 
     def child_namespace(self, name: str) -> str:
         """A fresh namespace below this one for a SubTree instance called `name`."""
@@ -361,8 +362,26 @@ class PortsMixin:
             raise PortError(f"{self._label()}: blackboard key {key!r} ({absolute}) is not set") from None
 
     def write_key(self, key: str, value: Any) -> None:
-        """Set `key` in this node's scope."""
-        self._bb().set(self._absolute(key, Access.WRITE), value)
+        """Set `key` in this node's scope (counting the write, see `key_sequence`)."""
+        absolute = self._absolute(key, Access.WRITE)
+        self._bb().set(absolute, value)
+        metadata = py_trees.blackboard.Blackboard.metadata.setdefault(absolute, py_trees.blackboard.KeyMetaData())
+        metadata.sequence_id = getattr(metadata, "sequence_id", 0) + 1  # type: ignore[attr-defined]
+
+    def key_exists(self, key: str) -> bool:
+        """Whether `key` holds a value in this node's scope."""
+        return self._absolute(key, Access.READ) in py_trees.blackboard.Blackboard.storage
+
+    def key_sequence(self, key: str) -> int | None:
+        """How many times tree nodes wrote `key` (BT.CPP's entry sequence_id); None if unset."""
+        absolute = self._absolute(key, Access.READ)
+        if absolute not in py_trees.blackboard.Blackboard.storage:
+            return None
+        return getattr(py_trees.blackboard.Blackboard.metadata.get(absolute), "sequence_id", 0)
+
+    def unset_key(self, key: str) -> None:
+        """Remove `key` from this node's scope (nothing happens if it is not set)."""
+        self._bb().unset(self._absolute(key, Access.WRITE))
 
     def port(self, name: str) -> Any:
         """The typed value of input port `name` for this tick."""

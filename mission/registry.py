@@ -35,12 +35,18 @@ class NodeSpec:
 
     @property
     def children(self) -> str:
-        """Allowed number of children: "0", "1" or ">=1"."""
+        """Allowed number of children: "0", "1", ">=1", or a control's own "2..3", ">=2", "4"."""
+        if self.kind == "Control":
+            low, high = getattr(self.cls, "CHILD_COUNT", (1, None))
+            return f">={low}" if high is None else str(low) if low == high else f"{low}..{high}"
         return CHILDREN[self.kind]
 
     def accepts(self, count: int) -> bool:
+        if self.kind == "Control":
+            low, high = getattr(self.cls, "CHILD_COUNT", (1, None))
+            return count >= low and (high is None or count <= high)
         rule = self.children
-        return count == 0 if rule == "0" else count == 1 if rule == "1" else count >= 1
+        return count == 0 if rule == "0" else count == 1
 
     def port(self, name: str) -> Port | None:
         return next((p for p in self.ports if p.name == name), None)
@@ -64,6 +70,18 @@ class NodeRegistry:
     def __init__(self) -> None:
         self._specs: dict[str, NodeSpec] = {}
         self._ids: dict[type, str] = {}
+        self.enums: dict[str, int] = {}
+
+    def register_enums(self, values: dict[str, int]) -> None:
+        """BT.CPP registerScriptingEnum: names scripts and Switch cases read as integers
+        (e.g. {"LEFT": 0, "RIGHT": 1}). A name may not be registered with two values."""
+        for name, value in values.items():
+            if not (isinstance(name, str) and name.isidentifier()) or isinstance(value, bool) \
+                    or not isinstance(value, int):
+                raise ValueError(f"enum {name!r}: expected an identifier and an integer, got {value!r}")
+            if self.enums.get(name, value) != value:
+                raise ValueError(f"enum {name!r} is already registered with the value {self.enums[name]}")
+            self.enums[name] = value
 
     def register(self, cls: T, name: str | None = None, *, builtin: bool = False) -> T:
         """Register a Leaf (or a PortsMixin control/decorator) class under `name` (default:

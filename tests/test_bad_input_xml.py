@@ -16,6 +16,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from mission.missions import mission_registry
+from behaviours.base import PortError
 from mission.xml import MAX_BYTES, MAX_DEPTH, TreeError, load_tree
 from tests.badinput import TREES, assert_no_crash, assert_one_sentence, damaged_bytes, fuzz_settings, run_cli
 
@@ -244,11 +245,24 @@ def test_xinclude_is_not_followed(tmp_path):
 
 
 @pytest.mark.parametrize("attribute", ["_skipIf", "_successIf", "_failureIf", "_while", "_onSuccess", "_post"])
-def test_scripting_attributes_are_refused_not_evaluated(tmp_path, attribute):
-    data = (f'<root BTCPP_format="4"><BehaviorTree><AlwaysSuccess {attribute}="__import__(&apos;os&apos;)"/>'
-            f'</BehaviorTree></root>').encode()
+def test_scripts_outside_the_language_are_refused_not_evaluated(tmp_path, attribute):
+    # Python's attribute access is not BT.CPP scripting: refused on load, with the position
+    data = (f'<root BTCPP_format="4"><BehaviorTree><AlwaysSuccess {attribute}="__import__(&apos;os&apos;).system(&apos;'
+            f'touch pwned&apos;)"/></BehaviorTree></root>').encode()
     path, outcome = _validate(tmp_path, data)
-    assert_one_sentence(outcome, f"{path}: line 1", attribute, "scripting")
+    assert_one_sentence(outcome, f"{path}: line 1", attribute, "invalid token '.'", "character 17")
+    assert not (tmp_path / "pwned").exists()
+
+
+def test_a_script_naming_python_builtins_only_reads_the_blackboard(tmp_path):
+    # `__import__ ('os')` is two statements of the language: a name and a string
+    data = (b'<root BTCPP_format="4"><BehaviorTree><Script code="x := __import__(&apos;os&apos;)"/>'
+            b'</BehaviorTree></root>')
+    path = tmp_path / "builtins.xml"
+    path.write_bytes(data)
+    root = load_tree(path, REGISTRY)
+    with pytest.raises(PortError, match="blackboard entry '__import__' is not set at character 6"):
+        root.tick_once()
 
 
 def test_include_is_refused(tmp_path):

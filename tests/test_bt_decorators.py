@@ -136,10 +136,11 @@ def test_tick_once_rechecks_reactive_conditions_between_cycles() -> None:
     assert ok.ticks == 4
 
 
-def test_tick_once_is_bounded_for_endless_loops() -> None:
-    child = Scripted("S")
-    assert tick_once(Repeat(child, num_cycles=-1), max_ticks=25) == R
-    assert child.ticks == 25
+def test_tick_once_has_no_cap_on_synchronous_loops() -> None:
+    # BT.CPP's Tree::tickOnce() re-ticks for as long as wake-ups come: 120 cycles, one call
+    child = Scripted("S" * 120)
+    assert tick_once(Repeat(child, num_cycles=120)) == S
+    assert child.ticks == 120
 
 
 def test_repeat_minus_one_never_finishes() -> None:

@@ -9,12 +9,14 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+import py_trees
 from py_trees.behaviour import Behaviour
 
 from behaviours.base import PortsMixin, format_value, is_reference, reset_blackboard
 from mission import bt
 from mission.xml import (MAX_BYTES, MAX_DEPTH, MAX_NODES, TreeError, export_tree, load_tree, parse_document,
                          render_tree, to_dot, tree_nodes_model)
+from tests.badinput import run_cli
 from tests.test_bt_support import S, IsClear, Move, registry, tick
 
 REG = registry()
@@ -94,14 +96,18 @@ def test_load_from_a_path(tmp_path: Path) -> None:
     ("<root BTCPP_format='4'>\n<BehaviorTree>\n<Sequence>\n</BehaviorTree></root>", 4, ["malformed XML"]),
     ("", 1, ["malformed XML"]),
     ('<tree BTCPP_format="4"/>', 1, ["<root"]),
-    ("<root>\n" + tree("<AlwaysSuccess/>") + "</root>", 1, ['BTCPP_format="4"']),
     ('<root BTCPP_format="3">' + tree("<AlwaysSuccess/>") + "</root>", 1, ["version 4"]),
     (doc(tree('    <Mvoe distance="1"/>')), 4, ["unknown node 'Mvoe'", "did you mean 'Move'?"]),
     (doc(tree("    <ReactveSequence><AlwaysSuccess/></ReactveSequence>")), 4, ["did you mean 'ReactiveSequence'?"]),
     (doc(tree("    <Frobnicate/>")), 4, ["unknown node 'Frobnicate'", "cosearch tree nodes"]),
     (doc(tree("    <Move/>")), 4, ["Move", "'distance'", "required"]),
     (doc(tree('    <Move distance="1" distanse="2"/>')), 4, ["unknown port 'distanse'", "did you mean 'distance'"]),
-    (doc(tree('    <Move distance="1" _skipIf="x"/>')), 4, ["_skipIf", "not support"]),
+    (doc(tree('    <Move distance="1" _skipIf="x :="/>')), 4, ["Move: _skipIf", "expected a value", "character 5"]),
+    (doc(tree('    <Script code="a = = 1"/>')), 4, ["Script: port 'code'", "expected a value", "character 5"]),
+    (doc(tree('    <SequenceStar><AlwaysSuccess/></SequenceStar>')), 4, ["SequenceStar", "SequenceWithMemory"]),
+    (doc(tree('    <IfThenElse><AlwaysSuccess/></IfThenElse>')), 4, ["IfThenElse", "2 or 3 child nodes", "it has 1"]),
+    (doc(tree('    <Switch2 variable="a"><AlwaysSuccess/></Switch2>')), 4, ["Switch2", "exactly 3", "it has 1"]),
+    (doc(tree('    <LoopString queue="a;b"><AlwaysSuccess/></LoopString>')), 4, ["'value'", "required"]),
     (doc(tree('    <Move distance="1" _weird="x"/>')), 4, ["unknown attribute '_weird'"]),
     (doc(tree('\n    <RetryUntilSuccessful num_attempts="three">\n<AlwaysSuccess/></RetryUntilSuccessful>')), 5,
      ["'num_attempts'", "an integer", "'three'"]),
@@ -387,3 +393,31 @@ def test_random_trees_survive_export_and_load(spec: tuple) -> None:
     loaded = load_tree(first, REG)
     assert signature(loaded) == signature(root)
     assert export_tree(loaded, REG) == first
+
+
+def test_a_file_without_btcpp_format_loads_with_a_warning(tmp_path: Path) -> None:
+    # BT.CPP prints a warning and reads it as v4; unknown <root>/<BehaviorTree> attributes are ignored
+    path = tmp_path / "old.xml"
+    path.write_text('<root main_tree_to_execute="Main" groot_version="1.0">\n'
+                    '  <BehaviorTree ID="Main" _fullpath="" editor_x="3"><AlwaysSuccess/></BehaviorTree>\n</root>')
+    with pytest.warns(UserWarning, match=r"old.xml: line 1: .*no BTCPP_format"):
+        root = load_tree(path, REG)
+    assert tick(root) == S
+    outcome = run_cli("tree", "validate", path)
+    assert outcome.code == 0, outcome
+    assert outcome.err.count("\n") == 1 and outcome.err.startswith("cosearch: warning: "), outcome
+    assert "no BTCPP_format" in outcome.err
+
+
+def test_references_with_spaces_and_keys_with_dots_and_dashes() -> None:
+    # BT.CPP strips the spaces around a " {k} " reference; keys may hold '.' and '-'
+    root = load_tree(doc(tree('    <Sequence>\n      <SetBlackboard value="3" output_key="goal.x"/>\n'
+                              '      <SetBlackboard value=" {goal.x} " output_key="my-key"/>\n'
+                              '      <ScriptCondition code="@answer == 3" _onSuccess="done := true"/>\n'
+                              '    </Sequence>')).replace("<Sequence>", '<Sequence>\n      '
+                                                             '<SetBlackboard value="3" output_key="answer"/>', 1),
+                     REG)
+    assert tick(root) == S
+    storage = py_trees.blackboard.Blackboard.storage
+    assert storage["/goal%2Ex"] == "3" and storage["/my-key"] == "3" and storage["/done"] is True
+    assert 'value="{goal.x}"' in export_tree(root, REG)

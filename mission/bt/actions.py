@@ -1,4 +1,5 @@
-"""BehaviorTree.CPP v4 built-in leaves: AlwaysSuccess, AlwaysFailure, SetBlackboard."""
+"""BehaviorTree.CPP v4 built-in leaves: AlwaysSuccess, AlwaysFailure, SetBlackboard,
+UnsetBlackboard and Sleep (Script and ScriptCondition are in mission.bt.scripted)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ from py_trees.common import Status
 
 from behaviours.base import Leaf, Port, PortError, convert_literal, is_reference, reference_key
 
-__all__ = ["AlwaysSuccess", "AlwaysFailure", "SetBlackboard"]
+__all__ = ["AlwaysSuccess", "AlwaysFailure", "SetBlackboard", "UnsetBlackboard", "Sleep"]
 
 
 class AlwaysSuccess(Leaf):
@@ -58,3 +59,45 @@ class SetBlackboard(Leaf):
                 raise PortError(f"{self._label()}: {key!r} holds a {type(previous).__name__} and value {exc}") from None
         self.write_key(key, value)
         return Status.SUCCESS
+
+
+class UnsetBlackboard(Leaf):
+    """Removes the blackboard entry named by key; returns SUCCESS (also if it was unset).
+
+    Ports: key (the key name, e.g. `target`)."""
+
+    BT_ID = "UnsetBlackboard"
+    PORTS = (Port("key", str, description="Key of the entry to remove"),)
+
+    def update(self) -> Status:
+        key = self.port("key")
+        try:
+            reference_key("{" + key + "}")
+        except ValueError:
+            raise PortError(f"{self._label()}: port 'key' names {key!r}, which is not a valid key") from None
+        self.unset_key(key)
+        return Status.SUCCESS
+
+
+class Sleep(Leaf):
+    """RUNNING for msec milliseconds of mission time, then SUCCESS.
+
+    Ports: msec (int, at least 0; 0 succeeds at once). Halting it forgets the start, so the
+    next run sleeps the whole time again. Reads the mission clock given to setup(now_ns=...)."""
+
+    BT_ID = "Sleep"
+    PORTS = (Port("msec", int, minimum=0),)
+
+    def initialise(self) -> None:
+        self._started_ns: int | None = None
+
+    def update(self) -> Status:
+        msec = self.port("msec")
+        if msec <= 0:
+            return Status.SUCCESS
+        if self.now_ns is None:
+            raise RuntimeError(f"{self._label()} needs the mission clock: call tree.setup(now_ns=...) before ticking")
+        now = int(self.now_ns())
+        if self._started_ns is None:
+            self._started_ns = now
+        return Status.SUCCESS if now - self._started_ns >= msec * 1_000_000 else Status.RUNNING

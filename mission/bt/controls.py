@@ -28,7 +28,7 @@ SKIPPED = Status.INVALID
 _WAKE_UP = "_cosearch_wake_up"
 
 __all__ = ["Control", "Sequence", "ReactiveSequence", "SequenceWithMemory", "Fallback",
-           "ReactiveFallback", "Parallel", "SKIPPED", "halt", "emit_wake_up", "take_wake_up", "tick_once"]
+           "ReactiveFallback", "AsyncSequence", "AsyncFallback", "SKIPPED", "halt", "emit_wake_up", "take_wake_up", "tick_once"]
 
 
 def halt(child: Behaviour) -> None:
@@ -55,16 +55,15 @@ def take_wake_up(root: Behaviour) -> bool:
     return bool(root.__dict__.pop(_WAKE_UP, False))
 
 
-def tick_once(root: Behaviour, max_ticks: int = 100) -> Status:
-    """BT.CPP Tree::tickOnce(): tick, and tick again at once while the root is RUNNING and
-    a node asked for a wake-up (at most `max_ticks` ticks). `root.tick_once()` alone is
+def tick_once(root: Behaviour) -> Status:
+    """BT.CPP Tree::tickOnce(): tick, then tick again at once for as long as the root is
+    RUNNING and a node asked for a wake-up; there is no cap (a loop of synchronous
+    children finishes within one call, as in BT.CPP). Like BT.CPP's wake-up semaphore, a
+    request left from an earlier call is taken by this one. `root.tick_once()` alone is
     BT.CPP's tickExactlyOnce(): each synchronous cycle of a loop takes one tick."""
-    take_wake_up(root)
     root.tick_once()
-    ticks = 1
-    while root.status == Status.RUNNING and take_wake_up(root) and ticks < max_ticks:
+    while root.status == Status.RUNNING and take_wake_up(root):
         root.tick_once()
-        ticks += 1
     return root.status
 
 
@@ -76,6 +75,7 @@ class Control(PortsMixin, py_trees.composites.Composite):
 
     KIND: ClassVar[str] = "Control"
     BT_ID: ClassVar[str] = ""
+    CHILD_COUNT: ClassVar[tuple[int, int | None]] = (1, None)   # (fewest, most) children, checked on load
 
     def __init__(self, children: Seq[Behaviour] = (), name: str | None = None, **ports: Any) -> None:
         py_trees.composites.Composite.__init__(self, name if name is not None else (self.BT_ID or type(self).__name__),
@@ -130,6 +130,7 @@ class Sequence(Control):
 
     BT_ID = "Sequence"
     RESET_ON_FAILURE: ClassVar[bool] = True
+    YIELDS: ClassVar[bool] = False   # v4 asynch_: RUNNING + wake-up after a child done within the tick
 
     def _clear(self) -> None:
         self._index = 0
@@ -146,8 +147,8 @@ class Sequence(Control):
             status = child.status
             if status == Status.RUNNING:
                 return Status.RUNNING
-            if status == Status.SUCCESS and not self.RESET_ON_FAILURE and not was_running and self._index + 1 < n:
-                # v4 SequenceWithMemory yields after a child that finished within this tick
+            if status == Status.SUCCESS and self.YIELDS and not was_running and self._index + 1 < n:
+                # v4 AsyncSequence and SequenceWithMemory yield after a child that finished within this tick
                 self._index += 1
                 emit_wake_up(self)
                 return Status.RUNNING
@@ -178,10 +179,23 @@ class SequenceWithMemory(Sequence):
 
     BT_ID = "SequenceWithMemory"
     RESET_ON_FAILURE = False
+    YIELDS = True
 
     def _halt_memory(self) -> None:
         # v4 SequenceWithMemory::halt() keeps current_child_idx_ (its reset is commented out).
         self._skipped = 0
+
+
+class AsyncSequence(Sequence):
+    """A Sequence that yields after each child that succeeded within the tick.
+
+    Statuses as Sequence's (SUCCESS when all succeed, FAILURE at the first failure, both
+    restarting from the first child); after a child that succeeded without having been
+    RUNNING it returns RUNNING and asks for a wake-up, so `tick_once` goes on at once but
+    a reactive parent can re-check its conditions in between."""
+
+    BT_ID = "AsyncSequence"
+    YIELDS = True
 
 
 class ReactiveSequence(Control):
@@ -217,6 +231,7 @@ class Fallback(Control):
     from the first child next time), RUNNING while a child runs."""
 
     BT_ID = "Fallback"
+    YIELDS: ClassVar[bool] = False   # v4 asynch_, as Sequence's
 
     def _clear(self) -> None:
         self._index = 0
@@ -228,6 +243,7 @@ class Fallback(Control):
         n = len(self.children)
         while self._index < n:
             child = self.children[self._index]
+            was_running = child.status == Status.RUNNING
             yield from self._tick_child(child)
             status = child.status
             if status == Status.RUNNING:
@@ -239,10 +255,23 @@ class Fallback(Control):
             if status == SKIPPED:
                 self._skipped += 1
             self._index += 1
+            if status == Status.FAILURE and self.YIELDS and not was_running and self._index < n:
+                emit_wake_up(self)
+                return Status.RUNNING
         all_skipped = self._skipped == n
         self._halt_children()
         self._clear()
         return SKIPPED if all_skipped else Status.FAILURE
+
+
+class AsyncFallback(Fallback):
+    """A Fallback that yields after each child that failed within the tick.
+
+    Statuses as Fallback's (SUCCESS at the first success, FAILURE when all fail); after a
+    child that failed without having been RUNNING it returns RUNNING with a wake-up."""
+
+    BT_ID = "AsyncFallback"
+    YIELDS = True
 
 
 class ReactiveFallback(Control):
@@ -270,62 +299,3 @@ class ReactiveFallback(Control):
                 return Status.SUCCESS
         self._halt_children()
         return SKIPPED if all_skipped else Status.FAILURE
-
-
-class Parallel(Control):
-    """Ticks all children that have not finished yet, every tick, in one thread.
-
-    Ports: success_count (int, default -1 = all children), failure_count (int, default 1);
-    negative values count from the number of children as Python indices do (-1 = all,
-    -2 = all but one). SUCCESS when success_count children succeeded, FAILURE when
-    failure_count failed or success has become impossible; either way the children still
-    running are halted. RUNNING otherwise. A finished child is not ticked again until the
-    Parallel itself finishes."""
-
-    BT_ID = "Parallel"
-    PORTS = (
-        Port("success_count", int, -1, "number of children that need to succeed to trigger a SUCCESS"),
-        Port("failure_count", int, 1, "number of children that need to fail to trigger a FAILURE"),
-    )
-
-    def _clear(self) -> None:
-        self._completed: set[int] = set()
-        self._successes = 0
-        self._failures = 0
-
-    @staticmethod
-    def threshold(value: int, children: int) -> int:
-        """BT.CPP's successThreshold()/failureThreshold() for `children` children."""
-        return max(children + value + 1, 0) if value < 0 else value
-
-    def _run(self) -> Iterator[Behaviour]:
-        n = len(self.children)
-        success_port = self.port("success_count")
-        required_success = self.threshold(success_port, n)
-        required_failure = self.threshold(self.port("failure_count"), n)
-        if n < required_success or n < required_failure:
-            raise RuntimeError(f"{self._label()}: {n} children cannot reach success_count {required_success} "
-                               f"/ failure_count {required_failure}")
-        skipped = 0
-        for index, child in enumerate(self.children):
-            if index not in self._completed:
-                yield from self._tick_child(child)
-                status = child.status
-                if status == SKIPPED:
-                    skipped += 1
-                elif status == Status.SUCCESS:
-                    self._completed.add(index)
-                    self._successes += 1
-                elif status == Status.FAILURE:
-                    self._completed.add(index)
-                    self._failures += 1
-            if self._successes >= required_success or (
-                    success_port < 0 and self._successes + skipped >= required_success):
-                self._clear()
-                self._halt_children()
-                return Status.SUCCESS
-            if n - self._failures < required_success or self._failures == required_failure:
-                self._clear()
-                self._halt_children()
-                return Status.FAILURE
-        return SKIPPED if skipped == n else Status.RUNNING

@@ -9,9 +9,9 @@ from pathlib import Path
 from py_trees.behaviour import Behaviour
 
 from behaviours.base import PortError, convert_literal
-from mission.bt import SubTree
+from mission.bt import SubTree, attach_conditions
 from mission.registry import NodeRegistry
-from mission.xml.check import Checker, TreeDocument, parse_document
+from mission.xml.check import SCRIPT_ATTRIBUTES, Checker, TreeDocument, parse_document, port_text
 from mission.xml.parse import TreeError, XmlElement
 
 MAX_NODES = 10_000         # nodes after expanding every SubTree
@@ -55,7 +55,8 @@ def build_tree(document: TreeDocument, registry: NodeRegistry, main_tree: str | 
         name = element.attrs.get("name")
         if spec is None:
             model = document.subtree_models.get(node_id)
-            remapping = {k: v for k, v in element.attrs.items() if not k.startswith("_") and k not in ("ID", "name")}
+            remapping = {k: port_text(v) for k, v in element.attrs.items()
+                         if not k.startswith("_") and k not in ("ID", "name")}
             autoremap = convert_literal(element.attrs.get("_autoremap", "false"), bool)
             if model is not None and not autoremap:
                 # BT.CPP: a model port the instance does not remap takes the model's default
@@ -65,10 +66,19 @@ def build_tree(document: TreeDocument, registry: NodeRegistry, main_tree: str | 
             node: Behaviour = SubTree(node_id, build(document.trees[node_id].root), name=name,
                                       autoremap=autoremap, remapping=remapping)
         else:
-            ports = {k: v for k, v in element.attrs.items() if k not in ("name", "ID", "_description")}
+            ports = {k: port_text(v) for k, v in element.attrs.items()
+                     if k not in ("name", "ID", "_description") and k not in SCRIPT_ATTRIBUTES}
             children = [build(child) for child in element.children]
             try:
                 node = spec.build(name if name is not None else node_id, children, ports)
+            except PortError as exc:
+                raise checker.error(element, str(exc)) from None
+        if hasattr(node, "enums"):
+            node.enums = registry.enums   # Script, ScriptCondition, Precondition, SwitchN
+        scripts = {k: v for k, v in element.attrs.items() if k in SCRIPT_ATTRIBUTES}
+        if scripts:
+            try:
+                attach_conditions(node, scripts, registry.enums)
             except PortError as exc:
                 raise checker.error(element, str(exc)) from None
         if "_description" in element.attrs:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import difflib
 import re
+import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -13,6 +14,7 @@ from typing import Any
 
 from behaviours.base import check_value, convert_literal, is_reference, reference_key, unknown_port_message
 from mission.bt import Parallel
+from mission.bt.script import ScriptError, describe, parse_script
 from mission.registry import NodeRegistry, NodeSpec
 from mission.xml.parse import TreeError, XmlElement, parse_xml, read_source
 
@@ -73,6 +75,10 @@ def suggest(name: str, known: list[str]) -> str:
     return f"; did you mean {by_lower[close[0]]!r}?" if close else ""
 
 
+class TreeWarning(UserWarning):
+    """A file BT.CPP loads with a warning (e.g. no BTCPP_format); the message names file and line."""
+
+
 class Checker:
     """Validates a parsed document against a registry, one TreeError per mistake."""
 
@@ -90,12 +96,12 @@ class Checker:
             raise self.error(root, f"the top element must be <root BTCPP_format=\"4\">, not <{root.tag}>")
         version = root.attrs.get("BTCPP_format")
         if version is None:
-            raise self.error(root, 'the <root> element needs BTCPP_format="4" (BehaviorTree.CPP v4 format)')
-        if version != "4":
+            # BT.CPP prints a warning and reads the file as version 4
+            warnings.warn(TreeWarning(f"{self.source}: line {root.line}: the <root> element has no "
+                                      f'BTCPP_format="4"; reading it as BehaviorTree.CPP v4'), stacklevel=2)
+        elif version != "4":
             raise self.error(root, f'BTCPP_format="{version}" is not supported; this loader reads version 4')
-        for name in root.attrs:
-            if name not in ("BTCPP_format", "main_tree_to_execute") and not name.startswith("{"):
-                raise self.error(root, f"unknown attribute {name!r} on <root>")
+        # other attributes of <root> (Groot2 writes some) are ignored, as BT.CPP does
         trees: dict[str, TreeDefinition] = {}
         models: dict[str, SubTreeModel] = {}
         definitions = [c for c in root.children if c.tag == "BehaviorTree"]
@@ -155,9 +161,7 @@ class Checker:
             raise self.error(element, "the ID of a <BehaviorTree> must not be empty")
         if tree_id in self.registry:
             raise self.error(element, f"BehaviorTree ID {tree_id!r} is the name of a registered node; rename the tree")
-        for name in element.attrs:
-            if name not in ("ID", "_description"):
-                raise self.error(element, f"unknown attribute {name!r} on <BehaviorTree>")
+        # other attributes of <BehaviorTree> (Groot2's _subtree_ and the like) are ignored, as BT.CPP does
         if len(element.children) != 1:
             raise self.error(element, f"BehaviorTree {tree_id!r} must have exactly one child node, "
                                       f"it has {len(element.children)}")
@@ -185,6 +189,9 @@ class Checker:
                                           f"<Control ID=...> and the like do)")
         if node_id == "SubTree":
             raise self.error(element, '<SubTree> is written <SubTree ID="TreeName"/>')
+        if node_id == "SequenceStar" and node_id not in self.registry:
+            raise self.error(element, "SequenceStar is BT.CPP 3's name, which BT.CPP 4 registers only when built "
+                                      "with USE_V3_COMPATIBLE_NAMES; write SequenceWithMemory")
         if node_id not in self.registry:
             candidates = [*self.registry.names(), "SubTree"]
             hint = suggest(node_id, candidates)
@@ -210,8 +217,10 @@ class Checker:
                 message = f"{node_id} is {article(spec.kind)} {spec.kind} and must not have child nodes, it has {count}"
             elif spec.children == "1":
                 message = f"{node_id} is a Decorator and must have exactly one child node, it has {count}"
-            else:
+            elif spec.children == ">=1":
                 message = f"{node_id} is a Control and must have at least one child node"
+            else:
+                message = f"{node_id} must have {_count_words(spec.children)} child nodes, it has {count}"
             raise self.error(element, message)
         self.ports(element, node_id, spec)
         for child in element.children:
@@ -223,14 +232,20 @@ class Checker:
         for name, value in element.attrs.items():
             if name in ("name", "_description") or (name == "ID" and element.tag in EXPLICIT_TAGS):
                 continue
+            if name in SCRIPT_ATTRIBUTES:
+                self.script(element, label, name, value)
+                continue
             self.reserved_attribute(element, label, name)
             port = spec.port(name)
             if port is None:
                 raise self.error(element, unknown_port_message(label, name, [p.name for p in spec.ports]))
+            value = port_text(value)
             try:
                 values[name] = check_value(port, value)
             except ValueError as exc:
                 raise self.error(element, f"{label}: port {name!r} {exc}") from None
+            if name in getattr(spec.cls, "SCRIPT_PORTS", ()) and not is_reference(value):
+                self.script(element, label, name, value, f"port {name!r}")
         for port in spec.ports:
             if port.required and port.name not in element.attrs:
                 raise self.error(element, f"{label}: port {port.name!r} is required but not set")
@@ -243,10 +258,14 @@ class Checker:
                                               f"{Parallel.threshold(value, children)} children, it has {children}")
         return values
 
+    def script(self, element: XmlElement, label: str, name: str, source: str, what: str | None = None) -> None:
+        """A script attribute or port must parse (BT.CPP reports this when it builds the tree)."""
+        try:
+            parse_script(source)
+        except ScriptError as exc:
+            raise self.error(element, f"{label}: {what or name}: {describe(exc, source)}") from None
+
     def reserved_attribute(self, element: XmlElement, label: str, name: str) -> None:
-        if name in SCRIPT_ATTRIBUTES:
-            raise self.error(element, f"{label}: attribute {name!r} is BT.CPP scripting (a pre- or post-condition), "
-                                      f"which cosearch does not support")
         if name.startswith("_") or name.startswith("{") or name == "ID":
             raise self.error(element, f"{label}: unknown attribute {name!r}")
 
@@ -262,6 +281,9 @@ class Checker:
         for name, value in element.attrs.items():
             if name in ("ID", "name", "_description"):
                 continue
+            if name in SCRIPT_ATTRIBUTES:
+                self.script(element, label, name, value)
+                continue
             if name == "_autoremap":
                 try:
                     autoremap = convert_literal(value, bool)
@@ -271,6 +293,7 @@ class Checker:
             self.reserved_attribute(element, label, name)
             if not _KEY_NAME.match(name):
                 raise self.error(element, f"{label}: {name!r} is not a valid blackboard key name")
+            value = port_text(value)
             if is_reference(value) and value != "{=}":
                 try:
                     reference_key(value)
@@ -310,6 +333,21 @@ class Checker:
         for tree_id in document.trees:
             if tree_id not in state:
                 visit(tree_id, [tree_id])
+
+
+def port_text(value: str) -> str:
+    """A port's XML text as BT.CPP reads it: `" {k} "` (spaces around the braces) is `{k}`."""
+    stripped = value.strip(" ")
+    return stripped if is_reference(stripped) else value
+
+
+def _count_words(rule: str) -> str:
+    if rule.startswith(">="):
+        return f"at least {rule[2:]}"
+    if ".." in rule:
+        low, high = rule.split("..")
+        return f"{low} or {high}" if int(high) == int(low) + 1 else f"{low} to {high}"
+    return f"exactly {rule}"
 
 
 def article(word: str) -> str:
