@@ -39,7 +39,9 @@ def add_tree_commands(subparsers: argparse._SubParsersAction, parser_class: type
     form.add_argument("--dot", action="store_true", help="Graphviz DOT")
     export.add_argument("--out", type=Path, help="file to write (default: standard output)")
 
-    actions.add_parser("nodes", help="print the TreeNodesModel of every registered mission node (Groot2 palette)")
+    nodes = actions.add_parser("nodes", help="print the TreeNodesModel of every registered mission node "
+                                             "(Groot2 palette)")
+    nodes.add_argument("--builtin", action="store_true", help="include BT.CPP's 41 built-in node types too")
 
 
 def _tree_file(name_or_path: str) -> Path:
@@ -60,7 +62,7 @@ def run_tree_command(args: argparse.Namespace, registry: NodeRegistry, out: Text
     command = getattr(args, "tree_command", None)
     try:
         if command == "nodes":
-            out.write(tree_nodes_model(registry))
+            out.write(tree_nodes_model(registry, include_builtin=args.builtin))
             return EXIT_OK
         if command not in ("validate", "show", "export"):
             raise TreeError("cosearch tree: expected an action, validate, show, export or nodes (see --help)")

@@ -19,7 +19,7 @@ Status rules, from src/controls/*.cpp and include/behaviortree_cpp/controls/swit
 
 from __future__ import annotations
 
-import math
+import re
 from collections.abc import Iterator, Mapping, Sequence as Seq
 from typing import Any, ClassVar
 
@@ -165,23 +165,21 @@ class TryCatch(Control):
         return Status.FAILURE
 
 
+# What C++'s std::from_chars accepts as the whole string: no spaces, no leading '+'.
+_INT_TEXT = re.compile(r"-?[0-9]+\Z")
+_REAL_TEXT = re.compile(r"-?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?\Z")
+
+
 def _as_int(text: str, enums: Mapping[str, int]) -> int | None:
     if text in enums:
         return enums[text]
-    try:
-        return int(text, 10)
-    except ValueError:
-        return None
+    return int(text) if _INT_TEXT.match(text) else None
 
 
 def _as_real(text: str, enums: Mapping[str, int]) -> float | None:
     if text in enums:
         return float(enums[text])
-    try:
-        value = float(text)
-    except ValueError:
-        return None
-    return value if math.isfinite(value) else None
+    return float(text) if _REAL_TEXT.match(text) else None
 
 
 def same_case(value: str, case: str, enums: Mapping[str, int]) -> bool:

@@ -21,7 +21,7 @@ and src/script_tokenizer.cpp), loosest binding first:
 Types as BT.CPP's: a name is first an enum (registered by the mission), then a
 blackboard entry; `:=` creates an entry, `=` and the compound forms need an existing one
 and convert to its type (a string assigned to a number entry is read as a number or an
-enum). `..` joins strings (and numbers into strings), `+` adds numbers or joins two
+enum). `..` joins strings (and numbers into strings, floats written as "2.500000"), `+` adds numbers or joins two
 strings; comparing a string with a number reads the string as a number (or enum);
 numbers compare equal within float epsilon. Differences, for Python's types: an integer
 operation (+ - * & | ^ ~) of two integers stays an integer, `/` always gives a float,
@@ -159,7 +159,8 @@ def _as_number(value: Any, env: Environment) -> float | int:
 def _text(value: Any) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
-    return value if isinstance(value, str) else repr(value) if isinstance(value, float) else str(value)
+    # a float as C++'s std::to_string writes it ("2.500000"), which BT.CPP's cast<string> uses
+    return value if isinstance(value, str) else f"{value:f}" if isinstance(value, float) else str(value)
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,7 @@ from xml.sax.saxutils import escape
 from py_trees.behaviour import Behaviour
 
 from behaviours.base import Port, PortsMixin, format_value, type_name
-from mission.bt import SubTree
+from mission.bt import SubTree, conditions_of
 from mission.registry import NodeRegistry, NodeSpec
 from mission.xml.check import DEFAULT_TREE_ID
 
@@ -23,6 +23,11 @@ def _attr(name: str, value: Any) -> str:
 
 def _text(value: str) -> str:
     return escape(value)
+
+
+def _condition_attrs(node: Behaviour) -> str:
+    conditions = conditions_of(node)
+    return "".join(_attr(name, source) for name, source in conditions.sources.items()) if conditions else ""
 
 
 class _Exporter:
@@ -59,6 +64,7 @@ class _Exporter:
                 attrs += _attr(key, value)
             if node.autoremap:
                 attrs += _attr("_autoremap", True)
+            attrs += _condition_attrs(node)
             if description is not None:
                 attrs += _attr("_description", description)
             out.append(f"{pad}<SubTree{attrs}/>")
@@ -73,6 +79,7 @@ class _Exporter:
         for port in spec.ports:
             if port.name in values:
                 attrs += _attr(port.name, values[port.name])
+        attrs += _condition_attrs(node)
         if description is not None:
             attrs += _attr("_description", description)
         children = list(node.children)
@@ -154,11 +161,12 @@ def export_tree(root: Behaviour, registry: NodeRegistry, tree_id: str | None = N
     return "\n".join(lines) + "\n"
 
 
-def tree_nodes_model(registry: NodeRegistry) -> str:
+def tree_nodes_model(registry: NodeRegistry, include_builtin: bool = False) -> str:
     """A v4 file holding only the TreeNodesModel of every registered non-built-in node
-    (the palette to import into Groot2)."""
+    (the palette to import into Groot2); with `include_builtin`, BT.CPP's built-ins too,
+    as BT.CPP's writeTreeNodesModelXMLToString(factory, true) writes them."""
     lines = ['<?xml version="1.0" encoding="UTF-8"?>', '<root BTCPP_format="4">', f"{INDENT}<TreeNodesModel>"]
-    for spec in sorted((s for s in registry if not s.builtin), key=lambda s: s.id):
+    for spec in sorted((s for s in registry if include_builtin or not s.builtin), key=lambda s: s.id):
         lines.extend(_model_entry(spec, 2))
     lines += [f"{INDENT}</TreeNodesModel>", "</root>"]
     return "\n".join(lines) + "\n"

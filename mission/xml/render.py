@@ -7,7 +7,7 @@ from py_trees.behaviour import Behaviour
 from py_trees.common import Status
 
 from behaviours.base import PortsMixin, format_value
-from mission.bt import SubTree
+from mission.bt import SubTree, conditions_of
 from mission.registry import NodeRegistry
 
 
@@ -25,10 +25,17 @@ def _port_text(node: Behaviour) -> list[str]:
         parts += [f"{k}={format_value(v)}" for k, v in node.remapping.items()]
         if node.autoremap:
             parts.append("_autoremap=true")
+        conditions = conditions_of(node)
+        if conditions is not None:
+            parts += [f"{k}={v!r}" for k, v in conditions.sources.items()]
         return parts
+    parts = []
     if isinstance(node, PortsMixin):
-        return [f"{k}={format_value(v)}" for k, v in node.port_values().items()]
-    return []
+        parts = [f"{k}={format_value(v)}" for k, v in node.port_values().items()]
+    conditions = conditions_of(node)
+    if conditions is not None:
+        parts += [f"{k}={v!r}" for k, v in conditions.sources.items()]
+    return parts
 
 
 _STATUS_MARK = {Status.SUCCESS: "✔", Status.FAILURE: "✘", Status.RUNNING: "…", Status.INVALID: "-"}
