@@ -9,16 +9,18 @@ from behaviours.context import MissionContext, MissionEvent, Sighting
 from behaviours.flight import Hover, Land, TakeOff
 from behaviours.markers import CentreOnMarker, MarkerVisible
 from behaviours.safety import BatteryOk
-from behaviours.search import FlyLeg, FollowPattern, GoToLastSighting, ReverseTrajectory
+from behaviours.search import LEG_DIRECTIONS, FlyLeg, FollowPattern, GoToLastSighting, ReverseTrajectory
 
 MISSION_LEAVES = (CoBotNavigate, TakeOff, FlyLeg, FollowPattern, MarkerVisible, CentreOnMarker, Hover,
                   ReverseTrajectory, GoToLastSighting, Land, BatteryOk)
 
 
 def register_mission_leaves(registry):
-    """Add the mission leaves to `registry` (a mission.registry.NodeRegistry); returns it."""
+    """Add the mission leaves and their scripting enums (the leg directions) to `registry`
+    (a mission.registry.NodeRegistry); returns it."""
     for cls in MISSION_LEAVES:
         registry.register(cls)
+    registry.register_enums(LEG_DIRECTIONS)
     return registry
 
 

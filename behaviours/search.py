@@ -63,6 +63,11 @@ class _ImaginedFlight(MissionLeaf):
         return (now[0] - self._origin[0], now[1] - self._origin[1])
 
 
+# Scripting enums for leg headings, in FlyLeg's degrees counter-clockwise from forward, so
+# a script can write `heading := LEFT` and a Switch can take case_1="LEFT".
+LEG_DIRECTIONS = {"FORWARD": 0, "LEFT": 90, "BACK": 180, "RIGHT": 270}
+
+
 class FlyLeg(_ImaginedFlight):
     """Fly one leg toward an imagined marker `offset_px` from the image centre.
 

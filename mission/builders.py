@@ -20,8 +20,8 @@ from py_trees.behaviour import Behaviour
 
 from behaviours import (BatteryOk, CentreOnMarker, CoBotNavigate, FlyLeg, FollowPattern, GoToLastSighting, Hover,
                         Land, MarkerVisible, ReverseTrajectory, TakeOff)
-from mission.bt import (Fallback, ForceFailure, ForceSuccess, ReactiveFallback, ReactiveSequence,
-                        RetryUntilSuccessful, Sequence)
+from mission.bt import (Fallback, ForceFailure, ForceSuccess, LoopString, ReactiveFallback, ReactiveSequence,
+                        RetryUntilSuccessful, ScriptNode, Sequence, Switch3, attach_conditions)
 
 HOVER_OVER_TARGET_S = 2.0
 LANDING_HOLD_FRAMES = 15     # half a second within the threshold over the pad
@@ -156,6 +156,28 @@ def expanding_square_search(step: float = 0.7, legs: int = 10, place: str = "off
     return cobot_search(place, "expanding_square", step=step, legs=legs)
 
 
+def scripted_search(pattern: str = "legs", place: str = "office") -> Behaviour:
+    """The joint search as a Groot2 user writes it with BT.CPP's scripting: a Script sets
+    `pattern`, Switch3 runs that search (square, lawnmower, or `legs`: a LoopString over
+    the leg directions forward;left;back;right, one 2 m FlyLeg each (the square pattern
+    written out), counted in `legs_flown`
+    by a post-condition; an expanding square for any other value) until the target is in
+    view, then the usual centre, hover, return and landing."""
+    leg = FlyLeg(name="FlyLeg", direction="{direction}", distance=2.0)
+    attach_conditions(leg, {"_onSuccess": "legs_flown += 1"})
+    legs = LoopString(leg, name="LegsAround", queue="forward;left;back;right", value="{direction}")
+    choose = Switch3([FollowPattern(name="SquarePattern", pattern="square", side=2.0),
+                      FollowPattern(name="LawnmowerPattern", pattern="lawnmower", width=1.6, length=2.4, spacing=0.4),
+                      legs,
+                      FollowPattern(name="ExpandingSquarePattern", pattern="expanding_square", step=0.7, legs=10)],
+                     name="PatternByName", variable="{pattern}", case_1="square", case_2="lawnmower", case_3="legs")
+    return Sequence([ScriptNode(name="ChoosePattern", code=f"pattern := '{pattern}'; legs_flown := 0"),
+                     CoBotNavigate(name="DriveToSearchArea", goal=place),
+                     TakeOff(name="TakeOff", altitude=1.0),
+                     ForceSuccess(while_battery_ok(find_and_hover(choose)), name="SearchOnce"),
+                     return_home_and_land()], name="ScriptedSearch")
+
+
 # The bundled trees: file name -> builder (mission/trees/NAME.xml == export of the builder).
 BUNDLED: dict[str, Callable[[], Behaviour]] = {
     "cobot_search": cobot_search,
@@ -165,4 +187,5 @@ BUNDLED: dict[str, Callable[[], Behaviour]] = {
     "square_search": square_search,
     "lawnmower_search": lawnmower_search,
     "expanding_square_search": expanding_square_search,
+    "scripted_search": scripted_search,
 }
