@@ -306,7 +306,10 @@ def _converted(value: Any, like: Any, key: str, env: Environment, position: int)
             return value
         raise ScriptError(f"entry {key!r} holds a string and cannot take the number {value!r}", position)
     if isinstance(value, str):
-        value = _as_number(value, env)
+        try:
+            value = _as_number(value, env)
+        except ScriptError as exc:
+            raise ScriptError(f"entry {key!r} holds a number and {exc.reason}", position) from None
     if isinstance(like, bool):
         if value in (0, 1):
             return bool(value)
