@@ -395,6 +395,8 @@ class PortsMixin:
         value = self.read_key(key, default=_MISSING)
         if value is _MISSING:
             raise PortError(f"{self._label()}: port {name!r} reads {raw}, which is not set on the blackboard")
+        if spec.type is str and isinstance(value, (bool, int, float)):
+            return format_value(value)   # BT.CPP converts a number entry for a string port
         try:
             return convert_literal(value, spec.type)
         except ValueError as exc:
