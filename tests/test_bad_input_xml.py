@@ -91,7 +91,10 @@ def mutated_tree(draw) -> tuple[bytes, str | None]:
         else:
             target.tag = name
             must_name = name[:40] if name != "include" else "include"
-    elif kind == "unknown_port" and target.tag not in ("BehaviorTree", "SubTree"):
+    elif kind == "unknown_port" and target.tag not in ("root", "BehaviorTree", "SubTree") and not any(
+            target in list(model.iter()) for model in root.iter("TreeNodesModel")):
+        # (unknown attributes of <root> and <BehaviorTree> are ignored, as BT.CPP ignores them,
+        # and so are those of the informative TreeNodesModel)
         port = draw(st.sampled_from(["altitde", "distanse", "speed", "__class__", "exec", "marker2"]))
         target.set(port, draw(st.sampled_from(BAD_VALUES + ["1.0"])))
         must_name = port

@@ -95,11 +95,7 @@ class Checker:
         if root.tag != "root":
             raise self.error(root, f"the top element must be <root BTCPP_format=\"4\">, not <{root.tag}>")
         version = root.attrs.get("BTCPP_format")
-        if version is None:
-            # BT.CPP prints a warning and reads the file as version 4
-            warnings.warn(TreeWarning(f"{self.source}: line {root.line}: the <root> element has no "
-                                      f'BTCPP_format="4"; reading it as BehaviorTree.CPP v4'), stacklevel=2)
-        elif version != "4":
+        if version is not None and version != "4":
             raise self.error(root, f'BTCPP_format="{version}" is not supported; this loader reads version 4')
         # other attributes of <root> (Groot2 writes some) are ignored, as BT.CPP does
         trees: dict[str, TreeDefinition] = {}
@@ -129,6 +125,11 @@ class Checker:
         for definition in trees.values():
             self.node(definition.root, document)
         self.check_subtree_graph(document)
+        if version is None:
+            # BT.CPP prints a warning and reads the file as version 4; warned only for a file
+            # that is otherwise right, so a broken one is still one sentence
+            warnings.warn(TreeWarning(f"{self.source}: line {root.line}: the <root> element has no "
+                                      f'BTCPP_format="4"; reading it as BehaviorTree.CPP v4'), stacklevel=3)
         return document
 
     def models(self, element: XmlElement) -> dict[str, SubTreeModel]:
