@@ -12,6 +12,16 @@ from behaviours.base import Leaf, Port, PortError, convert_literal, is_reference
 __all__ = ["AlwaysSuccess", "AlwaysFailure", "SetBlackboard", "UnsetBlackboard", "Sleep"]
 
 
+def key_named_by(node: Leaf, port: str) -> str:
+    """The blackboard key a string port names (`k`; `{k}` means the key stored in k)."""
+    key = node.port(port)
+    try:
+        reference_key("{" + key + "}")
+    except ValueError:
+        raise PortError(f"{node._label()}: port {port!r} names {key!r}, which is not a valid key") from None
+    return key
+
+
 class AlwaysSuccess(Leaf):
     """Returns SUCCESS."""
 
@@ -44,11 +54,7 @@ class SetBlackboard(Leaf):
     )
 
     def update(self) -> Status:
-        key = self.port("output_key")
-        try:
-            reference_key("{" + key + "}")
-        except ValueError:
-            raise PortError(f"{self._label()}: port 'output_key' names {key!r}, which is not a valid key") from None
+        key = key_named_by(self, "output_key")
         raw = self.raw_port("value")
         value: Any = self.read_key(reference_key(raw)) if is_reference(raw) else raw
         previous = self.read_key(key, default=None)
@@ -70,12 +76,7 @@ class UnsetBlackboard(Leaf):
     PORTS = (Port("key", str, description="Key of the entry to remove"),)
 
     def update(self) -> Status:
-        key = self.port("key")
-        try:
-            reference_key("{" + key + "}")
-        except ValueError:
-            raise PortError(f"{self._label()}: port 'key' names {key!r}, which is not a valid key") from None
-        self.unset_key(key)
+        self.unset_key(key_named_by(self, "key"))
         return Status.SUCCESS
 
 

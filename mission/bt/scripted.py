@@ -92,26 +92,39 @@ class _Scripted:
         except ScriptError as exc:
             raise script_error(self._label(), f"port {port!r}", exc, source) from None
 
+    def _check_script(self: Any, port: str) -> bool:
+        """The script's value as a condition (BT.CPP's cast<bool>)."""
+        value = self._run_script(port)
+        try:
+            return truthy(value)
+        except ScriptError as exc:
+            raise script_error(self._label(), f"port {port!r}", exc, self.port(port)) from None
 
-class ScriptNode(_Scripted, Leaf):
-    """Runs the script in code (assignments to blackboard entries); returns SUCCESS.
 
-    Ports: code (the script; see mission.bt.script for the language)."""
+class _ScriptLeaf(_Scripted, Leaf):
+    """A leaf whose `code` port is a script, parsed when the tree is built."""
 
-    BT_ID = "Script"
-    PORTS = (Port("code", str, description="Piece of code that can be parsed"),)
     SCRIPT_PORTS = ("code",)
 
     def __init__(self, name: str | None = None, **ports: Any) -> None:
         super().__init__(name if name is not None else self.BT_ID, **ports)
         self._init_scripts()
 
+
+class ScriptNode(_ScriptLeaf):
+    """Runs the script in code (assignments to blackboard entries); returns SUCCESS.
+
+    Ports: code (the script; see mission.bt.script for the language)."""
+
+    BT_ID = "Script"
+    PORTS = (Port("code", str, description="Piece of code that can be parsed"),)
+
     def update(self) -> Status:
         self._run_script("code")
         return Status.SUCCESS
 
 
-class ScriptCondition(_Scripted, Leaf):
+class ScriptCondition(_ScriptLeaf):
     """SUCCESS when the script in code evaluates to true, FAILURE when false.
 
     Ports: code (an expression such as `battery > 20 && marker == 'MARKER_1'`)."""
@@ -119,18 +132,9 @@ class ScriptCondition(_Scripted, Leaf):
     BT_ID = "ScriptCondition"
     KIND = "Condition"
     PORTS = (Port("code", str, description="Piece of code that can be parsed. Must return false or true"),)
-    SCRIPT_PORTS = ("code",)
-
-    def __init__(self, name: str | None = None, **ports: Any) -> None:
-        super().__init__(name if name is not None else self.BT_ID, **ports)
-        self._init_scripts()
 
     def update(self) -> Status:
-        value = self._run_script("code")
-        try:
-            return Status.SUCCESS if truthy(value) else Status.FAILURE
-        except ScriptError as exc:
-            raise script_error(self._label(), "port 'code'", exc, self.port("code")) from None
+        return Status.SUCCESS if self._check_script("code") else Status.FAILURE
 
 
 class Precondition(_Scripted, _Stepped):
@@ -158,11 +162,7 @@ class Precondition(_Scripted, _Stepped):
     def _run(self) -> Iterator[Behaviour]:
         otherwise = status_named(self.port("else"), self._label(), "else")
         if not self._child_running:
-            value = self._run_script("if")
-            try:
-                self._child_running = truthy(value)
-            except ScriptError as exc:
-                raise script_error(self._label(), "port 'if'", exc, self.port("if")) from None
+            self._child_running = self._check_script("if")
         if not self._child_running:
             return otherwise
         yield from self._tick_child()
