@@ -23,6 +23,7 @@ from behaviours.base import reset_blackboard
 from behaviours.context import BATTERY_LOW_KEY, COBOT_STATUS_KEY, COMMAND_KEY, OBSERVATION_KEY, MissionContext
 from behaviours.markers import CentreOnMarker, MarkerVisible
 from control import VelocityCommand
+from mission.bt import tick_once
 from mission.supervisor import SafetyLimits, SafetySupervisor
 from perception import VisualOdometry
 from robots.interfaces import CoBot, CoBotStatus, Drone, FlightState, LinkStatus, Observation
@@ -199,7 +200,7 @@ class MissionRunner:
             if step is not None and obs.navdata.state == FlightState.FLYING:
                 x, y = x + step.dx, y + step.dy
             self.context.odometry_position = (x, y)
-        self.tree.tick()
+        tick_once(self.root)   # BT.CPP's Tree::tickOnce(): re-ticked at once on a wake-up
         issued = storage.get(COMMAND_KEY.replace("@", "/"))
         command, source = issued if issued is not None else (VelocityCommand.hover(), "runner")
         link = backend.drone.link()

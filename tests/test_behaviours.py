@@ -143,3 +143,20 @@ def test_exception_in_a_tick_lands_first_then_propagates():
     with pytest.raises(RuntimeError, match="boom"):
         mission.run()
     assert mission.sim.drone.read().navdata.state == FlightState.LANDED
+
+
+def test_the_runner_ticks_like_bt_cpp_tick_once():
+    # A Repeat of 120 synchronous cycles finishes within one control tick (Tree::tickOnce()
+    # re-ticks on each wake-up), so it adds no ticks to the mission.
+    registry = mission_registry()
+    looped = load_tree('<root BTCPP_format="4"><BehaviorTree><Sequence><Script code="n := 0"/>'
+                       '<Repeat num_cycles="120"><Script code="n += 1"/></Repeat><TakeOff/><Land/></Sequence>'
+                       '</BehaviorTree></root>', registry)
+    plain = load_tree('<root BTCPP_format="4"><BehaviorTree><Sequence><Script code="n := 120"/><TakeOff/><Land/>'
+                      '</Sequence></BehaviorTree></root>', registry)
+    _, with_loop = run(looped, "centre", noise="none")
+    import py_trees
+    assert py_trees.blackboard.Blackboard.storage["/n"] == 120
+    _, without = run(plain, "centre", noise="none")
+    assert with_loop.tree_status == without.tree_status == "SUCCESS"
+    assert with_loop.ticks == without.ticks
