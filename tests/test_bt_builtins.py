@@ -296,7 +296,7 @@ def port_values(spec) -> st.SearchStrategy:
             strategy = st.lists(item[spec.cls.ITEM], max_size=3).map(";".join)
         elif port.type is int:
             low = int(port.minimum) if port.minimum is not None else -3
-            strategy = st.integers(max(low, -3), 20 if spec.id != "Parallel" else 1)
+            strategy = st.integers(max(low, -3), 20 if spec.id not in ("Parallel", "ParallelAll") else 1)
         elif port.type is bool:
             strategy = st.booleans()
         elif port.type is float:

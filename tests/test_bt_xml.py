@@ -135,6 +135,8 @@ def test_load_from_a_path(tmp_path: Path) -> None:
     (doc('  <include path="other.xml"/>\n' + tree("<AlwaysSuccess/>")), 3, ["<include> is not supported"]),
     (doc(tree('    <Parallel success_count="3"><AlwaysSuccess/><AlwaysSuccess/></Parallel>')), 4,
      ["success_count 3", "it has 2"]),
+    (doc(tree('    <ParallelAll max_failures="3"><AlwaysSuccess/><AlwaysSuccess/></ParallelAll>')), 4,
+     ["max_failures 3", "it has 2"]),
     (doc(tree('    <Action ID="Sequence"><AlwaysSuccess/></Action>')), 4, ["Sequence is a Control"]),
     (doc(tree('    <Sequence ID="x"><AlwaysSuccess/></Sequence>')), 4, ["must not have an ID"]),
     (doc(tree("    <Action/>")), 4, ["needs an ID"]),

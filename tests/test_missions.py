@@ -73,3 +73,17 @@ def test_noise_free_missions_land_on_the_pad(tree, world):
     result = sim_mission(tree, world, seed=0, noise="none").run()
     assert result.status == "succeeded" and result.landed_on_cobot, (result.reason, result.mission_time_s)
     assert result.landing_error_m < 0.10
+
+
+def test_scripted_search_flies_its_loop_of_legs_and_lands():
+    """The bundled Groot2-style tree: a Script picks `legs`, Switch3 runs the LoopString of
+    FlyLegs, whose _onSuccess counts the legs flown before the target came into view."""
+    import py_trees
+
+    from mission.missions import sim_mission
+
+    result = sim_mission("scripted_search", "office", seed=0, noise="none").run()
+    storage = py_trees.blackboard.Blackboard.storage
+    assert result.status == "succeeded" and result.found and result.landed_on_cobot, result.reason
+    assert storage["/pattern"] == "legs" and 1 <= storage["/legs_flown"] <= 3
+    assert storage["/direction"] in ("left", "back", "right")

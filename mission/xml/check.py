@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from behaviours.base import check_value, convert_literal, is_reference, reference_key, unknown_port_message
-from mission.bt import Parallel
+from mission.bt import Parallel, ParallelAll
 from mission.bt.script import ScriptError, describe, parse_script
 from mission.registry import NodeRegistry, NodeSpec
 from mission.xml.parse import TreeError, XmlElement, parse_xml, read_source
@@ -250,9 +250,9 @@ class Checker:
         for port in spec.ports:
             if port.required and port.name not in element.attrs:
                 raise self.error(element, f"{label}: port {port.name!r} is required but not set")
-        if spec.cls is Parallel:
+        if spec.cls in (Parallel, ParallelAll):
             children = len(element.children)
-            for name in ("success_count", "failure_count"):
+            for name in ("success_count", "failure_count") if spec.cls is Parallel else ("max_failures",):
                 value = values.get(name, spec.port(name).default)  # type: ignore[union-attr]
                 if isinstance(value, int) and Parallel.threshold(value, children) > children:
                     raise self.error(element, f"{label}: {name} {value} needs at least "
