@@ -23,6 +23,7 @@ from behaviours.base import PortError, reset_blackboard
 from behaviours.context import BATTERY_LOW_KEY, COBOT_STATUS_KEY, COMMAND_KEY, OBSERVATION_KEY, MissionContext
 from behaviours.markers import CentreOnMarker, MarkerVisible
 from control import VelocityCommand, heading_change
+from mission.bt import tick_once
 from mission.supervisor import SafetyLimits, SafetySupervisor
 from perception import VisualOdometry
 from robots.interfaces import CoBot, CoBotStatus, Drone, FlightState, LinkStatus, Observation
@@ -212,7 +213,7 @@ class MissionRunner:
                 dx, dy = self.context.body_to_map(step.dx, step.dy)
                 x, y = x + dx, y + dy
             self.context.odometry_position = (x, y)
-        self.tree.tick()
+        tick_once(self.root)   # BT.CPP's Tree::tickOnce(): re-ticked at once on a wake-up
         issued = storage.get(COMMAND_KEY.replace("@", "/"))
         command, source = issued if issued is not None else (VelocityCommand.hover(), "runner")
         link = backend.drone.link()

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
+from typing import Any
 
 from mission.cli import logs, run, sweep, tools, tree
 from mission.cli.common import EXIT_INTERRUPTED, EXIT_USAGE, Parser, UsageError
@@ -30,8 +32,21 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _show_warning(message: Warning | str, category: type[Warning], filename: str, lineno: int,
+                  file: Any = None, line: str | None = None) -> None:
+    """A warning as one line on stderr (e.g. a tree without BTCPP_format), not Python's two."""
+    print(f"cosearch: warning: {message}", file=sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run `cosearch ARGV`; returns the exit code."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("default")
+        warnings.showwarning = _show_warning
+        return _main(argv)
+
+
+def _main(argv: list[str] | None) -> int:
     from mission.leaves import LeafModuleError
     from mission.xml import TreeError
 

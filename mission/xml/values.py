@@ -6,8 +6,8 @@ read before anything can have written them, and SubTree remappings nothing insid
 The tree is walked in tick order (depth first, children left to right), following the
 scopes SubTree remapping creates exactly as mission.bt.SubTree and behaviours.base.Scope
 resolve them at run time. A key counts as written once a node earlier in that order has
-it on an output port or writes it (SetBlackboard's `blackboard_writes`), or a SubTree
-binds it to a literal; the registry's `provided` keys (for missions, the ones the runner
+it on an output port or writes it (SetBlackboard's `blackboard_writes`, an assignment in
+a Script or a post-condition script), or a SubTree binds it to a literal; the registry's `provided` keys (for missions, the ones the runner
 writes every tick: behaviours.context.BLACKBOARD_KEYS) are written from the start. Each
 mistake is one TreeError naming the file and line, worded like the literal port checks of
 mission.xml.check."""
@@ -18,7 +18,8 @@ from dataclasses import dataclass, field
 
 from behaviours.base import PortError, check_value, convert_literal, is_reference, reference_key
 from mission.registry import NodeRegistry, NodeSpec
-from mission.xml.check import Checker, TreeDocument, suggest, walk_elements
+from mission.bt.script import ScriptError, parse_script
+from mission.xml.check import SCRIPT_ATTRIBUTES, Checker, TreeDocument, suggest, walk_elements
 from mission.xml.parse import XmlElement
 
 _SKIP_ATTRIBUTES = ("ID", "name", "_description", "_autoremap")
@@ -93,7 +94,10 @@ class ValueChecker:
         label = node_id if element.attrs.get("name", node_id) == node_id else f"{node_id} {element.attrs['name']!r}"
         resolved: dict[str, str] = {}
         via: dict[str, _Literal] = {}
+        names_entries = getattr(spec.cls, "ENTRY_PORTS", ())   # e.g. WasEntryUpdated: unset is an answer
         for port in spec.ports:
+            if port.name in names_entries:
+                continue
             raw = element.attrs.get(port.name, None if port.required else port.default)
             if raw is None or not is_reference(raw):
                 if raw is not None and port.name in element.attrs:
@@ -121,6 +125,8 @@ class ValueChecker:
                 slot = self.write(scope, key)
                 if slot is not None and value is not None and not is_reference(value):
                     self.written_literals.setdefault(slot, []).append(_Literal(key, value, element.line, label))
+        for key in script_keys(element, spec)[0]:
+            self.write(scope, key)
         if via and spec.kind in ("Action", "Condition") and len(resolved) == len(
                 [k for k in element.attrs if k not in _SKIP_ATTRIBUTES]):
             self.construct(element, label, spec, resolved, via)
@@ -221,7 +227,29 @@ class ValueChecker:
             writes = getattr(spec.cls, "blackboard_writes", None)
             if writes is not None:
                 used |= set(writes({k: v for k, v in element.attrs.items() if k not in _SKIP_ATTRIBUTES}) or ())
+            written, read = script_keys(element, spec)
+            used |= written | read
         return {k for k in used if not k.startswith("@")}
+
+
+def script_keys(element: XmlElement, spec: NodeSpec) -> tuple[frozenset[str], frozenset[str]]:
+    """(keys written, names read) by the scripts of an element: a Script-like node's code
+    ports and the pre- and post-condition attributes. A script that does not parse is the
+    checker's to report; it counts for nothing here."""
+    sources = [element.attrs[p] for p in getattr(spec.cls, "SCRIPT_PORTS", ()) if p in element.attrs]
+    sources += [element.attrs[a] for a in SCRIPT_ATTRIBUTES if a in element.attrs]
+    written: set[str] = set()
+    read: set[str] = set()
+    for source in sources:
+        if is_reference(source):
+            continue
+        try:
+            w, r = parse_script(source).keys()
+        except ScriptError:
+            continue
+        written |= w
+        read |= r
+    return frozenset(written), frozenset(read)
 
 
 def check_values(document: TreeDocument, registry: NodeRegistry, main: str) -> None:
