@@ -113,6 +113,7 @@
             <input_port name="distance" type="double" default="0.0">metres along the leg (or set duration)</input_port>
             <input_port name="duration" type="double" default="0.0">seconds along the leg (or set distance)</input_port>
             <input_port name="offset_px" type="double" default="100.0">imagined marker's distance from the image centre</input_port>
+            <input_port name="frame" type="std::string" default="takeoff">the legs' frame: takeoff (the take-off heading, whatever a leaf did to the yaw since) or heading (the heading when this flight starts)</input_port>
             <description>Fly one leg toward an imagined marker `offset_px` from the image centre.</description>
         </Action>
         <Action ID="FollowPattern">
@@ -127,6 +128,7 @@
             <input_port name="turn" type="std::string" default="left">left (counter-clockwise) or right</input_port>
             <input_port name="points" type="std::string" default="">waypoints: 'x,y; x,y' body-frame metres from the start</input_port>
             <input_port name="offset_px" type="double" default="100.0">imagined marker's distance from the image centre</input_port>
+            <input_port name="frame" type="std::string" default="takeoff">the legs' frame: takeoff (the take-off heading, whatever a leaf did to the yaw since) or heading (the heading when this flight starts)</input_port>
             <description>Fly a registered search pattern's legs one after another.</description>
         </Action>
         <Action ID="GoToLastSighting">
@@ -146,6 +148,8 @@
             <description>Is the named marker in this tick's frame?</description>
         </Condition>
         <Action ID="ReverseTrajectory">
+            <input_port name="include" type="std::string" default="all">all (legs and centring) or legs (imagined-target legs only, the paper's)</input_port>
+            <input_port name="offset_px" type="double" default="100.0">odometry: the imagined marker toward the start at most this far out</input_port>
             <description>Fly back to where the trajectory started: the paper's way home (section 4.3).</description>
         </Action>
         <Action ID="TakeOff">
