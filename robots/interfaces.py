@@ -55,17 +55,29 @@ class NavData:
 
 
 @dataclass(frozen=True)
+class AccessUnit:
+    """One H.264 access unit (one encoded frame) as the camera sent it: Annex-B bytes;
+    keyframe when it is an IDR that carries its own SPS/PPS, so a decoder can start on it."""
+
+    data: bytes
+    keyframe: bool
+
+
+@dataclass(frozen=True)
 class Observation:
     """One read of the drone: the bottom-camera frame and the navdata.
 
-    frame: 640x360 BGR uint8, or None when the video dropped this frame.
+    frame: 640x360 BGR uint8 (decoded H.264), or None when the video dropped this frame.
     stamp_ns: capture time of the frame on the mission clock (ns); for a dropped frame,
         the time of the read.
+    video: the access units the decoder got since the previous read, in order, as the
+        camera sent them; `frame` is the picture the last of them decoded to.
     """
 
     frame: np.ndarray | None
     stamp_ns: int
     navdata: NavData
+    video: tuple[AccessUnit, ...] = ()
 
 
 @dataclass(frozen=True)

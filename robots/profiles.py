@@ -14,6 +14,8 @@ from pathlib import Path
 from robots.schema import ConfigError, Fields, load_yaml
 
 NOISE_LEVELS = ("none", "nominal", "harsh")
+H264_PROFILES = ("baseline", "main", "high")
+X264_PRESETS = ("ultrafast", "superfast", "veryfast", "faster", "fast", "medium")
 
 
 @dataclass(frozen=True)
@@ -37,6 +39,20 @@ class CameraIntrinsics:
     def footprint_m(self, altitude_m: float) -> tuple[float, float]:
         """Floor area seen from `altitude_m` straight down: (across, along) in metres."""
         return self.width * altitude_m / self.fx, self.height * altitude_m / self.fy
+
+
+@dataclass(frozen=True)
+class CameraCodec:
+    """The drone's H.264 video stream, which the simulated camera ends in (`camera.codec`).
+
+    profile: H.264 profile (`baseline`: I and P frames only, as both drones stream);
+    bitrate_kbps: target bitrate; keyframe_interval: frames from one IDR (with SPS/PPS) to
+    the next; preset: the libx264 speed preset that stands in for the firmware's encoder."""
+
+    profile: str
+    bitrate_kbps: float
+    keyframe_interval: int
+    preset: str
 
 
 @dataclass(frozen=True)
@@ -116,6 +132,7 @@ class PlatformProfile:
     name: str
     description: str
     camera: CameraIntrinsics
+    codec: CameraCodec
     dynamics: Dynamics
     latency: Latency
     battery: Battery
@@ -158,6 +175,12 @@ def parse_profile(data: object, source: str) -> PlatformProfile:
         cx=cam.number("cx", lo=0, hi=8192), cy=cam.number("cy", lo=0, hi=8192),
         frame_rate=cam.number("frame_rate", lo=1, hi=240),
         exposure_s=cam.number("exposure_s", lo=0, hi=0.1))
+    enc = cam.sub("codec")
+    codec = CameraCodec(profile=enc.string("profile", choices=H264_PROFILES),
+                        bitrate_kbps=enc.number("bitrate_kbps", lo=50, hi=100_000),
+                        keyframe_interval=enc.integer("keyframe_interval", lo=1, hi=600),
+                        preset=enc.string("preset", choices=X264_PRESETS))
+    enc.reject_unknown()
     cam.reject_unknown()
     dyn = top.sub("dynamics")
     # Upper bounds far above any quadcopter's, so only a slip (a NaN, 1e308, a unit mix-up
@@ -218,7 +241,7 @@ def parse_profile(data: object, source: str) -> PlatformProfile:
             raise levels.error(f"level {level!r} is missing (every profile defines "
                                f"{', '.join(NOISE_LEVELS)})")
     profile = PlatformProfile(name=top.string("name"), description=top.string("description", ""),
-                              camera=camera, dynamics=dynamics, latency=latency, battery=battery,
+                              camera=camera, codec=codec, dynamics=dynamics, latency=latency, battery=battery,
                               navdata=navdata, drift=drift, noise=noise)
     top.reject_unknown()
     return profile

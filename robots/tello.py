@@ -355,10 +355,10 @@ class TelloDrone(Drone):
     def connect(self, timeout_s: float = 5.0) -> None:
         """Enter SDK mode, select the bottom camera, start the stream, and return once both
         a state string and a video frame have arrived; ConnectionError (sockets closed)
-        when any step fails within `timeout_s`, ImportError without PyAV."""
+        when any step fails within `timeout_s`."""
         if self.connected:
             return
-        decoder = H264Decoder()          # fails here, before any I/O, without PyAV
+        decoder = H264Decoder()
         deadline = time.monotonic() + timeout_s
         try:
             self._open_sockets()

@@ -1,13 +1,16 @@
-"""H.264 video for the hardware backends, through PyAV (FFmpeg's libavcodec).
+"""H.264 video, the one way frames come from the camera: through PyAV (FFmpeg's libavcodec).
 
 Both drones we fly stream H.264: the Tello EDU as raw Annex-B over UDP 11111, the
-ARDrone 2.0 as PaVE-framed access units over TCP 5555. `H264Decoder` turns those bytes
-into BGR frames; `H264Encoder` turns BGR frames into Annex-B bytes (the test emulators
-use it to speak the real stream). Pure classes: no sockets, no threads.
+ARDrone 2.0 as PaVE-framed access units over TCP 5555, and the simulated camera ends in
+the same kind of encoder. `H264Decoder` turns those bytes into BGR frames (simulation,
+hardware and replay decode through it); `H264Encoder` turns BGR frames into Annex-B access
+units (the simulated camera and the test emulators use it). Pure classes: no sockets, no
+threads.
 
-PyAV is an optional dependency (`pip install 'cosearch[tello]'` or `'cosearch[ardrone]'`):
-it is imported when a coder is constructed, never when this module is imported, so the
-core install works without it.
+Same bytes, same pixels: H.264 decoding is bit-exact by its standard, and the colour
+conversion is `i420_to_bgr` (OpenCV's fixed-point BT.601 limited-range routine), never
+swscale, whose output depends on the CPU features it picks at run time. The encoder is
+single-threaded, so its bytes are a deterministic function of its input.
 """
 
 from __future__ import annotations
@@ -15,22 +18,28 @@ from __future__ import annotations
 import logging
 import time
 from fractions import Fraction
-from typing import Any
 
+import av
+import cv2
 import numpy as np
+
+from robots.interfaces import AccessUnit
+from robots.profiles import CameraCodec
 
 log = logging.getLogger(__name__)
 
-INSTALL_HINT = "pip install 'cosearch[tello]' (or 'cosearch[ardrone]')"
+
+def bgr_to_i420(frame: np.ndarray) -> np.ndarray:
+    """BGR uint8 (h x w x 3) -> planar YUV 4:2:0 (3h/2 x w), BT.601 limited range."""
+    return cv2.cvtColor(frame, cv2.COLOR_BGR2YUV_I420)
 
 
-def import_av() -> Any:
-    """The `av` module, or an ImportError that says which extra installs it."""
-    try:
-        import av
-    except ImportError as error:                      # pragma: no cover - depends on install
-        raise ImportError(f"H.264 video needs PyAV, which is not installed: {INSTALL_HINT}") from error
-    return av
+def i420_to_bgr(planes: np.ndarray) -> np.ndarray:
+    """Planar YUV 4:2:0 (3h/2 x w, Y then U then V), BT.601 limited range -> BGR uint8.
+
+    The decode path's one colour conversion: OpenCV's integer routine (20-bit fixed-point
+    coefficients), pinned by tests/test_video.py against its formula and a frame hash."""
+    return cv2.cvtColor(planes, cv2.COLOR_YUV2BGR_I420)
 
 
 class RateLimitedLog:
@@ -57,6 +66,25 @@ class RateLimitedLog:
         self.logger.warning(message, *args)
 
 
+NAL_IDR, NAL_SPS, NAL_PPS = 5, 7, 8
+
+
+def nal_unit_types(data: bytes) -> list[int]:
+    """The nal_unit_type of every NAL unit in Annex-B bytes, in order (H.264 7.3.1)."""
+    types = []
+    start = data.find(b"\x00\x00\x01")
+    while start >= 0 and start + 3 < len(data):
+        types.append(data[start + 3] & 0x1F)
+        start = data.find(b"\x00\x00\x01", start + 3)
+    return types
+
+
+def is_self_contained_keyframe(data: bytes) -> bool:
+    """An IDR access unit that carries its own SPS and PPS: a decoder can start on it."""
+    types = set(nal_unit_types(data))
+    return {NAL_IDR, NAL_SPS, NAL_PPS} <= types
+
+
 class H264Decoder:
     """Annex-B H.264 bytes in, BGR uint8 frames out; corrupt input is logged and skipped.
 
@@ -65,36 +93,42 @@ class H264Decoder:
       FFmpeg's parser finds the access units. The parser only knows a frame is complete when
       the next one starts, which costs a frame period of latency, so a caller that knows a
       frame just ended (the Tello's short last datagram) says `end_of_frame=True`.
-    - `decode_access_unit(data)` for bytes that are exactly one frame (ARDrone PaVE payloads).
+      `last_access_units` then holds the access units the parser cut, as received.
+    - `decode_access_unit(data)` for bytes that are exactly one frame (ARDrone PaVE
+      payloads, the simulated camera, replay).
 
     Decoding is single-threaded: FFmpeg's frame threading would hold back one frame per
-    thread, and latency matters more than throughput here.
+    thread, and latency matters more than throughput here. Frames come out through
+    `i420_to_bgr`, so the same bytes give the same pixels on every machine.
     """
 
     def __init__(self, log_period_s: float = 5.0) -> None:
-        self._av = import_av()
         self._codec = self._new_codec()
         self.frames_decoded = 0
         self.errors = 0
+        self.last_access_units: list[bytes] = []
         self._warn = RateLimitedLog(log, log_period_s)
 
-    def _new_codec(self) -> Any:
-        codec = self._av.CodecContext.create("h264", "r")
+    @staticmethod
+    def _new_codec() -> av.CodecContext:
+        codec = av.CodecContext.create("h264", "r")
         codec.thread_count = 1
         return codec
 
     def feed(self, data: bytes, *, end_of_frame: bool = False) -> list[np.ndarray]:
         """Decode whatever complete frames `data` (any slice of the stream) finishes."""
         frames: list[np.ndarray] = []
+        self.last_access_units = []
         try:
             packets = list(self._codec.parse(bytes(data)))
             if end_of_frame:
                 packets += self._codec.parse(None)   # flush: the frame ended with this chunk
-        except self._av.FFmpegError as error:
+        except av.FFmpegError as error:
             self._bad(f"H.264 parser rejected {len(data)} bytes: {error}")
             self._codec = self._new_codec()          # a confused parser is reset, not trusted
             return frames
         for packet in packets:
+            self.last_access_units.append(bytes(packet))
             frames += self._decode(packet)
         return frames
 
@@ -102,7 +136,7 @@ class H264Decoder:
         """Decode bytes that hold exactly one access unit (one frame)."""
         if not data:
             return []
-        return self._decode(self._av.Packet(bytes(data)))
+        return self._decode(av.Packet(bytes(data)))
 
     def flush(self) -> list[np.ndarray]:
         """Frames still held by the parser or the decoder (end of stream)."""
@@ -110,15 +144,14 @@ class H264Decoder:
         try:
             for packet in self._codec.parse(None):
                 frames += self._decode(packet)
-        except self._av.FFmpegError as error:
+        except av.FFmpegError as error:
             self._bad(f"H.264 parser flush failed: {error}")
         return frames
 
-    def _decode(self, packet: Any) -> list[np.ndarray]:
+    def _decode(self, packet: av.Packet) -> list[np.ndarray]:
         try:
-            decoded = self._codec.decode(packet)
-            frames = [frame.to_ndarray(format="bgr24") for frame in decoded]
-        except (self._av.FFmpegError, ValueError) as error:
+            frames = [_to_bgr(frame) for frame in self._codec.decode(packet)]
+        except (av.FFmpegError, ValueError) as error:
             # Garbage, a lost datagram, or P-frames before the first keyframe: skip this
             # packet; the decoder resynchronises at the next keyframe.
             self._bad(f"H.264 decoder rejected a {packet.size}-byte packet: {error}")
@@ -131,21 +164,32 @@ class H264Decoder:
         self._warn.warning(message)
 
 
-class H264Encoder:
-    """BGR uint8 frames in, Annex-B H.264 bytes out (one access unit per frame).
+def _to_bgr(frame: av.VideoFrame) -> np.ndarray:
+    if frame.format.name != "yuv420p":
+        # Full-range (yuvj420p) or other layouts: swscale brings them to the one layout
+        # the fixed conversion takes. Neither drone nor our encoder sends these.
+        frame = frame.reformat(format="yuv420p")
+    return i420_to_bgr(frame.to_ndarray())
 
-    Low latency as a drone streams: libx264 `ultrafast` + `zerolatency` (no B-frames, no
-    look-ahead, so every frame comes out as soon as it goes in), SPS/PPS repeated before
-    every keyframe and a keyframe every `gop` frames, so a receiver that joins mid-stream
-    (or loses a datagram) shows a picture again within `gop` frames."""
+
+class H264Encoder:
+    """BGR uint8 frames in, Annex-B H.264 access units out (one per frame).
+
+    Low latency as a drone streams: libx264 with `zerolatency` (no B-frames, no look-ahead,
+    so every frame comes out as soon as it goes in), SPS/PPS repeated before every keyframe
+    and a keyframe every `gop` frames, so a receiver that joins mid-stream (or loses a
+    datagram) shows a picture again within `gop` frames. Rate control: constant quality
+    (`crf`) unless `bitrate_kbps` is given, then average bitrate with a one-second VBV
+    buffer, as a drone's firmware holds its link rate. One thread, always: the bytes are a
+    deterministic function of the frames."""
 
     def __init__(self, width: int, height: int, frame_rate: float = 30.0, *, gop: int = 15,
-                 crf: int = 23, threads: int = 1) -> None:
+                 crf: int = 23, bitrate_kbps: float | None = None, profile: str = "baseline",
+                 preset: str = "ultrafast") -> None:
         if width % 2 or height % 2 or width <= 0 or height <= 0:
             raise ValueError(f"H.264 (yuv420p) needs a positive even frame size, got {width}x{height}")
         if gop < 1:
             raise ValueError(f"gop must be at least 1 frame, got {gop}")
-        av = import_av()
         self.width, self.height = width, height
         codec = av.CodecContext.create("libx264", "w")
         codec.width, codec.height = width, height
@@ -154,23 +198,41 @@ class H264Encoder:
         codec.time_base = 1 / rate
         codec.framerate = rate
         codec.gop_size = gop
-        codec.options = {"preset": "ultrafast", "tune": "zerolatency", "threads": str(threads),
-                         "crf": str(crf), "repeat-headers": "1",
-                         "x264-params": f"keyint={gop}:min-keyint={gop}:scenecut=0"}
-        self._av = av
+        params = f"keyint={gop}:min-keyint={gop}:scenecut=0:threads=1:lookahead-threads=1"
+        options = {"preset": preset, "tune": "zerolatency", "profile": profile, "threads": "1",
+                   "repeat-headers": "1"}
+        if bitrate_kbps is None:
+            options["crf"] = str(crf)
+        else:
+            kbps = int(round(bitrate_kbps))
+            codec.bit_rate = kbps * 1000
+            params += f":bitrate={kbps}:vbv-maxrate={kbps}:vbv-bufsize={kbps}"
+        options["x264-params"] = params
+        codec.options = options
         self._codec = codec
         self._pts = 0
 
+    @classmethod
+    def for_camera(cls, width: int, height: int, frame_rate: float, codec: CameraCodec) -> "H264Encoder":
+        """The encoder a platform profile's `camera.codec` describes."""
+        return cls(width, height, frame_rate, gop=codec.keyframe_interval, bitrate_kbps=codec.bitrate_kbps,
+                   profile=codec.profile, preset=codec.preset)
+
     def encode(self, frame: np.ndarray) -> bytes:
         """One BGR frame (height x width x 3, uint8) -> its Annex-B access unit."""
+        return self.encode_access_unit(frame).data
+
+    def encode_access_unit(self, frame: np.ndarray) -> AccessUnit:
+        """One BGR frame -> its access unit, with whether it is a keyframe."""
         if frame.shape != (self.height, self.width, 3) or frame.dtype != np.uint8:
             raise ValueError(f"expected a {self.height}x{self.width}x3 uint8 BGR frame, "
                              f"got {frame.shape} {frame.dtype}")
-        picture = self._av.VideoFrame.from_ndarray(np.ascontiguousarray(frame), format="bgr24")
-        picture = picture.reformat(format="yuv420p")
+        picture = av.VideoFrame.from_ndarray(bgr_to_i420(frame), format="yuv420p")
         picture.pts = self._pts
         self._pts += 1
-        return b"".join(bytes(packet) for packet in self._codec.encode(picture))
+        packets = self._codec.encode(picture)
+        return AccessUnit(b"".join(bytes(packet) for packet in packets),
+                          any(packet.is_keyframe for packet in packets))
 
     def flush(self) -> bytes:
         """Whatever the encoder still holds (nothing, with zerolatency)."""

@@ -402,12 +402,6 @@ def test_late_navdata_is_ignored_and_a_restarted_count_followed():
     assert not drone._accept_navdata(b"garbage") and drone.counters().navdata_rejected == 1
 
 
-def test_core_import_needs_no_pyav():
-    code = ("import sys, robots.ardrone, robots.ardrone.drone, robots.video; "
-            "assert 'av' not in sys.modules, 'av imported'")
-    subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
-
-
 # Against the emulator ------------------------------------------------------------------
 @pytest.fixture
 def emulator(request, paper_scene, ardrone):

@@ -107,7 +107,8 @@ def test_blue_pad_on_the_cobot_is_seen(paper_scene, ardrone):
     pose = sim.drone._sample_at(obs.stamp_ns).pose
     pad = paper_scene.world.places["start"]
     truth = project(ardrone.camera, pose, pad.x, pad.y, paper_scene.world.cobot.deck_height_m)
-    assert home is not None and math.dist((home.u, home.v), truth) < 1.0
+    # Through H.264's 4:2:0 chroma colour edges fall on 2x2 blocks: within 1.5 px.
+    assert home is not None and math.dist((home.u, home.v), truth) < 1.5
 
 
 @pytest.mark.parametrize("texture", TEXTURES)

@@ -6,6 +6,7 @@ import dataclasses
 import hashlib
 import math
 
+import cv2
 import numpy as np
 import pytest
 
@@ -44,7 +45,7 @@ def test_world_texture_is_deterministic_per_floor_seed():
     assert not np.array_equal(Scene.build(w).floor.image[:50, :50], Scene.build(other).floor.image[:50, :50])
 
 
-def test_noise_none_frame_is_the_clean_render(paper_scene, ardrone):
+def test_noise_none_frame_is_the_clean_render_through_the_codec(paper_scene, ardrone):
     sim = Simulation(paper_scene, ardrone, seed=1, noise="none")
     sim.drone.takeoff()
     for _ in range(90):
@@ -52,7 +53,10 @@ def test_noise_none_frame_is_the_clean_render(paper_scene, ardrone):
         sim.step()
     obs = sim.drone.read()
     clean = sim.renderer.render(sim.drone.camera_pose(), sim.cobot.pose)
-    assert np.array_equal(obs.frame, clean)
+    # The tree sees the decoded H.264 frame: close to the render, not equal to it.
+    assert len(obs.video) == 1 and obs.video[0].data.startswith(b"\x00\x00\x00\x01")
+    assert not np.array_equal(obs.frame, clean)
+    assert cv2.PSNR(obs.frame, clean) > 30.0
 
 
 def test_nominal_noise_is_sensor_noise_of_the_profile_level(paper_scene, ardrone):

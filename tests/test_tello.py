@@ -234,14 +234,6 @@ def test_no_default_target_and_no_io_before_connect(monkeypatch):
     drone.close()
 
 
-def test_core_modules_import_without_pyav():
-    code = ("import sys; sys.modules['av'] = None\n"
-            "import robots.video, robots.tello\n"
-            "try:\n    robots.video.H264Decoder()\nexcept ImportError as e:\n    print(e)\n")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert "cosearch[tello]" in out.stdout
-
-
 # H.264 -----------------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def camera_frames(request):
@@ -270,6 +262,7 @@ def psnr(a: np.ndarray, b: np.ndarray) -> float:
 def test_h264_round_trip_in_datagrams_without_added_latency(camera_frames):
     encoder, decoder = H264Encoder(320, 720, 30.0, gop=15), H264Decoder()
     decoded = []
+    held = 0       # a unit that fills its last datagram exactly ends only when the next starts
     start = time.perf_counter()
     for buffer in camera_frames:
         unit = encoder.encode(buffer)
@@ -277,7 +270,8 @@ def test_h264_round_trip_in_datagrams_without_added_latency(camera_frames):
         for i in range(0, len(unit), 1460):
             chunk = unit[i:i + 1460]
             got += decoder.feed(chunk, end_of_frame=len(chunk) < 1460)
-        assert len(got) <= 1
+        assert len(got) <= 1 + held
+        held = int(len(unit) % 1460 == 0)
         decoded += got
     elapsed = (time.perf_counter() - start) / len(camera_frames)
     decoded += decoder.flush()

@@ -1,8 +1,8 @@
 """The Parrot AR.Drone 2.0 backend: AT commands (UDP 5556), navdata (UDP 5554) and
 PaVE-framed H.264 video (TCP 5555), with our own small client (see `drone` for why).
 
-The codecs (`at`, `navdata`, `pave`) are pure; `ARDroneDrone` adds sockets and threads.
-PyAV (the `cosearch[ardrone]` extra) is needed only to connect, for the video."""
+The codecs (`at`, `navdata`, `pave`) are pure; `ARDroneDrone` adds sockets and threads;
+the video decodes through robots.video."""
 
 from robots.ardrone.at import ATEncoder, Pcmd, at_comwdg, at_config, at_ctrl, at_pcmd, at_ref
 from robots.ardrone.drone import ARDroneDrone, from_url

@@ -36,7 +36,6 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 from urllib.parse import urlsplit
 
 import cv2
@@ -49,9 +48,7 @@ from robots.ardrone.navdata import (NAVDATA_INIT, DroneStateBits, NavdataError, 
 from robots.ardrone.pave import PaVEHeader, PaVEReader
 from robots.clock import WallClock
 from robots.interfaces import Drone, FlightState, LinkStatus, NavData, Observation
-
-if TYPE_CHECKING:      # robots.video imports PyAV lazily; only the type is needed here
-    from robots.video import H264Decoder
+from robots.video import H264Decoder
 
 log = logging.getLogger(__name__)
 
@@ -167,8 +164,6 @@ class ARDroneDrone(Drone):
             return
         if self._closed:
             raise ConnectionError("this ARDroneDrone was closed; make a new one to reconnect.")
-        from robots.video import H264Decoder
-        H264Decoder()   # fail now, with the install hint, if PyAV is missing
         deadline = time.monotonic() + timeout_s
         try:
             self._at_sock = self._udp(self.at_port)
@@ -435,7 +430,6 @@ class ARDroneDrone(Drone):
 
     # Video -----------------------------------------------------------------------------
     def _video_loop(self) -> None:
-        from robots.video import H264Decoder
         first = True
         while not self._stop.is_set():
             try:

@@ -12,6 +12,17 @@ camera:
   cy: 180.0
   frame_rate: 30.0
   exposure_s: 0.010  # motion blur length = ground speed * exposure
+  # The H.264 stream the firmware sends on TCP 5555 (developer guide SDK 2.0, ch. 7:
+  # baseline profile, I and P frames, 360p at video:codec_fps = 30). The firmware's rate
+  # control adapts between the guide's video:bitrate range of 250-4000 kbit/s; 1500 is an
+  # estimate of the indoor rate the paper flew at, not a measurement. Keyframe interval:
+  # an estimate (one IDR a second, the period PS-Drone's key-frame-only decoding relies on).
+  # libx264 `ultrafast` stands in for the drone's hardware encoder.
+  codec:
+    profile: baseline
+    bitrate_kbps: 1500
+    keyframe_interval: 30
+    preset: ultrafast
 dynamics:
   max_tilt_rad: 0.26         # euler_angle_max; normalised vx/vy are fractions of it
   tilt_tau_s: 0.1            # attitude loop

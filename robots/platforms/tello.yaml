@@ -18,6 +18,16 @@ camera:
   cy: 180.0
   frame_rate: 30.0
   exposure_s: 0.012
+  # The Tello streams H.264 (baseline-like, no B-frames) on UDP 11111 at 960x720; the SDK's
+  # `setbitrate` picks 1-5 Mbit/s (0 = auto). The simulator encodes the 640x360 frame
+  # contract: 1200 kbit/s is an auto-rate 960x720 stream of ~3.5 Mbit/s (an estimate, not
+  # a measurement) scaled by pixel count. Keyframe interval: an estimate (the stream
+  # repeats SPS/PPS + IDR about once a second, which is how long a late joiner waits).
+  codec:
+    profile: baseline
+    bitrate_kbps: 1200
+    keyframe_interval: 30
+    preset: ultrafast
 dynamics:
   max_tilt_rad: 0.35
   tilt_tau_s: 0.08

@@ -12,7 +12,7 @@ from typing import Callable
 import numpy as np
 
 from control.command import VelocityCommand
-from robots.interfaces import Drone, FlightState, NavData, Observation, Pose2D
+from robots.interfaces import AccessUnit, Drone, FlightState, NavData, Observation, Pose2D
 from robots.profiles import NoiseLevel, PlatformProfile
 from robots.sim.camera import BottomCameraRenderer, CameraPose, project
 from robots.sim.cobot import SimCoBot
@@ -20,6 +20,7 @@ from robots.sim.dynamics import CommandLink, DriftProcess, DroneState, FlightDri
 from robots.sim.faults import FaultSchedule
 from robots.sim.floorplan import moved_marker, repaint_markers
 from robots.sim.noise import CameraNoise, FrameFate
+from robots.video import H264Decoder, H264Encoder
 
 LEG_HEIGHT_M = 0.06          # camera height above the surface when landed
 MIN_FLIGHT_HEIGHT_M = 0.15   # the firmware will not descend below this while flying
@@ -64,6 +65,9 @@ class SimDrone(Drone):
         self._link = CommandLink(profile.latency, noise.latency_jitter, link_rng)
         cam = profile.camera
         self._camera_noise = CameraNoise(noise, camera_rng, cam.height, cam.width)
+        # The camera ends in the drone's H.264 encoder; the tree sees the decoded frame.
+        self._encoder = H264Encoder.for_camera(cam.width, cam.height, cam.frame_rate, profile.codec)
+        self._decoder = H264Decoder()
         self._nav_rng = nav_rng
         lo, hi = profile.latency.video_delay_s
         u = video_rng.random()
@@ -91,8 +95,7 @@ class SimDrone(Drone):
         self._floor_key: tuple = (frozenset(), ())
         self._markers = {m.name: m for m in cobot.world.markers}    # where they are now
         self._last_stamp = -1
-        self._last_frame: np.ndarray | None = None
-        self._frozen: np.ndarray | None = None
+        self._last_decoded: np.ndarray | None = None
         self._follow_cobot()
         self._record()
 
@@ -141,14 +144,29 @@ class SimDrone(Drone):
         # The noise runs on every frame, faulted or not, so its draws never shift.
         frame, fate = self._camera_noise.apply(frame, blur, 1.0 / cam.frame_rate)
         self.last_fate = fate
+        held = False
         if self.faults and frame is not None:
-            frame = self._video_faults(frame, sample, now, extra_delay)
-        if frame is not None:
-            frame.setflags(write=False)
+            frame, held = self._video_faults(frame, sample, now, extra_delay)
+        video: tuple[AccessUnit, ...] = ()
+        if frame is not None and not held:
+            frame, video = self._through_codec(frame)
+            self._last_decoded = frame
         stamp = sample.stamp_ns if frame is not None else now
-        self._observation = Observation(frame=frame, stamp_ns=stamp, navdata=self._navdata())
+        self._observation = Observation(frame=frame, stamp_ns=stamp, navdata=self._navdata(), video=video)
         self._observation_read_ns = now
         return self._observation
+
+    def _through_codec(self, frame: np.ndarray) -> tuple[np.ndarray, tuple[AccessUnit, ...]]:
+        """Encode a frame as the drone's firmware does and decode it as the receiver does.
+        A dropped frame never reaches here: the AR.Drone 2.0 streams over TCP, so a frame
+        the link cannot carry is one the firmware skipped, not a hole in the stream."""
+        unit = self._encoder.encode_access_unit(frame)
+        decoded = self._decoder.decode_access_unit(unit.data)
+        if len(decoded) != 1:
+            raise RuntimeError(f"the simulated camera's H.264 decoder returned {len(decoded)} frames "
+                               "for one access unit (expected 1)")
+        decoded[0].setflags(write=False)
+        return decoded[0], (unit,)
 
     # Simulation ------------------------------------------------------------------------
     def surface_height(self, x: float, y: float) -> float:
@@ -212,30 +230,30 @@ class SimDrone(Drone):
             s.drift_y += gy
 
     # Faults ------------------------------------------------------------------------------
-    def _video_faults(self, frame: np.ndarray, sample: PoseSample, now: int, extra_delay: int) -> np.ndarray | None:
-        """What the faults of the schedule do to a frame the camera noise delivered."""
+    def _video_faults(self, frame: np.ndarray, sample: PoseSample, now: int, extra_delay: int
+                      ) -> tuple[np.ndarray | None, bool]:
+        """What the faults of the schedule do to a frame the camera noise delivered:
+        (frame or None, held). held: the video hung, so nothing new arrives and the driver
+        repeats the last decoded picture bit for bit (the frame does not go through the codec)."""
         faults = self.faults
         if extra_delay and sample.stamp_ns <= self._last_stamp:
             # The delay grew faster than time passed: no newer frame has arrived yet.
             faults.frames_stalled += 1
-            return None
+            return None, False
         if faults.dropped(now):
             faults.frames_dropped += 1
-            return None
+            return None, False
         if faults.frozen(now):
-            # The encoder repeats the frame it held when it hung, bit for bit.
-            if self._frozen is None:
-                self._frozen = self._last_frame if self._last_frame is not None else frame
             faults.frames_frozen += 1
             self._last_stamp = sample.stamp_ns
-            return self._frozen.copy()
-        self._frozen = None
+            if self._last_decoded is not None:
+                return self._last_decoded, True
+            return frame, False     # hung before the first frame: that one is what it holds
         self._last_stamp = sample.stamp_ns
-        self._last_frame = frame
         for name in faults.watched_markers:
             if self._in_view(name, sample.pose):
                 faults.note_sighting(name, now)
-        return frame
+        return frame, False
 
     def _in_view(self, name: str, pose: CameraPose) -> bool:
         """Ground truth: is marker `name` wholly inside this frame (and not covered)?"""
