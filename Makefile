@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 
 demo: $(STAMP)
 	rm -rf runs/demo
-	$(VENV)/bin/cosearch run --out runs/demo --light 10
+	$(VENV)/bin/cosearch run --out runs/demo
 
 test: $(STAMP)
 	$(PY) -m pytest -q

@@ -15,7 +15,6 @@ import sys
 from pathlib import Path
 from typing import TextIO
 
-import numpy as np
 
 from logs.reader import LogError, McapLog
 
@@ -123,8 +122,6 @@ def _info(args: argparse.Namespace, out: TextIO) -> int:
 
 
 def _export(args: argparse.Namespace, out: TextIO) -> int:
-    import cv2
-
     from logs import messages as m
     from logs.reader import REPLAY_TOPICS
     from logs.video import AnnotatedVideo, VideoError
@@ -133,11 +130,8 @@ def _export(args: argparse.Namespace, out: TextIO) -> int:
         with McapLog(args.log) as log:
             log.check_data_crc()      # a damaged log is refused before a frame is written
             with AnnotatedVideo(args.video, _frame_rate(log)) as video:
-                for tick in log.ticks(REPLAY_TOPICS + [m.DETECTIONS, m.IMAGE_PREVIEW]):
-                    frame = tick.frame
-                    if frame is None and tick.preview is not None:
-                        frame = cv2.imdecode(np.frombuffer(tick.preview, np.uint8), cv2.IMREAD_COLOR)
-                    video.add(frame, tick.detections)
+                for tick in log.ticks(REPLAY_TOPICS + [m.DETECTIONS]):
+                    video.add(tick.frame, tick.detections)
     except VideoError as exc:
         raise LogError(str(exc)) from None
     if video.frames == 0:

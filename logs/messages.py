@@ -3,11 +3,18 @@ conversions between the program's types and the JSON messages, both ways.
 
 Everything the tree reads from the world is in these messages, exactly: JSON floats are
 written with `repr` (Python's `json` does this) so they read back bit-identical, enums as
-their string values, tuples as lists. Foxglove's own types (RawImage, ImageAnnotations,
-FrameTransforms, CameraCalibration, Log) are protobuf and built in `logs.recorder`.
+their string values, tuples as lists. The camera is the H.264 access units the decoder got
+(foxglove.CompressedVideo, one per message), so decoding them again gives the same pixels.
+Foxglove's own types (CompressedVideo, ImageAnnotations, FrameTransforms,
+CameraCalibration, Log) are protobuf and built in `logs.recorder`.
+
+/bt/status holds what changed on the tick (BT.CPP's loggers log transitions), with a full
+snapshot on the first tick and on every tick whose video holds a keyframe, so a reader can
+start there; `TreeStatusTracker` rebuilds every tick's full status.
 
 FORMAT_VERSION names this layout of topics and fields; a reader that meets a newer major
-version says so instead of misreading it."""
+version says so instead of misreading it. Format 1.x (raw frames on /camera/image, a full
+status every tick) is still read."""
 
 from __future__ import annotations
 
@@ -21,11 +28,12 @@ from robots.interfaces import CoBotState, CoBotStatus, FlightState, LinkStatus, 
 from robots.sim.camera import CameraPose
 from robots.sim.simulator import GroundTruth
 
-FORMAT_VERSION = "1.1"      # 1.1: navdata carries the link ages the supervisor acted on
+# 1.1: navdata carries the link ages the supervisor acted on. 2.0: /camera/image is H.264
+# (foxglove.CompressedVideo), /bt/status holds changes plus keyframe snapshots.
+FORMAT_VERSION = "2.0"
 
 # Topics ------------------------------------------------------------------------------
-IMAGE = "/camera/image"
-IMAGE_PREVIEW = "/camera/image/compressed"     # light mode only (JPEG previews)
+IMAGE = "/camera/image"                        # H.264 access units (format 1.x: raw frames)
 CALIBRATION = "/camera/calibration"
 DETECTIONS = "/perception/detections"
 ANNOTATIONS = "/perception/annotations"
@@ -44,9 +52,11 @@ COBOT_FRAME = "cobot"
 CAMERA_FRAME = "camera"
 
 # What happened to the tick's frame (NavData.frame).
-FRAME_LOGGED = "logged"          # raw, bit-exact on /camera/image
+FRAME_LOGGED = "logged"          # new access units on /camera/image; the frame is the last one decoded
+FRAME_REPEATED = "repeated"      # nothing new arrived: the tree saw the previous frame again
 FRAME_DROPPED = "dropped"        # the video dropped it: the tree saw None
-FRAME_NOT_LOGGED = "not_logged"  # light mode: the tree saw a frame the log does not hold
+FRAME_NOT_LOGGED = "not_logged"  # format 1.x light mode: the tree saw a frame the log does not hold
+FRAME_STATES = (FRAME_LOGGED, FRAME_REPEATED, FRAME_DROPPED, FRAME_NOT_LOGGED)
 
 _NUM = {"type": "number"}
 _INT = {"type": "integer"}
@@ -86,14 +96,15 @@ SCHEMAS: dict[str, dict[str, Any]] = {
         "source": _STR, "hover": {"type": "boolean"},
     }, "The one normalised body-frame command of the tick and the node that issued it."),
     "cosearch.TreeStatus": _obj("cosearch.TreeStatus", {
-        "tick": _INT, "root_status": _STR,
-        "nodes": {"type": "array", "items": _obj(None, {
+        "tick": _INT, "root_status": _STR, "snapshot": {"type": "boolean"},
+        "changes": {"type": "array", "items": _obj(None, {
             "path": _STR, "name": _STR, "type": _STR, "status": _STR, "feedback": _STR})},
         "running": {"type": "array", "items": _STR},
         "running_leaf": _STR,
-    }, "Every node's status after the tick (pre-order), and the running path from the root."),
+    }, "The nodes whose status or feedback changed on the tick (every node, pre-order, when "
+       "snapshot is true: the first tick and each video keyframe), and the running path from the root."),
     "cosearch.NavData": _obj("cosearch.NavData", {
-        "tick": _INT, "frame_stamp_ns": _INT, "frame": {"enum": [FRAME_LOGGED, FRAME_DROPPED, FRAME_NOT_LOGGED]},
+        "tick": _INT, "frame_stamp_ns": _INT, "frame": {"enum": list(FRAME_STATES)},
         "altitude_m": _NUM, "battery_pct": _NUM, "state": {"enum": [s.value for s in FlightState]},
         "velocity": _nullable({"type": "array", "items": _NUM}),
         "attitude": _nullable({"type": "array", "items": _NUM}),
@@ -162,25 +173,62 @@ def tree_nodes(root: Any) -> list[tuple[str, Any]]:
     return out
 
 
-def tree_status_message(tick: int, root: Any) -> dict[str, Any]:
-    nodes = []
-    for path, node in tree_nodes(root):
-        nodes.append({"path": path, "name": node.name, "type": type(node).__name__,
-                      "status": node.status.name, "feedback": str(node.feedback_message or "")})
+def _node_records(root: Any) -> list[dict[str, str]]:
+    return [{"path": path, "name": node.name, "type": type(node).__name__, "status": node.status.name,
+             "feedback": str(node.feedback_message or "")} for path, node in tree_nodes(root)]
+
+
+def _running(root: Any) -> list[str]:
     running: list[str] = []
     node = root
     while node is not None and node.status.name == "RUNNING":
         running.append(node.name)
         node = next((c for c in node.children if c.status.name == "RUNNING"), None)
-    return {"tick": tick, "root_status": root.status.name, "nodes": nodes, "running": running,
-            "running_leaf": running[-1] if running else ""}
+    return running
 
 
-def parse_tree_status(data: dict[str, Any]) -> TreeStatus:
-    return TreeStatus(int(data["tick"]), str(data["root_status"]),
-                      tuple(NodeStatus(n["path"], n["name"], n["type"], n["status"], n["feedback"])
-                            for n in data["nodes"]),
-                      tuple(data["running"]))
+class TreeStatusLog:
+    """Writes /bt/status: each tick's changed nodes, or every node when asked for a snapshot
+    (the recorder asks on the first tick and on each video keyframe)."""
+
+    def __init__(self) -> None:
+        self._last: dict[str, dict[str, str]] = {}
+
+    def message(self, tick: int, root: Any, snapshot: bool) -> dict[str, Any]:
+        nodes = _node_records(root)
+        if snapshot or not self._last:
+            changes, snapshot = nodes, True
+        else:
+            changes = [n for n in nodes if self._last.get(n["path"]) != n]
+        self._last = {n["path"]: n for n in nodes}
+        running = _running(root)
+        return {"tick": tick, "root_status": root.status.name, "snapshot": snapshot, "changes": changes,
+                "running": running, "running_leaf": running[-1] if running else ""}
+
+
+class TreeStatusTracker:
+    """Rebuilds every tick's full TreeStatus from /bt/status messages, in order: format 2
+    changes and snapshots, or format 1.x full statuses (`nodes`)."""
+
+    def __init__(self) -> None:
+        self._nodes: dict[str, NodeStatus] | None = None
+
+    def update(self, data: dict[str, Any]) -> TreeStatus:
+        if "nodes" in data:                        # format 1.x: every node, every tick
+            self._nodes = {}
+            records = data["nodes"]
+        elif data["snapshot"]:
+            self._nodes = {}
+            records = data["changes"]
+        elif self._nodes is None:
+            raise ValueError(f"tick {data['tick']}: /bt/status holds changes but no snapshot came before "
+                             "them (the log does not start on a keyframe)")
+        else:
+            records = data["changes"]
+        for n in records:
+            self._nodes[n["path"]] = NodeStatus(n["path"], n["name"], n["type"], n["status"], n["feedback"])
+        return TreeStatus(int(data["tick"]), str(data["root_status"]), tuple(self._nodes.values()),
+                          tuple(data["running"]))
 
 
 # Command --------------------------------------------------------------------------------

@@ -12,7 +12,12 @@ never half-read silently. A file cut short by a killed process (no summary,
 no footer) is read up to its last complete record: the indexed reader is tried first,
 and when the footer is missing the file is streamed, stopping before the first record
 that does not fit in the file; `truncated` says so, and ticks only count when complete
-(their /bt/status, written last, is in the file)."""
+(their /bt/status, written last, is in the file).
+
+Frames come back by decoding the logged H.264 access units in order through
+robots.video's one decode path, so every tick's frame is the pixels the tree saw. A log
+whose video does not start on a keyframe, or cannot be decoded, is a LogError naming the
+tick. Format 1.x logs (raw frames, a full status every tick) read as before."""
 
 from __future__ import annotations
 
@@ -39,6 +44,7 @@ from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
 from logs import messages as m
 from perception import Detection
 from robots.interfaces import CoBotStatus, LinkStatus, NavData, Observation
+from robots.video import H264Decoder, is_self_contained_keyframe
 from control import VelocityCommand
 
 MAGIC = b"\x89MCAP0\r\n"
@@ -71,8 +77,8 @@ class LoggedTick:
 
     index: int
     stamp_ns: int                      # mission clock of the tick (the messages' log_time)
-    frame: np.ndarray | None           # the exact frame (BGR uint8) or None (dropped or not logged)
-    frame_state: str                   # logged | dropped | not_logged (light mode)
+    frame: np.ndarray | None           # the exact frame (BGR uint8) or None (dropped, or not decoded)
+    frame_state: str                   # logged | repeated | dropped | not_logged (format 1.x light mode)
     frame_stamp_ns: int                # the observation's stamp (capture time of the frame)
     navdata: NavData
     cobot_status: CoBotStatus
@@ -82,8 +88,8 @@ class LoggedTick:
     detections: dict[str, tuple[Detection, ...]]
     truth: Any = None                  # robots.sim.simulator.GroundTruth in simulation
     events: tuple[tuple[int, str, str], ...] = ()     # (level, node, text) of /log
-    preview: bytes | None = None       # light mode JPEG
     link: LinkStatus = LinkStatus()    # the link ages the supervisor saw (live backends)
+    video: tuple[bytes, ...] = ()      # the tick's H.264 access units, as logged
 
     @property
     def observation(self) -> Observation:
@@ -376,12 +382,17 @@ class McapLog:
 
     # Ticks --------------------------------------------------------------------------------
     def ticks(self, topics: list[str] | None = None) -> Iterator[LoggedTick]:
-        """Every complete tick, in order. Raises LogError on a damaged chunk.
+        """Every complete tick, in order. Raises LogError on a damaged chunk or video that
+        cannot be decoded.
 
-        topics: decode only these (REPLAY_TOPICS is what a replay needs); None for all."""
+        topics: decode only these (REPLAY_TOPICS is what a replay needs); None for all.
+        Frames are decoded when /camera/image is among them."""
         group: list[tuple[str, Any, Any]] = []
         stamp: int | None = None
         self.incomplete_ticks = 0
+        self._video = _VideoTrack(str(self.path))
+        self._want_video = topics is None or m.IMAGE in topics
+        self._status = m.TreeStatusTracker()
         for channel, message, decoded in self._decoded(topics):
             if stamp is not None and message.log_time != stamp:
                 tick = self._assemble(stamp, group)
@@ -407,9 +418,12 @@ class McapLog:
     def _tick(self, stamp: int, group: list[tuple[str, Any, Any]]) -> LoggedTick | None:
         by_topic: dict[str, Any] = {}
         events = []
+        raw = None
         for topic, decoded, _message in group:
             if topic == m.LOG:
                 events.append((int(decoded.level), decoded.name, decoded.message))
+            elif topic == m.IMAGE and not hasattr(decoded, "format"):
+                raw = decoded                  # a format 1.x RawImage
             else:
                 by_topic[topic] = decoded
         needed = (m.BT_STATUS, m.CMD_VEL, m.NAVDATA, m.COBOT)
@@ -418,24 +432,28 @@ class McapLog:
             self.incomplete_ticks += 1
             return None
         nav = by_topic[m.NAVDATA]
+        index = int(by_topic[m.BT_STATUS]["tick"])
+        frame_state = nav["frame"]
+        units = tuple(bytes(d.data) for topic, d, _ in group if topic == m.IMAGE and hasattr(d, "format"))
         frame = None
-        image = by_topic.get(m.IMAGE)
-        if image is not None:
-            frame = _frame(image)
+        if raw is not None:                    # format 1.x: the raw frame itself
+            frame = _frame(raw)
+        elif self._want_video and frame_state == m.FRAME_LOGGED and not units:
+            raise LogError(f"tick {index} (t = {stamp * 1e-9:.3f} s): its navdata says a frame arrived but "
+                           f"{m.IMAGE} holds no access unit for it")
+        elif self._want_video and frame_state in (m.FRAME_LOGGED, m.FRAME_REPEATED) and (units or self._video.started):
+            frame = self._video.frame(index, stamp, units, frame_state)
         command, source = m.parse_command(by_topic[m.CMD_VEL])
         det = by_topic.get(m.DETECTIONS)
         truth = by_topic.get(m.TRUTH)
-        preview = by_topic.get(m.IMAGE_PREVIEW)
-        frame_state = nav["frame"]
         return LoggedTick(
-            index=int(by_topic[m.BT_STATUS]["tick"]), stamp_ns=stamp, frame=frame,
-            frame_state=frame_state if (frame is not None or frame_state != m.FRAME_LOGGED) else m.FRAME_NOT_LOGGED,
+            index=index, stamp_ns=stamp, frame=frame, frame_state=frame_state,
             frame_stamp_ns=int(nav["frame_stamp_ns"]), navdata=m.parse_navdata(nav),
             cobot_status=m.parse_cobot(by_topic[m.COBOT]), command=command, source=source,
-            tree_status=m.parse_tree_status(by_topic[m.BT_STATUS]),
+            tree_status=self._status.update(by_topic[m.BT_STATUS]),
             detections=m.parse_detections(det) if det is not None else {},
             truth=m.parse_truth(truth) if truth is not None else None, events=tuple(events),
-            preview=bytes(preview.data) if preview is not None else None, link=m.parse_link(nav))
+            link=m.parse_link(nav), video=units)
 
     # Summary ------------------------------------------------------------------------------
     def info(self) -> LogInfo:
@@ -510,6 +528,38 @@ class McapLog:
         except Exception as exc:   # noqa: BLE001
             raise self._damaged(exc) from None
         self.attachments()
+
+
+class _VideoTrack:
+    """The log's H.264 stream decoded tick by tick, as the tree's decoder did."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+        self.started = False
+        self._decoder: H264Decoder | None = None
+        self._last: np.ndarray | None = None
+
+    def frame(self, index: int, stamp: int, units: tuple[bytes, ...], state: str) -> np.ndarray | None:
+        where = f"tick {index} (t = {stamp * 1e-9:.3f} s)"
+        if not self.started:
+            if not is_self_contained_keyframe(units[0]):
+                raise LogError(f"{where}: the video starts without a keyframe (its first access unit is not an "
+                               "IDR with SPS/PPS), so its frames cannot be decoded; replay needs the log from "
+                               "a keyframe on")
+            self._decoder = H264Decoder()
+            self.started = True
+        assert self._decoder is not None
+        if state == m.FRAME_REPEATED:
+            return self._last
+        for unit in units:
+            errors = self._decoder.errors
+            decoded = self._decoder.decode_access_unit(unit)
+            if self._decoder.errors > errors or not decoded:
+                raise LogError(f"{where}: the {len(unit)}-byte H.264 access unit on {m.IMAGE} cannot be "
+                               "decoded, so the frame the tree saw is lost")
+            self._last = decoded[-1]
+            self._last.setflags(write=False)
+        return self._last
 
 
 def _frame(image: Any) -> np.ndarray:

@@ -11,6 +11,9 @@ every Foxglove `timestamp` equals it, so all messages of one tick share one time
 reader groups them back by it. `/bt/status` is written last in each tick: a tick whose
 status is in the file is complete (that matters when a killed process cut the file).
 
+/camera/image holds the access units the decoder got, as the camera sent them (the
+simulator's encoder or the drone's firmware): never decoded and re-encoded here.
+
 The file always ends as a valid, indexed MCAP: `close()` (also from `__exit__`, and from
 `record_mission`'s `finally`) finishes the writer on success, failure, exception and
 Ctrl-C. Close it explicitly: relying on garbage collection closes it too, but late."""
@@ -25,28 +28,24 @@ import math
 import subprocess
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import cv2
 import foxglove
-import numpy as np
 from foxglove import Channel, Context
 from foxglove.channels import (
     CameraCalibrationChannel,
-    CompressedImageChannel,
+    CompressedVideoChannel,
     FrameTransformsChannel,
     ImageAnnotationsChannel,
     LogChannel,
-    RawImageChannel,
 )
 from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 from foxglove.messages import (
     CameraCalibration,
     CircleAnnotation,
     Color,
-    CompressedImage,
+    CompressedVideo,
     FrameTransform,
     FrameTransforms,
     ImageAnnotations,
@@ -56,7 +55,6 @@ from foxglove.messages import (
     PointsAnnotation,
     PointsAnnotationType,
     Quaternion,
-    RawImage,
     TextAnnotation,
     Timestamp,
     Vector3,
@@ -71,8 +69,8 @@ RESULT_METADATA = "cosearch.result"
 PACKAGES = ("cosearch", "foxglove-sdk", "mcap", "mcap-protobuf-support", "protobuf", "numpy",
             "opencv-python-headless", "py-trees", "PyYAML")
 
-# zstd level 1: the simulator's noisy frames compress to ~540 kB either way (level 3 saves
-# 1.5 %) and level 1 is twice as fast; one compression thread, as the 3 ms target is per core.
+# zstd level 1 and one compression thread: H.264 does not compress further, and the JSON
+# topics compress ~10x at level 1 already.
 CHUNK_SIZE = 2 * 1024 * 1024
 ZSTD_LEVEL = 1
 
@@ -84,26 +82,6 @@ _LABEL = Color(r=1.0, g=1.0, b=1.0, a=1.0)
 _LABEL_BG = Color(r=0.0, g=0.0, b=0.0, a=0.7)
 _LOG_LEVELS = {"debug": LogLevel.Debug, "info": LogLevel.Info, "warning": LogLevel.Warning,
                "error": LogLevel.Error, "fatal": LogLevel.Fatal}
-
-
-@dataclass(frozen=True)
-class LightMode:
-    """Smaller logs for long sweeps, not replayable: raw frames only every `frame_every`
-    ticks, or (`jpeg_quality` set) JPEG previews on /camera/image/compressed instead of raw
-    frames. Flagged `replayable=false` (and `light=...`) in the `cosearch.run` metadata."""
-
-    frame_every: int = 10
-    jpeg_quality: int | None = None
-
-    def __post_init__(self) -> None:
-        if self.frame_every < 1:
-            raise ValueError(f"LightMode.frame_every must be >= 1, got {self.frame_every}")
-        if self.jpeg_quality is not None and not 1 <= self.jpeg_quality <= 100:
-            raise ValueError(f"LightMode.jpeg_quality must be 1..100, got {self.jpeg_quality}")
-
-    def describe(self) -> str:
-        what = f"jpeg q{self.jpeg_quality}" if self.jpeg_quality is not None else "raw"
-        return f"{what} frames every {self.frame_every} ticks"
 
 
 def _stamp(ns: int) -> Timestamp:
@@ -170,15 +148,13 @@ class McapRecorder:
     vision: detectors for the ticks whose frame the tree did not look at (the tree's own
         Vision must not be asked: that would change its one-frame cache, and with it what
         the tree sees on a stamp collision, between recording and replay).
-    light: a LightMode (smaller, not replayable), or None for the lossless log.
     """
 
     def __init__(self, path: str | Path | None, metadata: Mapping[str, Any] | None = None,
                  attachments: Mapping[str, bytes | str] | None = None, *,
                  calibration: CameraIntrinsics | None = None, vision: Vision | None = None,
-                 light: LightMode | None = None, context: Context | None = None) -> None:
+                 context: Context | None = None) -> None:
         self.path = Path(path) if path is not None else None
-        self.light = light
         self.vision = vision
         self.calibration = calibration
         self.context = context or Context()       # held for the recorder's whole life
@@ -195,17 +171,16 @@ class McapRecorder:
                                        compression_threads=0, chunk_size=CHUNK_SIZE)
             self._writer = foxglove.open_mcap(self.path, context=self.context, writer_options=options)
         ctx = self.context
-        self._image = RawImageChannel(m.IMAGE, context=ctx)
-        self._preview = CompressedImageChannel(m.IMAGE_PREVIEW, context=ctx) if light and light.jpeg_quality else None
+        self._video = CompressedVideoChannel(m.IMAGE, context=ctx)
+        self._status = m.TreeStatusLog()
         self._calibration = CameraCalibrationChannel(m.CALIBRATION, context=ctx)
         self._annotations = ImageAnnotationsChannel(m.ANNOTATIONS, context=ctx)
         self._tf = FrameTransformsChannel(m.TF, context=ctx)
         self._log = LogChannel(m.LOG, context=ctx)
         self._json = {topic: Channel(topic, schema=m.SCHEMAS[name], message_encoding="json", context=ctx)
                       for topic, name in m.TOPIC_SCHEMAS.items()}
-        self.metadata = {**run_metadata(**dict(metadata or {})), "replayable": "false" if light else "true",
-                         "light": light.describe() if light else "false", "clock": str((metadata or {}).get(
-                             "clock", "sim"))}
+        self.metadata = {**run_metadata(**dict(metadata or {})), "replayable": "true",
+                         "clock": str((metadata or {}).get("clock", "sim"))}
         if self._writer is not None:
             self._writer.write_metadata(RUN_METADATA, self.metadata)
             now = time.time_ns()
@@ -258,13 +233,14 @@ class McapRecorder:
         obs = tick.observation
         if self.ticks == 0 and self.calibration is not None:
             self._write_calibration(t)
-        frame = obs.frame
-        frame_state = m.FRAME_DROPPED if frame is None else m.FRAME_LOGGED
-        if frame is not None:
-            if self.light is None or i % self.light.frame_every == 0:
-                self._write_frame(frame, t)
-            if self.light is not None:
-                frame_state = m.FRAME_NOT_LOGGED
+        video = getattr(obs, "video", ())
+        for unit in video:
+            self._video.log(CompressedVideo(timestamp=_stamp(t), frame_id=m.CAMERA_FRAME, data=unit.data,
+                                            format="h264"), log_time=t)
+        if obs.frame is None:
+            frame_state = m.FRAME_DROPPED
+        else:
+            frame_state = m.FRAME_LOGGED if video else m.FRAME_REPEATED
         found = self._detections(tick)
         self._json[m.DETECTIONS].log(m.dumps(m.detections_message(i, t, obs.stamp_ns, found)), log_time=t)
         self._annotations.log(self._annotate(found, t), log_time=t)
@@ -276,21 +252,10 @@ class McapRecorder:
             self._json[m.TRUTH].log(m.dumps(m.truth_message(i, tick.truth)), log_time=t)
             self._tf.log(self._transforms(tick.truth, t), log_time=t)
         self._write_events(tick.context, t)
-        self._json[m.BT_STATUS].log(m.dumps(m.tree_status_message(i, tick.root)), log_time=t)   # last: complete
+        snapshot = any(unit.keyframe for unit in video)
+        status = self._status.message(i, tick.root, snapshot)
+        self._json[m.BT_STATUS].log(m.dumps(status), log_time=t)   # last: the tick is complete
         self.ticks += 1
-
-    def _write_frame(self, frame: np.ndarray, t: int) -> None:
-        if self.light is not None and self.light.jpeg_quality is not None:
-            ok, jpeg = cv2.imencode(".jpg", frame, [cv2.IMWRITE_JPEG_QUALITY, self.light.jpeg_quality])
-            if ok:
-                self._preview.log(CompressedImage(timestamp=_stamp(t), frame_id=m.CAMERA_FRAME, data=jpeg.tobytes(),
-                                                  format="jpeg"), log_time=t)
-            return
-        height, width = frame.shape[:2]
-        channels = 1 if frame.ndim == 2 else frame.shape[2]
-        encoding = {1: "mono8", 3: "bgr8", 4: "bgra8"}[channels]
-        self._image.log(RawImage(timestamp=_stamp(t), frame_id=m.CAMERA_FRAME, width=width, height=height,
-                                 encoding=encoding, step=width * channels, data=frame.tobytes()), log_time=t)
 
     def _detections(self, tick: Any) -> dict[str, tuple]:
         obs = tick.observation
@@ -416,8 +381,7 @@ def mission_attachments(mission: Any) -> dict[str, str]:
     return out
 
 
-def mission_recorder(mission: Any, path: str | Path | None, *, light: LightMode | None = None,
-                     **metadata: Any) -> McapRecorder:
+def mission_recorder(mission: Any, path: str | Path | None, **metadata: Any) -> McapRecorder:
     """A recorder for a `mission.missions.SimMission` or `HardwareMission`, with its
     metadata and attachments; not yet wired: add it to `mission.runner.observers` (or use
     `record_mission`)."""
@@ -434,10 +398,10 @@ def mission_recorder(mission: Any, path: str | Path | None, *, light: LightMode 
         fields.update({"clock": "wall", "drone": mission.url})
     fields.update({k: v if isinstance(v, str) else json.dumps(v) for k, v in metadata.items()})
     return McapRecorder(path, fields, mission_attachments(mission), calibration=mission.profile.camera,
-                        vision=Vision(mission.config.markers), light=light)
+                        vision=Vision(mission.config.markers))
 
 
-def record_mission(mission: Any, path: str | Path | None, *, light: LightMode | None = None, live: bool = False,
+def record_mission(mission: Any, path: str | Path | None, *, live: bool = False,
                    live_host: str = "127.0.0.1", live_port: int = 8765, **metadata: Any) -> Any:
     """Run a mission (simulated or on hardware) with every tick recorded to `path`; returns
     its MissionResult.
@@ -445,7 +409,7 @@ def record_mission(mission: Any, path: str | Path | None, *, light: LightMode | 
 
     The recorder is always closed (a valid indexed MCAP) and the result, or why the run
     stopped, is written as `cosearch.result`, whatever happens; exceptions propagate."""
-    recorder = mission_recorder(mission, path, light=light, **metadata)
+    recorder = mission_recorder(mission, path, **metadata)
     mission.runner.observers.append(recorder)
     try:
         if live:

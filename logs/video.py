@@ -25,7 +25,7 @@ def check_video_path(path: Path, option: str = "--video") -> Path:
 
 
 class AnnotatedVideo:
-    """Frames in, annotated MP4 out. A missing frame (dropped, or not kept in a light log)
+    """Frames in, annotated MP4 out. A missing frame (dropped by the video link)
     repeats the last one, so the video runs at mission time."""
 
     def __init__(self, path: str | Path, fps: float) -> None:

@@ -80,8 +80,6 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--log", type=Path, default=None,
                      help="MCAP log to write (default RUN_FOLDER/mission.mcap); lossless, replayable")
     run.add_argument("--no-log", action="store_true", help="do not record an MCAP log")
-    run.add_argument("--light", type=int, default=None, metavar="N",
-                     help="light log: a camera frame every Nth tick only (small, not replayable)")
     run.add_argument("--video", type=Path, default=None, metavar="MP4",
                      help="also write the camera with the detections drawn as an MP4")
     run.add_argument("--live", action="store_true",
@@ -238,8 +236,6 @@ def _run_folder(args: argparse.Namespace) -> tuple[Path, Path | None]:
     """The run folder (made) and the log path (None with --no-log), after checking both."""
     import time as _time
 
-    if args.light is not None and args.light < 1:
-        raise UsageError("cosearch run: --light: expected a frame interval N >= 1")
     out = args.out or Path("runs") / _time.strftime("%Y%m%d-%H%M%S")
     log = None if args.no_log else (args.log or out / "mission.mcap")
     if log is not None and log.exists():
@@ -250,15 +246,14 @@ def _run_folder(args: argparse.Namespace) -> tuple[Path, Path | None]:
 
 def _fly(mission, args: argparse.Namespace, log: Path | None, **metadata: str):
     """Run a mission with the progress display, recorded unless there is no log to write."""
-    from logs.recorder import LightMode, record_mission
+    from logs.recorder import record_mission
     from mission.progress import MissionProgress
 
     with MissionProgress(sys.stderr if args.json else sys.stdout) as progress:
         mission.runner.observers.append(progress)
         if log is None and not args.live:
             return mission.run()
-        return record_mission(mission, log, live=args.live, light=LightMode(args.light) if args.light else None,
-                              **metadata)
+        return record_mission(mission, log, live=args.live, **metadata)
 
 
 def _run_hardware(args: argparse.Namespace, config) -> int:

@@ -74,7 +74,6 @@ def test_run_not_found_exits_1(tmp_path, capsys):
     (["run", "nowhere_tree"], "unknown tree 'nowhere_tree'"),
     (["run", "--world", "mars"], "unknown world 'mars'"),
     (["run", "--controller", "pid"], "invalid choice: 'pid'"),
-    (["run", "--light", "0", "--no-log"], "--light: expected a frame interval"),
     (["run", "--seed", "x"], "expected a non-negative integer"),
     (["run", "--video", "cam.avi", "--no-log"], "--video cam.avi: expected an .mp4 file name"),
     (["run", "--drone", "bogus://x"], "--drone bogus://x: expected tello://HOST or ardrone2://HOST"),

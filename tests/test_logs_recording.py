@@ -16,7 +16,7 @@ from mcap.reader import make_reader
 
 from logs import messages as m
 from logs.reader import REPLAY_TOPICS, LogError, McapLog, decoder_factories, log_info, read_metadata
-from logs.recorder import LightMode, McapRecorder, live_server, record_mission
+from logs.recorder import McapRecorder, live_server, record_mission
 from logs.replay import check
 from logs.testing import assert_replays
 from mission.missions import sim_mission
@@ -25,7 +25,7 @@ from robots.sim.simulator import Scene
 
 TREE, WORLD, SEED = "centre_on_marker", "centre", 4
 
-FOXGLOVE_SCHEMAS = {"foxglove.RawImage", "foxglove.ImageAnnotations", "foxglove.FrameTransforms",
+FOXGLOVE_SCHEMAS = {"foxglove.CompressedVideo", "foxglove.ImageAnnotations", "foxglove.FrameTransforms",
                     "foxglove.CameraCalibration", "foxglove.Log"}
 OUR_SCHEMAS = {"cosearch.Detections", "cosearch.VelocityCommand", "cosearch.TreeStatus", "cosearch.NavData",
                "cosearch.CoBotStatus", "cosearch.GroundTruth"}
@@ -185,24 +185,6 @@ def test_the_recorder_as_a_context_manager_closes_on_an_exception(tmp_path, scen
             mission.run()
     info = log_info(path)
     assert info.indexed and info.ticks == 4 and info.result["status"] == "aborted"
-
-
-def test_light_mode_is_smaller_and_flagged_not_replayable(tmp_path, scene):
-    path = tmp_path / "light.mcap"
-    result = record_mission(sim_mission(TREE, scene, seed=SEED, noise="nominal"), path,
-                            light=LightMode(frame_every=10))
-    info = log_info(path)
-    assert info.metadata["cosearch.run"]["replayable"] == "false" and not info.replayable
-    assert info.topics[m.IMAGE] <= result.ticks // 10 + 1
-    with pytest.raises(LogError, match="light mode"):
-        check(path)
-    jpeg = tmp_path / "jpeg.mcap"
-    record_mission(sim_mission(TREE, scene, seed=SEED, noise="nominal"), jpeg,
-                   light=LightMode(frame_every=1, jpeg_quality=60))
-    info = log_info(jpeg)
-    assert m.IMAGE not in info.topics and info.topics[m.IMAGE_PREVIEW] > 0
-    assert info.schemas[m.IMAGE_PREVIEW] == "foxglove.CompressedImage"
-    assert read_metadata(jpeg)["cosearch.run"]["replayable"] == "false"
 
 
 def test_live_server_streams_on_loopback_and_stops(tmp_path):

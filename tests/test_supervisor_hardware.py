@@ -75,7 +75,7 @@ def test_ctrl_c_during_a_real_flight_lands_and_closes_the_log(emulator, tmp_path
     main_thread = threading.main_thread().ident
     when_flying(emulator, lambda: signal.pthread_kill(main_thread, signal.SIGINT), after_s=1.5)
     log = tmp_path / "mission.mcap"
-    code = main(["run", "forward_search", "--drone", url_of(emulator), "--log", str(log), "--light", "5",
+    code = main(["run", "forward_search", "--drone", url_of(emulator), "--log", str(log),
                  "--out", str(tmp_path)])
     assert code == 130
     assert "interrupted" in capsys.readouterr().err
