@@ -72,8 +72,12 @@ class MissionContext:
 
     def make_controller(self, threshold_px: float | None = None) -> ImageFrameController | PaperController:
         """A fresh controller of this mission's preset, with the profile's focal length
-        (and optionally its own threshold)."""
-        overrides = {"focal_px": self.camera.fx}
+        (and principal point, for the improved one) and optionally its own threshold."""
+        overrides: dict = {"focal_px": self.camera.fx}
+        if self.controller == "improved":
+            # The improved controller centres the point straight below (the principal
+            # point); the paper's drone is the image centre (320, 180), as published.
+            overrides["centre"] = (self.camera.cx, self.camera.cy)
         if threshold_px is not None:
             overrides["threshold_px"] = threshold_px
         return make_controller(self.controller, **overrides)

@@ -47,8 +47,8 @@ class CentreOnMarker(MissionLeaf):
     leaves the firmware's blind landing less time to drift), FAILURE when the marker has
     been out of view for longer than lost_timeout (the drone hovers while it is lost).
 
-    While descending below the reference altitude the error is scaled down by
-    control.descent.DescentScaling (the paper's k would oscillate there)."""
+    While descending below the reference altitude a pixel-gain controller's error is
+    scaled down by control.descent.DescentScaling (the paper's k would oscillate there)."""
 
     PORTS = (
         Port("marker", str, description="marker name from the mission config"),
@@ -101,7 +101,9 @@ class CentreOnMarker(MissionLeaf):
         gains = self._controller.gains
         if gains.level_with_attitude and nav.attitude is not None:
             aim = level_pixel(aim, nav.attitude[:2], gains.focal_px)   # before the altitude scaling
-        if descend_to > 0 and nav.altitude_m < REFERENCE_ALTITUDE_M:
+        if descend_to > 0 and nav.altitude_m < REFERENCE_ALTITUDE_M and not gains.metric:
+            # A pixel-gain law (the paper's) needs the descent's gain scaling; metric gains
+            # already turn pixels into metres at this altitude.
             aim = self._descent.aim(aim, gains.centre, nav.altitude_m, threshold, dt)
         command = self._controller.command(aim, dt, nav.altitude_m)
         if climb:

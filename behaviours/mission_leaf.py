@@ -51,19 +51,23 @@ class MissionLeaf(Leaf):
 
     def fly_toward(self, point: tuple[float, float], controller, limit_px: float = 100.0) -> bool:
         """One tick toward `point` on the odometry map by an imagined marker placed where
-        the point would appear in the image (at most `limit_px` out: the paper's speed).
+        the point would appear in the image, at most `limit_px` out. Farther than that it
+        is flown as an imagined target (a constant command: the improved controller's
+        feed-forward, the paper's P law at that offset); within it the controller closes
+        the loop on the point itself, so a PID's derivative brakes the approach.
         Returns True when the point is within the controller's threshold."""
         here = self.context.odometry_position
         nav = self.observation.navdata
         target = self.context.pixel_from_metres(point[0] - here[0], point[1] - here[1], nav.altitude_m)
         cu, cv = controller.gains.centre
         distance = ((target[0] - cu) ** 2 + (target[1] - cv) ** 2) ** 0.5
-        if distance > limit_px:
+        far = distance > limit_px
+        if far:
             scale = limit_px / distance
             target = (cu + (target[0] - cu) * scale, cv + (target[1] - cv) * scale)
         if controller.within_threshold(target):
             return True
-        self.command(controller.command(target, self.context.frame_period_s, nav.altitude_m,
+        self.command(controller.command(target, self.context.frame_period_s, nav.altitude_m, imagined=far,
                                         attitude=nav.attitude[:2] if nav.attitude else None), record=False)
         return False
 

@@ -16,8 +16,10 @@ class _ImaginedFlight(MissionLeaf):
     """Flies a PatternExecutor's imagined targets with this mission's controller preset."""
 
     def _start(self, legs: list[Leg]) -> None:
-        self._executor = PatternExecutor(legs, self.context.speed, close_on=self.context.close_legs_on)
         self._controller = self.context.make_controller()
+        # Imagined targets sit around the controller's centre, so a 100 px offset is 100 px of error.
+        self._executor = PatternExecutor(legs, self.context.speed, close_on=self.context.close_legs_on,
+                                         centre=self._controller.gains.centre)
         self._origin = self._chained_origin()
 
     def _chained_origin(self) -> tuple[float, float] | None:

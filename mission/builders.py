@@ -62,21 +62,25 @@ def pattern_node(pattern: str, **params) -> Behaviour:
                          pattern=pattern, **params)
 
 
-def find_and_hover(pattern: Behaviour, marker: str = "target") -> Behaviour:
-    """Search with `pattern` until the marker is seen, centre over it and hover. A marker
-    lost while centring (a gust) is looked for close by and centred on again."""
+def find_and_hover(pattern: Behaviour, marker: str = "target", hover_s: float = HOVER_OVER_TARGET_S) -> Behaviour:
+    """Search with `pattern` until the marker is seen, centre over it and hover for
+    `hover_s` (0: no hover). A marker lost while centring (a gust) is looked for close by
+    and centred on again."""
     look_around = Sequence([GoToLastSighting(name="BackToLastSighting", marker=marker),
                             FollowPattern(name="LookAroundForTarget", pattern="expanding_square", step=0.3, legs=8)],
                            name="LookForTarget")
     centre = Sequence([until_found(marker, look_around, name="ReacquireTarget"),
                        CentreOnMarker(name="CentreOnTarget", marker=marker)], name="AcquireTarget")
+    hover = [Hover(name="HoverOverTarget", duration=hover_s, marker=marker)] if hover_s > 0 else []
     return Sequence([until_found(marker, pattern), RetryUntilSuccessful(centre, name="RetryCentre", num_attempts=3),
-                     Hover(name="HoverOverTarget", duration=HOVER_OVER_TARGET_S, marker=marker)],
-                    name="FindTarget")
+                     *hover], name="FindTarget")
 
 
-def return_home_and_land(home: str = "home") -> Behaviour:
-    way_home = Fallback([until_found(home, ReverseTrajectory(name="ReverseTrajectory"), name="ReverseUntilHome"),
+def return_home_and_land(home: str = "home", offset_px: float = 100.0) -> Behaviour:
+    """Reverse to home until the pad is seen (flying home on odometry with the imagined
+    marker at most `offset_px` out), centre on it on the way down and land."""
+    way_home = Fallback([until_found(home, ReverseTrajectory(name="ReverseTrajectory", offset_px=offset_px),
+                                     name="ReverseUntilHome"),
                          until_found(home, FollowPattern(name="LookForHome", **HOME_SEARCH), name="SearchForHome")],
                         name="FindHome")
     # Settle over the pad on the way down before landing: still, not passing through,
@@ -136,12 +140,23 @@ def forward_search(distance: float = 3.0, altitude: float = 1.0) -> Behaviour:
                                     name="SearchAndLandThere")], name="ForwardSearch")
 
 
+# cosearch's own forward-return-land: the search leg at 6x the paper's command (0.3, a
+# steady 1.4 m/s: at 1.35 m the bottom camera's 0.69 m footprint passes the 0.2 m marker
+# in ~0.6 s, 18 frames at 30 fps, with 5 px of motion blur), no hover over the target,
+# and the way home on odometry at 5x the paper's command (an imagined marker 500 px out,
+# 1.15 m/s) until the start is within 500 px (0.96 m at 1.35 m), then on the PID.
+FAST_SEARCH_OFFSET_PX = 600.0
+FAST_HOME_OFFSET_PX = 500.0
+
+
 def forward_return_land(distance: float = 3.0, altitude: float = 1.0) -> Behaviour:
-    """Paper experiment 3: forward search, return home by the reversed trajectory, land."""
+    """Paper experiment 3, cosearch's way: a fast forward search, centre over the target,
+    return home on visual odometry until the pad is seen, centre on it on the way down,
+    land."""
+    leg = FlyLeg(name="ForwardLeg", direction="forward", distance=distance, offset_px=FAST_SEARCH_OFFSET_PX)
     return Sequence([TakeOff(name="TakeOff", altitude=altitude),
-                     ForceSuccess(while_battery_ok(find_and_hover(pattern_node("forward", distance=distance))),
-                                  name="SearchOnce"),
-                     return_home_and_land()], name="ForwardReturnLand")
+                     ForceSuccess(while_battery_ok(find_and_hover(leg, hover_s=0.0)), name="SearchOnce"),
+                     return_home_and_land(offset_px=FAST_HOME_OFFSET_PX)], name="ForwardReturnLand")
 
 
 def square_search(side: float = 2.0, place: str = "office") -> Behaviour:

@@ -10,7 +10,7 @@
                         <ReactiveFallback name="SearchTarget">
                             <MarkerVisible name="TargetVisible" marker="target"/>
                             <ForceFailure name="ForwardLegUnfound">
-                                <FlyLeg name="ForwardLeg" direction="forward" distance="3.0"/>
+                                <FlyLeg name="ForwardLeg" direction="forward" distance="3.0" offset_px="600.0"/>
                             </ForceFailure>
                         </ReactiveFallback>
                         <RetryUntilSuccessful name="RetryCentre" num_attempts="3">
@@ -27,7 +27,6 @@
                                 <CentreOnMarker name="CentreOnTarget" marker="target"/>
                             </Sequence>
                         </RetryUntilSuccessful>
-                        <Hover name="HoverOverTarget" duration="2.0" marker="target"/>
                     </Sequence>
                 </ReactiveSequence>
             </ForceSuccess>
@@ -39,7 +38,7 @@
                                 <ReactiveFallback name="ReverseUntilHome">
                                     <MarkerVisible name="HomeVisible" marker="home"/>
                                     <ForceFailure name="ReverseTrajectoryUnfound">
-                                        <ReverseTrajectory/>
+                                        <ReverseTrajectory offset_px="500.0"/>
                                     </ForceFailure>
                                 </ReactiveFallback>
                                 <ReactiveFallback name="SearchForHome">
@@ -119,11 +118,6 @@
         <Action ID="GoToLastSighting">
             <input_port name="marker" type="std::string">marker name from the mission config</input_port>
             <description>Fly back to where a marker was last seen, on visual odometry.</description>
-        </Action>
-        <Action ID="Hover">
-            <input_port name="duration" type="double">seconds</input_port>
-            <input_port name="marker" type="std::string" default="">hold over this marker while it is in view (optional)</input_port>
-            <description>Hover for `duration` seconds of mission time, optionally holding over a marker.</description>
         </Action>
         <Action ID="Land">
             <description>Land on whatever is below.</description>
