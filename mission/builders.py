@@ -76,9 +76,10 @@ def find_and_hover(pattern: Behaviour, marker: str = "target", hover_s: float = 
                      *hover], name="FindTarget")
 
 
-def return_home_and_land(home: str = "home", offset_px: float = 100.0) -> Behaviour:
+def return_home_and_land(home: str = "home", offset_px: float = 100.0,
+                         approach_m: float = LANDING_APPROACH_M) -> Behaviour:
     """Reverse to home until the pad is seen (flying home on odometry with the imagined
-    marker at most `offset_px` out), centre on it on the way down and land."""
+    marker at most `offset_px` out), centre on it on the way down to `approach_m` and land."""
     way_home = Fallback([until_found(home, ReverseTrajectory(name="ReverseTrajectory", offset_px=offset_px),
                                      name="ReverseUntilHome"),
                          until_found(home, FollowPattern(name="LookForHome", **HOME_SEARCH), name="SearchForHome")],
@@ -86,13 +87,13 @@ def return_home_and_land(home: str = "home", offset_px: float = 100.0) -> Behavi
     # Settle over the pad on the way down before landing: still, not passing through,
     # and low, so the firmware's blind landing has little time to drift. A lost pad
     # (a gust) is looked for again rather than failing the mission.
-    approach = Sequence([way_home, centre_on_home("CentreOnHome", home)], name="FindAndCentreOnHome")
+    approach = Sequence([way_home, centre_on_home("CentreOnHome", home, approach_m)], name="FindAndCentreOnHome")
     # Once the wide search has seen the pad, a pad lost while centring is looked for where
     # it was last seen, as the target is.
     look_again = Sequence([GoToLastSighting(name="BackToLastHomeSighting", marker=home),
                            FollowPattern(name="LookAroundForHome", **HOME_SEARCH)], name="LookAgainForHome")
     centre_again = Sequence([until_found(home, look_again, name="ReacquireHome"),
-                             centre_on_home("CentreOnHomeAfterWideSearch", home)], name="AcquireHome")
+                             centre_on_home("CentreOnHomeAfterWideSearch", home, approach_m)], name="AcquireHome")
     farther = Sequence([until_found(home, Sequence([ReverseTrajectory(name="BackToStart"),
                                                     FollowPattern(name="LookWiderForHome", **HOME_SEARCH_WIDE)],
                                                    name="LookWider"), name="SearchWiderForHome"),
@@ -103,9 +104,9 @@ def return_home_and_land(home: str = "home", offset_px: float = 100.0) -> Behavi
                      Land(name="Land")], name="ReturnHome")
 
 
-def centre_on_home(name: str, home: str = "home") -> Behaviour:
+def centre_on_home(name: str, home: str = "home", approach_m: float = LANDING_APPROACH_M) -> Behaviour:
     return CentreOnMarker(name=name, marker=home, threshold_px=30.0, hold_frames=LANDING_HOLD_FRAMES,
-                          descend_to=LANDING_APPROACH_M)
+                          descend_to=approach_m)
 
 
 def cobot_search(place: str = "office", pattern: str = "forward", altitude: float = 1.0, **params) -> Behaviour:
@@ -145,8 +146,13 @@ def forward_search(distance: float = 3.0, altitude: float = 1.0) -> Behaviour:
 # in ~0.6 s, 18 frames at 30 fps, with 5 px of motion blur), no hover over the target,
 # and the way home on odometry at 5x the paper's command (an imagined marker 500 px out,
 # 1.15 m/s) until the start is within 500 px (0.96 m at 1.35 m), then on the PID.
+# The approach: 0.75 m over the pad, where its 0.30 m square still fits the bottom camera's
+# 0.39 m view along the image (at 0.45 m the pad overfills the frame and its blob's centre
+# is the frame's wherever the drone is); the calibrated hover drifts ~1 cm in the blind
+# 2 s landing from there.
 FAST_SEARCH_OFFSET_PX = 600.0
 FAST_HOME_OFFSET_PX = 500.0
+FAST_APPROACH_M = 0.75
 
 
 def forward_return_land(distance: float = 3.0, altitude: float = 1.0) -> Behaviour:
@@ -156,7 +162,8 @@ def forward_return_land(distance: float = 3.0, altitude: float = 1.0) -> Behavio
     leg = FlyLeg(name="ForwardLeg", direction="forward", distance=distance, offset_px=FAST_SEARCH_OFFSET_PX)
     return Sequence([TakeOff(name="TakeOff", altitude=altitude),
                      ForceSuccess(while_battery_ok(find_and_hover(leg, hover_s=0.0)), name="SearchOnce"),
-                     return_home_and_land(offset_px=FAST_HOME_OFFSET_PX)], name="ForwardReturnLand")
+                     return_home_and_land(offset_px=FAST_HOME_OFFSET_PX, approach_m=FAST_APPROACH_M)],
+                    name="ForwardReturnLand")
 
 
 def square_search(side: float = 2.0, place: str = "office") -> Behaviour:

@@ -73,3 +73,17 @@ def test_noise_free_missions_land_on_the_pad(tree, world):
     result = sim_mission(tree, world, seed=0, noise="none").run()
     assert result.status == "succeeded" and result.landed_on_cobot, (result.reason, result.mission_time_s)
     assert result.landing_error_m < 0.10
+
+
+def test_a_tello_mission_flies_on_the_tello_camera():
+    """The Tello's bottom camera is 510 px, not the AR.Drone's 700: the leaves, odometry
+    and the improved controller take it from the profile; the forward search finds the
+    target, centres over it (within 50 px on the Tello's camera) and lands."""
+    from mission.missions import sim_mission
+
+    mission = sim_mission("forward_search", "paper", seed=1, noise="nominal", profile="tello",
+                          controller="improved")
+    assert mission.context.camera.fx == 510.0
+    assert mission.context.make_controller().gains.focal_px == 510.0
+    result = mission.run()
+    assert result.status == "succeeded" and result.centred and result.landed, (result.reason, result.mission_time_s)

@@ -58,14 +58,14 @@ drift:
   # so the disturbance moves the drone only in commanded flight and in hover it drifts by
   # the estimator's error.
   calibrated:
-    sigma_mps: [0.01, 0.03]          # fitted
-    correlation_s: [2.0, 5.0]        # fitted
-    bias_mps: [0.0, 0.02]            # fitted
-    takeoff_offset_m: [0.02, 0.10]   # fitted to task 1 (the marker is in view at once)
+    sigma_mps: [0.005, 0.01]         # fitted: s = 0.01 m/s (sigma in [s/2, s])
+    correlation_s: [2.0, 5.0]        # the harsh model's range (one range tried)
+    bias_mps: [0.0, 0.0067]          # fitted: [0, 2s/3]
+    takeoff_offset_m: [0.02, 0.10]   # set by task 1 (exact mean 0.5 s, the paper 0.7 s)
     episode_probability: 0.0
     episode_speed_mps: [0.20, 0.35]
     episode_duration_s: [1.5, 3.0]
-    estimator_sigma_mps: [0.005, 0.015]  # fitted
+    estimator_sigma_mps: [0.0025, 0.005]  # fitted: [s/4, s/2]
     estimator_correlation_s: [2.0, 5.0]
     hover_holds_estimate: true
   # The drift before calibration, kept for robustness tests: no source, harsher than the

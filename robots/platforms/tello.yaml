@@ -56,14 +56,14 @@ drift:
   # Not fitted on a Tello: its vision positioning system holds a hover on optical flow as
   # the AR.Drone does, so it takes the AR.Drone's calibrated structure and magnitudes.
   calibrated:
-    sigma_mps: [0.01, 0.03]
-    correlation_s: [2.0, 5.0]
-    bias_mps: [0.0, 0.02]
+    sigma_mps: [0.005, 0.01]         # fitted: s = 0.01 m/s (sigma in [s/2, s])
+    correlation_s: [2.0, 5.0]        # the harsh model's range (one range tried)
+    bias_mps: [0.0, 0.0067]          # fitted: [0, 2s/3]
     takeoff_offset_m: [0.02, 0.10]
     episode_probability: 0.0
     episode_speed_mps: [0.20, 0.35]
     episode_duration_s: [1.5, 3.0]
-    estimator_sigma_mps: [0.005, 0.015]
+    estimator_sigma_mps: [0.0025, 0.005]  # fitted: [s/4, s/2]
     estimator_correlation_s: [2.0, 5.0]
     hover_holds_estimate: true
   harsh:
