@@ -31,8 +31,10 @@ class _ImaginedFlight(MissionLeaf):
             raise PortError(f"{self._label()}: port 'frame' expects takeoff or heading, got {self.port('frame')!r}")
 
     def _start(self, legs: list[Leg]) -> None:
-        self._executor = PatternExecutor(legs, self.context.speed, close_on=self.context.close_legs_on)
         self._controller = self.context.make_controller()
+        # Imagined targets sit around the controller's centre, so a 100 px offset is 100 px of error.
+        self._executor = PatternExecutor(legs, self.context.speed, close_on=self.context.close_legs_on,
+                                         centre=self._controller.gains.centre)
         self._origin = self._chained_origin()
         self._frame_rad = self.context.heading_rad if self.port("frame") == "heading" else 0.0
 

@@ -87,3 +87,17 @@ def test_scripted_search_flies_its_loop_of_legs_and_lands():
     assert result.status == "succeeded" and result.found and result.landed_on_cobot, result.reason
     assert storage["/pattern"] == "legs" and 1 <= storage["/legs_flown"] <= 3
     assert storage["/direction"] in ("left", "back", "right")
+
+
+def test_a_tello_mission_flies_on_the_tello_camera():
+    """The Tello's bottom camera is 510 px, not the AR.Drone's 700: the leaves, odometry
+    and the improved controller take it from the profile; the forward search finds the
+    target, centres over it (within 50 px on the Tello's camera) and lands."""
+    from mission.missions import sim_mission
+
+    mission = sim_mission("forward_search", "paper", seed=1, noise="nominal", profile="tello",
+                          controller="improved")
+    assert mission.context.camera.fx == 510.0
+    assert mission.context.make_controller().gains.focal_px == 510.0
+    result = mission.run()
+    assert result.status == "succeeded" and result.centred and result.landed, (result.reason, result.mission_time_s)

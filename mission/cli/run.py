@@ -43,8 +43,6 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     run.add_argument("--log", type=Path, default=None,
                      help="MCAP log to write (default RUN_FOLDER/mission.mcap); lossless, replayable")
     run.add_argument("--no-log", action="store_true", help="do not record an MCAP log")
-    run.add_argument("--light", type=int, default=None, metavar="N",
-                     help="light log: a camera frame every Nth tick only (small, not replayable)")
     run.add_argument("--video", type=Path, default=None, metavar="MP4",
                      help="also write the camera with the detections drawn as an MP4")
     run.add_argument("--live", action="store_true",
@@ -134,10 +132,6 @@ def _files_line(out: Path, files: list[str], log: Path | None) -> str:
 def _check_log_options(args: argparse.Namespace) -> None:
     if args.no_log and args.log is not None:
         raise UsageError(f"cosearch run: --no-log and --log {args.log} contradict each other; give one of them")
-    if args.light is not None and args.light < 1:
-        raise UsageError("cosearch run: --light: expected a frame interval N >= 1")
-    if args.no_log and args.light is not None:
-        raise UsageError("cosearch run: --light sets how the log is written; drop it with --no-log")
     if args.log is not None:
         if args.log.suffix != ".mcap":
             raise UsageError(f"cosearch run: --log {args.log}: expected a file name ending in .mcap")
@@ -160,7 +154,7 @@ def _run_folder(args: argparse.Namespace) -> tuple[Path, Path | None]:
 
 def _fly(mission, args: argparse.Namespace, log: Path | None, **metadata: str):
     """Run a mission with the progress display, recorded unless there is no log to write."""
-    from logs.recorder import LightMode, record_mission
+    from logs.recorder import record_mission
     from mission.leaves import leaf_log_metadata
     from mission.progress import MissionProgress
 
@@ -168,8 +162,8 @@ def _fly(mission, args: argparse.Namespace, log: Path | None, **metadata: str):
         mission.runner.observers.append(progress)
         if log is None and not args.live:
             return mission.run()
-        return record_mission(mission, log, live=args.live, light=LightMode(args.light) if args.light else None,
-                              **metadata, **leaf_log_metadata(mission.root, mission.registry))
+        return record_mission(mission, log, live=args.live, **metadata,
+                              **leaf_log_metadata(mission.root, mission.registry))
 
 
 def _run_hardware(args: argparse.Namespace, config, registry) -> int:

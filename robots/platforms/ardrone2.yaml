@@ -14,6 +14,17 @@ camera:
   cy: 218.74
   frame_rate: 30.0
   exposure_s: 0.010  # motion blur length = ground speed * exposure
+  # The H.264 stream the firmware sends on TCP 5555 (developer guide SDK 2.0, ch. 7:
+  # baseline profile, I and P frames, 360p at video:codec_fps = 30). The firmware's rate
+  # control adapts between the guide's video:bitrate range of 250-4000 kbit/s; 1500 is an
+  # estimate of the indoor rate the paper flew at, not a measurement. Keyframe interval:
+  # an estimate (one IDR a second, the period PS-Drone's key-frame-only decoding relies on).
+  # libx264 `ultrafast` stands in for the drone's hardware encoder.
+  codec:
+    profile: baseline
+    bitrate_kbps: 1500
+    keyframe_interval: 30
+    preset: ultrafast
 dynamics:
   max_tilt_rad: 0.26         # euler_angle_max; normalised vx/vy are fractions of it
   tilt_tau_s: 0.1            # attitude loop
@@ -47,14 +58,14 @@ drift:
   # so the disturbance moves the drone only in commanded flight and in hover it drifts by
   # the estimator's error.
   calibrated:
-    sigma_mps: [0.01, 0.03]          # fitted
-    correlation_s: [2.0, 5.0]        # fitted
-    bias_mps: [0.0, 0.02]            # fitted
-    takeoff_offset_m: [0.02, 0.10]   # fitted to task 1 (the marker is in view at once)
+    sigma_mps: [0.005, 0.01]         # fitted: s = 0.01 m/s (sigma in [s/2, s])
+    correlation_s: [2.0, 5.0]        # the harsh model's range (one range tried)
+    bias_mps: [0.0, 0.0067]          # fitted: [0, 2s/3]
+    takeoff_offset_m: [0.02, 0.10]   # set by task 1 (exact mean 0.5 s, the paper 0.7 s)
     episode_probability: 0.0
     episode_speed_mps: [0.20, 0.35]
     episode_duration_s: [1.5, 3.0]
-    estimator_sigma_mps: [0.005, 0.015]  # fitted
+    estimator_sigma_mps: [0.0025, 0.005]  # fitted: [s/4, s/2]
     estimator_correlation_s: [2.0, 5.0]
     hover_holds_estimate: true
   # The drift before calibration, kept for robustness tests: no source, harsher than the
