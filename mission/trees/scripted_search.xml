@@ -48,7 +48,7 @@
                                 <ReactiveFallback name="ReverseUntilHome">
                                     <MarkerVisible name="HomeVisible" marker="home"/>
                                     <ForceFailure name="ReverseTrajectoryUnfound">
-                                        <ReverseTrajectory/>
+                                        <ReverseTrajectory offset_px="100.0"/>
                                     </ForceFailure>
                                 </ReactiveFallback>
                                 <ReactiveFallback name="SearchForHome">
