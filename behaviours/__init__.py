@@ -5,23 +5,27 @@ talks to the robots only through the `robots` interfaces (via the MissionContext
 the node IDs of the XML contract."""
 
 from behaviours.cobot import CoBotNavigate
-from behaviours.context import MissionContext, MissionEvent, Sighting
+from behaviours.context import BLACKBOARD_KEYS, MissionContext, MissionEvent, Sighting
 from behaviours.flight import Hover, Land, TakeOff
 from behaviours.markers import CentreOnMarker, MarkerVisible
+from behaviours.mission_leaf import MissionLeaf
 from behaviours.safety import BatteryOk
-from behaviours.search import FlyLeg, FollowPattern, GoToLastSighting, ReverseTrajectory
+from behaviours.search import LEG_DIRECTIONS, FlyLeg, FollowPattern, GoToLastSighting, ReverseTrajectory
 
 MISSION_LEAVES = (CoBotNavigate, TakeOff, FlyLeg, FollowPattern, MarkerVisible, CentreOnMarker, Hover,
                   ReverseTrajectory, GoToLastSighting, Land, BatteryOk)
 
 
 def register_mission_leaves(registry):
-    """Add the mission leaves to `registry` (a mission.registry.NodeRegistry); returns it."""
+    """Add the mission leaves and their scripting enums (the leg directions) to `registry`
+    (a mission.registry.NodeRegistry); returns it."""
     for cls in MISSION_LEAVES:
         registry.register(cls)
+    registry.provide(*BLACKBOARD_KEYS)      # the runner writes them every tick
+    registry.register_enums(LEG_DIRECTIONS)
     return registry
 
 
-__all__ = ["MISSION_LEAVES", "BatteryOk", "CentreOnMarker", "CoBotNavigate", "FlyLeg", "FollowPattern", "GoToLastSighting", "Hover", "Land",
+__all__ = ["MISSION_LEAVES", "BatteryOk", "MissionLeaf", "CentreOnMarker", "CoBotNavigate", "FlyLeg", "FollowPattern", "GoToLastSighting", "Hover", "Land",
            "MarkerVisible", "MissionContext", "MissionEvent", "ReverseTrajectory", "Sighting", "TakeOff",
            "register_mission_leaves"]

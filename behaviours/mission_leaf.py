@@ -7,11 +7,9 @@ from typing import Any
 
 from behaviours.base import Leaf
 from behaviours.context import COBOT_STATUS_KEY, COMMAND_KEY, OBSERVATION_KEY, MissionContext, Sighting
-from control import VelocityCommand
+from control import VelocityCommand, rotate_command
 from perception import Detection
-from robots.interfaces import CoBotStatus, Observation
-
-FOCAL_PX = 700.0   # bottom camera focal length the image-frame maths assume (DESIGN.md)
+from robots.interfaces import CoBotStatus, FlightState, Observation
 
 
 class MissionLeaf(Leaf):
@@ -46,31 +44,43 @@ class MissionLeaf(Leaf):
             self.log(f"first sighting of {marker!r} at ({found.u:.0f}, {found.v:.0f}) px")
         position = self.context.odometry_position
         if found is not None and position is not None:
-            # Where the marker is on the odometry map: here plus its offset in the image
-            # (image up = forward, image left = left), in metres at this altitude.
-            alt = max(obs.navdata.altitude_m, 0.2)
-            self.context.last_seen[marker] = (position[0] + (180.0 - found.v) * alt / FOCAL_PX,
-                                              position[1] + (320.0 - found.u) * alt / FOCAL_PX)
+            # Where the marker is on the odometry map: here plus its offset in the image.
+            fwd, left = self.context.body_to_map(*self.context.metres_from_pixel(found.u, found.v,
+                                                                                   obs.navdata.altitude_m))
+            self.context.last_seen[marker] = (position[0] + fwd, position[1] + left)
         return found
 
     def fly_toward(self, point: tuple[float, float], controller, limit_px: float = 100.0) -> bool:
-        """One tick toward `point` on the odometry map by an imagined marker placed where
-        the point would appear in the image (at most `limit_px` out: the paper's speed).
+        """One tick toward `point` on the odometry map (take-off frame) by an imagined
+        marker placed where the point would appear in the image at today's heading, at
+        most `limit_px` out. Farther than that it is flown as an imagined target (a
+        constant command: the improved controller's feed-forward, the paper's P law at that
+        offset); within it the controller closes the loop on the point itself, so a PID's
+        derivative brakes the approach.
         Returns True when the point is within the controller's threshold."""
         here = self.context.odometry_position
         nav = self.observation.navdata
-        alt = max(nav.altitude_m, 0.2)
-        fwd, left = point[0] - here[0], point[1] - here[1]
-        target = (320.0 - left * FOCAL_PX / alt, 180.0 - fwd * FOCAL_PX / alt)
-        distance = ((target[0] - 320.0) ** 2 + (target[1] - 180.0) ** 2) ** 0.5
-        if distance > limit_px:
+        target = self.context.pixel_from_metres(*self.context.map_to_body(point[0] - here[0], point[1] - here[1]),
+                                                nav.altitude_m)
+        cu, cv = controller.gains.centre
+        distance = ((target[0] - cu) ** 2 + (target[1] - cv) ** 2) ** 0.5
+        far = distance > limit_px
+        if far:
             scale = limit_px / distance
-            target = (320.0 + (target[0] - 320.0) * scale, 180.0 + (target[1] - 180.0) * scale)
+            target = (cu + (target[0] - cu) * scale, cv + (target[1] - cv) * scale)
         if controller.within_threshold(target):
             return True
-        self.command(controller.command(target, self.context.frame_period_s, nav.altitude_m,
+        self.command(controller.command(target, self.context.frame_period_s, nav.altitude_m, imagined=far,
                                         attitude=nav.attitude[:2] if nav.attitude else None), record=False)
         return False
+
+    def grounded(self) -> bool:
+        """True (FAILURE the caller should return, with the reason as feedback) when the
+        drone is still on the ground: a leaf that flies needs a TakeOff before it."""
+        if self.observation.navdata.state != FlightState.LANDED:
+            return False
+        self.feedback_message = "the drone is on the ground; a TakeOff must come before it"
+        return True
 
     # What the tick does -----------------------------------------------------------------
     def command(self, command: VelocityCommand, record: bool = True) -> None:
@@ -80,8 +90,9 @@ class MissionLeaf(Leaf):
             self.context.commands_conflicting += 1
             return
         self.write_key(COMMAND_KEY, (command, self.name))
-        if record:
-            self.context.trajectory.record(command, self.context.frame_period_s)
+        if record:     # in the take-off frame, so the way back retraces the path whatever the yaw
+            self.context.trajectory.record(rotate_command(command, self.context.heading_rad),
+                                           self.context.frame_period_s)
 
     def log(self, text: str, level: str = "info") -> None:
         self.context.log(self.now(), self.name, text, level)

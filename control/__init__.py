@@ -1,8 +1,12 @@
-"""Pure control maths for cosearch: image-frame P controller, imagined targets,
-search-pattern legs and trajectory recording. No I/O, no other cosearch package."""
+"""Pure control maths for cosearch: the paper's P controller (eq. 1-4), the improved PID,
+descent gain scaling, imagined targets, search-pattern legs and trajectory recording. No I/O,
+no other cosearch package."""
 
 from control.command import VelocityCommand
+from control.descent import DescentGains, DescentScaling
+from control.heading import heading_change, rotate, rotate_command
 from control.image_controller import ControllerGains, ControlTerms, ImageFrameController, make_controller
+from control.paper_controller import PaperController
 from control.imagined import IMAGE_CENTRE, Direction, direction_of, imagined_target, unit_vector
 from control.patterns import (
     ExecutorState,
@@ -28,9 +32,15 @@ from control.trajectory import Segment, SegmentPlayer, Trajectory, leg_segment
 
 __all__ = [
     "VelocityCommand",
+    "heading_change",
+    "rotate",
+    "rotate_command",
     "ControllerGains",
     "ControlTerms",
     "ImageFrameController",
+    "PaperController",
+    "DescentGains",
+    "DescentScaling",
     "make_controller",
     "IMAGE_CENTRE",
     "Direction",

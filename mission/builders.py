@@ -1,5 +1,6 @@
 """Python builders for the bundled missions: the joint CoBot + drone search, the paper's
-three experiments, and one search per pattern. Each returns a py_trees root built from the
+three experiments as cosearch flies them, the same three exactly as the paper's sections
+4 and 6 describe them (`paper_*`), and one search per pattern. Each returns a py_trees root built from the
 same node classes the XML loads, so `export_tree(builder())` is its bundled XML.
 
 "Until found" is ReactiveFallback(MarkerVisible, ForceFailure(pattern)): the condition is
@@ -20,8 +21,8 @@ from py_trees.behaviour import Behaviour
 
 from behaviours import (BatteryOk, CentreOnMarker, CoBotNavigate, FlyLeg, FollowPattern, GoToLastSighting, Hover,
                         Land, MarkerVisible, ReverseTrajectory, TakeOff)
-from mission.bt import (Fallback, ForceFailure, ForceSuccess, ReactiveFallback, ReactiveSequence,
-                        RetryUntilSuccessful, Sequence)
+from mission.bt import (Fallback, ForceFailure, ForceSuccess, LoopString, ReactiveFallback, ReactiveSequence,
+                        RetryUntilSuccessful, ScriptNode, Sequence, Switch3, attach_conditions)
 
 HOVER_OVER_TARGET_S = 2.0
 LANDING_HOLD_FRAMES = 15     # half a second within the threshold over the pad
@@ -61,33 +62,38 @@ def pattern_node(pattern: str, **params) -> Behaviour:
                          pattern=pattern, **params)
 
 
-def find_and_hover(pattern: Behaviour, marker: str = "target") -> Behaviour:
-    """Search with `pattern` until the marker is seen, centre over it and hover. A marker
-    lost while centring (a gust) is looked for close by and centred on again."""
+def find_and_hover(pattern: Behaviour, marker: str = "target", hover_s: float = HOVER_OVER_TARGET_S) -> Behaviour:
+    """Search with `pattern` until the marker is seen, centre over it and hover for
+    `hover_s` (0: no hover). A marker lost while centring (a gust) is looked for close by
+    and centred on again."""
     look_around = Sequence([GoToLastSighting(name="BackToLastSighting", marker=marker),
                             FollowPattern(name="LookAroundForTarget", pattern="expanding_square", step=0.3, legs=8)],
                            name="LookForTarget")
     centre = Sequence([until_found(marker, look_around, name="ReacquireTarget"),
                        CentreOnMarker(name="CentreOnTarget", marker=marker)], name="AcquireTarget")
+    hover = [Hover(name="HoverOverTarget", duration=hover_s, marker=marker)] if hover_s > 0 else []
     return Sequence([until_found(marker, pattern), RetryUntilSuccessful(centre, name="RetryCentre", num_attempts=3),
-                     Hover(name="HoverOverTarget", duration=HOVER_OVER_TARGET_S, marker=marker)],
-                    name="FindTarget")
+                     *hover], name="FindTarget")
 
 
-def return_home_and_land(home: str = "home") -> Behaviour:
-    way_home = Fallback([until_found(home, ReverseTrajectory(name="ReverseTrajectory"), name="ReverseUntilHome"),
+def return_home_and_land(home: str = "home", offset_px: float = 100.0,
+                         approach_m: float = LANDING_APPROACH_M) -> Behaviour:
+    """Reverse to home until the pad is seen (flying home on odometry with the imagined
+    marker at most `offset_px` out), centre on it on the way down to `approach_m` and land."""
+    way_home = Fallback([until_found(home, ReverseTrajectory(name="ReverseTrajectory", offset_px=offset_px),
+                                     name="ReverseUntilHome"),
                          until_found(home, FollowPattern(name="LookForHome", **HOME_SEARCH), name="SearchForHome")],
                         name="FindHome")
     # Settle over the pad on the way down before landing: still, not passing through,
     # and low, so the firmware's blind landing has little time to drift. A lost pad
     # (a gust) is looked for again rather than failing the mission.
-    approach = Sequence([way_home, centre_on_home("CentreOnHome", home)], name="FindAndCentreOnHome")
+    approach = Sequence([way_home, centre_on_home("CentreOnHome", home, approach_m)], name="FindAndCentreOnHome")
     # Once the wide search has seen the pad, a pad lost while centring is looked for where
     # it was last seen, as the target is.
     look_again = Sequence([GoToLastSighting(name="BackToLastHomeSighting", marker=home),
                            FollowPattern(name="LookAroundForHome", **HOME_SEARCH)], name="LookAgainForHome")
     centre_again = Sequence([until_found(home, look_again, name="ReacquireHome"),
-                             centre_on_home("CentreOnHomeAfterWideSearch", home)], name="AcquireHome")
+                             centre_on_home("CentreOnHomeAfterWideSearch", home, approach_m)], name="AcquireHome")
     farther = Sequence([until_found(home, Sequence([ReverseTrajectory(name="BackToStart"),
                                                     FollowPattern(name="LookWiderForHome", **HOME_SEARCH_WIDE)],
                                                    name="LookWider"), name="SearchWiderForHome"),
@@ -98,9 +104,9 @@ def return_home_and_land(home: str = "home") -> Behaviour:
                      Land(name="Land")], name="ReturnHome")
 
 
-def centre_on_home(name: str, home: str = "home") -> Behaviour:
+def centre_on_home(name: str, home: str = "home", approach_m: float = LANDING_APPROACH_M) -> Behaviour:
     return CentreOnMarker(name=name, marker=home, threshold_px=30.0, hold_frames=LANDING_HOLD_FRAMES,
-                          descend_to=LANDING_APPROACH_M)
+                          descend_to=approach_m)
 
 
 def cobot_search(place: str = "office", pattern: str = "forward", altitude: float = 1.0, **params) -> Behaviour:
@@ -135,12 +141,29 @@ def forward_search(distance: float = 3.0, altitude: float = 1.0) -> Behaviour:
                                     name="SearchAndLandThere")], name="ForwardSearch")
 
 
+# cosearch's own forward-return-land: the search leg at 6x the paper's command (0.3, a
+# steady 1.4 m/s: at 1.35 m the bottom camera's 0.69 m footprint passes the 0.2 m marker
+# in ~0.6 s, 18 frames at 30 fps, with 5 px of motion blur), no hover over the target,
+# and the way home on odometry at 5x the paper's command (an imagined marker 500 px out,
+# 1.15 m/s) until the start is within 500 px (0.96 m at 1.35 m), then on the PID.
+# The approach: 0.75 m over the pad, where its 0.30 m square still fits the bottom camera's
+# 0.39 m view along the image (at 0.45 m the pad overfills the frame and its blob's centre
+# is the frame's wherever the drone is); the calibrated hover drifts ~1 cm in the blind
+# 2 s landing from there.
+FAST_SEARCH_OFFSET_PX = 600.0
+FAST_HOME_OFFSET_PX = 500.0
+FAST_APPROACH_M = 0.75
+
+
 def forward_return_land(distance: float = 3.0, altitude: float = 1.0) -> Behaviour:
-    """Paper experiment 3: forward search, return home by the reversed trajectory, land."""
+    """Paper experiment 3, cosearch's way: a fast forward search, centre over the target,
+    return home on visual odometry until the pad is seen, centre on it on the way down,
+    land."""
+    leg = FlyLeg(name="ForwardLeg", direction="forward", distance=distance, offset_px=FAST_SEARCH_OFFSET_PX)
     return Sequence([TakeOff(name="TakeOff", altitude=altitude),
-                     ForceSuccess(while_battery_ok(find_and_hover(pattern_node("forward", distance=distance))),
-                                  name="SearchOnce"),
-                     return_home_and_land()], name="ForwardReturnLand")
+                     ForceSuccess(while_battery_ok(find_and_hover(leg, hover_s=0.0)), name="SearchOnce"),
+                     return_home_and_land(offset_px=FAST_HOME_OFFSET_PX, approach_m=FAST_APPROACH_M)],
+                    name="ForwardReturnLand")
 
 
 def square_search(side: float = 2.0, place: str = "office") -> Behaviour:
@@ -156,6 +179,71 @@ def expanding_square_search(step: float = 0.7, legs: int = 10, place: str = "off
     return cobot_search(place, "expanding_square", step=step, legs=legs)
 
 
+# The paper's protocol, exactly as sections 4 and 6 describe it (flown with configs/paper.yaml).
+PAPER_THRESHOLD_PX = 50.0      # "within a threshold of 50 units of pixel distance" (6.2)
+PAPER_SEARCH_M = 3.0           # the forward leg; the marker is 2.0 m ahead (6.2, 6.3)
+
+
+def paper_centre(marker: str) -> Behaviour:
+    """Navigation to a marker in the vision frame (4.3.1): toward its centre until it is
+    within the 50 px threshold (the first frame inside counts)."""
+    return CentreOnMarker(name=f"CentreOn{marker.capitalize()}", marker=marker, threshold_px=PAPER_THRESHOLD_PX,
+                          hold_frames=1)
+
+
+def paper_centre_on_marker(altitude: float = 1.0) -> Behaviour:
+    """Paper task 1 (4.3.1, 6.1): take off from the marker (only the take-off drift moves
+    it off centre), navigate to its centre, land. No search: the marker is in view."""
+    return Sequence([TakeOff(name="TakeOff", altitude=altitude), paper_centre("target"), Land(name="Land")],
+                    name="PaperCentreOnMarker")
+
+
+def paper_forward_search(altitude: float = 1.0) -> Behaviour:
+    """Paper task 2 (4.4, 6.2): forward search toward the imagined marker (320, 80) until
+    the marker is seen, navigate to it until within 50 px, hover above it, land."""
+    return Sequence([TakeOff(name="TakeOff", altitude=altitude),
+                     until_found("target", FlyLeg(name="ForwardLeg", direction="forward", distance=PAPER_SEARCH_M)),
+                     paper_centre("target"),
+                     Hover(name="HoverOverTarget", duration=HOVER_OVER_TARGET_S, marker="target"),
+                     Land(name="Land")], name="PaperForwardSearch")
+
+
+def paper_forward_return_land(altitude: float = 1.0) -> Behaviour:
+    """Paper task 3 (4.5, 6.3): forward search; "after detecting the marker" reverse the
+    trajectory of imagined target points until home is seen ("equivalent to the forward
+    search problem where home is another distinctively colored marker", so a reversed
+    trajectory that ends short of home goes on searching backward); navigate to the home
+    marker's centre (50 px) and land on it."""
+    way_back = Sequence([ReverseTrajectory(name="ReverseImaginedTrajectory", include="legs"),
+                         FlyLeg(name="BackwardSearch", direction="back", distance=PAPER_SEARCH_M)],
+                        name="SearchBackward")
+    return Sequence([TakeOff(name="TakeOff", altitude=altitude),
+                     until_found("target", FlyLeg(name="ForwardLeg", direction="forward", distance=PAPER_SEARCH_M)),
+                     until_found("home", way_back, name="ReverseUntilHome"),
+                     paper_centre("home"),
+                     Land(name="Land")], name="PaperForwardReturnLand")
+def scripted_search(pattern: str = "legs", place: str = "office") -> Behaviour:
+    """The joint search as a Groot2 user writes it with BT.CPP's scripting: a Script sets
+    `pattern`, Switch3 runs that search (square, lawnmower, or `legs`: a LoopString over
+    the leg directions forward;left;back;right, one 2 m FlyLeg each (the square pattern
+    written out), counted in `legs_flown`
+    by a post-condition; an expanding square for any other value) until the target is in
+    view, then the usual centre, hover, return and landing."""
+    leg = FlyLeg(name="FlyLeg", direction="{direction}", distance=2.0)
+    attach_conditions(leg, {"_onSuccess": "legs_flown += 1"})
+    legs = LoopString(leg, name="LegsAround", queue="forward;left;back;right", value="{direction}")
+    choose = Switch3([FollowPattern(name="SquarePattern", pattern="square", side=2.0),
+                      FollowPattern(name="LawnmowerPattern", pattern="lawnmower", width=1.6, length=2.4, spacing=0.4),
+                      legs,
+                      FollowPattern(name="ExpandingSquarePattern", pattern="expanding_square", step=0.7, legs=10)],
+                     name="PatternByName", variable="{pattern}", case_1="square", case_2="lawnmower", case_3="legs")
+    return Sequence([ScriptNode(name="ChoosePattern", code=f"pattern := '{pattern}'; legs_flown := 0"),
+                     CoBotNavigate(name="DriveToSearchArea", goal=place),
+                     TakeOff(name="TakeOff", altitude=1.0),
+                     ForceSuccess(while_battery_ok(find_and_hover(choose)), name="SearchOnce"),
+                     return_home_and_land()], name="ScriptedSearch")
+
+
 # The bundled trees: file name -> builder (mission/trees/NAME.xml == export of the builder).
 BUNDLED: dict[str, Callable[[], Behaviour]] = {
     "cobot_search": cobot_search,
@@ -165,4 +253,8 @@ BUNDLED: dict[str, Callable[[], Behaviour]] = {
     "square_search": square_search,
     "lawnmower_search": lawnmower_search,
     "expanding_square_search": expanding_square_search,
+    "paper_centre_on_marker": paper_centre_on_marker,
+    "paper_forward_search": paper_forward_search,
+    "paper_forward_return_land": paper_forward_return_land,
+    "scripted_search": scripted_search,
 }

@@ -265,7 +265,8 @@ def _side(flow_x: float, flow_y: float) -> str:
 
 
 # The command line --------------------------------------------------------------------------
-def add_drone_command(sub: argparse._SubParsersAction, parser_class: type) -> None:
+def add_drone_command(sub: argparse._SubParsersAction, parser_class: type) -> argparse.ArgumentParser:
+    """Add `cosearch drone check` to `sub`; returns the `drone` parser."""
     drone = sub.add_parser("drone", help="real-drone bring-up")
     dsub = drone.add_subparsers(dest="drone_command", metavar="ACTION", parser_class=parser_class)
     check = dsub.add_parser("check", help="connect, report versions, battery, link, navdata and video; "
@@ -280,6 +281,7 @@ def add_drone_command(sub: argparse._SubParsersAction, parser_class: type) -> No
                        help="also take off, fly ~0.3 m forward and back, land, and check the conventions")
     check.add_argument("--distance", type=float, default=0.3, help="metres per leg with --fly (default 0.3)")
     check.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for the connection")
+    return drone
 
 
 def run_drone_command(args: argparse.Namespace, usage_error: type[Exception]) -> int:

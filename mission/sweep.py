@@ -1,5 +1,8 @@
 """Monte Carlo sweeps: N seeded missions of one task, in parallel, summarised.
 
+What each task reports (metric names, units, summary.png, the paper's table):
+mission.sweep_report.
+
 `run_sweep(SweepSpec(...), out)` runs the trials on a process pool (or a Dask cluster), appends each finished
 trial's row to `OUT/trials.csv` as it completes (so Ctrl-C keeps them), then rewrites the
 file in trial order and writes `summary.json` and `summary.png`.
@@ -8,13 +11,23 @@ Seeds: trial i of a sweep with seed S flies with seed `trial_seeds(S, N)[i]`, th
 of `numpy.random.SeedSequence(S).generate_state(N)` (uint32). The list is prefix-stable:
 the first 20 seeds of a 100-trial sweep are the seeds of the 20-trial sweep with the same S.
 
-Paper metric (`paper_time_s` column), the time comparable to the paper's section 6 table:
-- centre: the CentreOnMarker time for the target, from its first tick to centred (the
-  "centred on 'target' after X s" event);
-- forward: from the start of the forward leg (the tick after TakeOff succeeded) to the
-  drone centred over the target;
-- forward-return: from the start of the forward leg to landed (the end of the mission);
+Paper metric (`paper_time_s` column, exact seconds; `paper_clock_s`, whole seconds as the
+paper's log stamped them), the time comparable to the paper's section 6 table. Each task
+exists twice: `paper-X` is the paper's protocol (its bundled `paper_*` tree, configs/
+paper.yaml), `X` is cosearch's own method (its tree, the default config). The clocks:
+- centre, paper-centre: from the first tick of centring (the marker in view after
+  take-off) to centred, the "centred on 'target' after X s" event ("time taken to reach
+  the center of marker", 6.1);
+- forward, paper-forward: from the start of the forward leg (the tick after TakeOff
+  succeeded) to centred over the target (within 50 px, 6.2);
+- forward-return, paper-forward-return: from the start of the forward leg to the Land
+  command over home (the "landing" event; the firmware's blind descent that follows is
+  in mission_time_s);
 - cobot or a tree file: not defined (empty).
+The paper's log stamps whole seconds ("due to the precision of timestamp being 1ms [sic:
+1 s], it is possible that 0.9ms is considered as 0ms", 6.1), so paper_clock_s =
+floor(phase + stop) - floor(phase + start), with phase in [0, 1) drawn from the trial's
+seed (where in its second the paper's clock stood is unknown).
 """
 
 from __future__ import annotations
@@ -39,28 +52,28 @@ from pathlib import Path
 
 import numpy as np
 
+from mission.sweep_report import paper_table, save_plot, task_metrics
+
 PAPER_CONFIG = Path(__file__).with_name("configs") / "paper.yaml"
 
 # task -> (tree, default world, config: None = bundled default, "paper" = configs/paper.yaml)
 TASKS: dict[str, tuple[str, str, str | None]] = {
-    "centre": ("centre_on_marker", "centre", "paper"),
-    "forward": ("forward_search", "paper", "paper"),
-    "forward-return": ("forward_return_land", "paper", "paper"),
+    "centre": ("centre_on_marker", "paper_centre", None),
+    "forward": ("forward_search", "paper", None),
+    "forward-return": ("forward_return_land", "paper", None),
+    "paper-centre": ("paper_centre_on_marker", "paper_centre", "paper"),
+    "paper-forward": ("paper_forward_search", "paper", "paper"),
+    "paper-forward-return": ("paper_forward_return_land", "paper", "paper"),
     "cobot": ("cobot_search", "office", None),
 }
 PAPER_TASKS = ("centre", "forward", "forward-return")
+# --paper: per experiment, the paper's method in cosearch and cosearch's own, with its controller.
+PAPER_ROWS = (("paper-{}", "paper"), ("{}", "improved"))
 CONTROLLERS = ("paper", "improved")
 KEEP_LOGS = ("failed", "all", "none")
 EXECUTORS = ("process", "dask")
 
-# Section 6 of the paper: 20 trials each, marker 2.0 m ahead.
-PAPER_RESULTS: dict[str, dict] = {
-    "centre": {"mean_s": 0.7, "sd_s": None, "note": "reported as 0.7 ms/s (unit ambiguous in the paper)"},
-    "forward": {"mean_s": 9.40, "sd_s": 0.82, "note": "forward search and hover"},
-    "forward-return": {"mean_s": 16.25, "sd_s": 3.55, "note": "forward search, return and land"},
-}
-
-CSV_FIELDS = ("trial", "seed", "success", "status", "reason", "target_seen_s", "paper_time_s",
+CSV_FIELDS = ("trial", "seed", "success", "status", "reason", "target_seen_s", "paper_time_s", "paper_clock_s",
               "mission_time_s", "landing_error_m", "landed_on_cobot", "path_length_m", "ticks", "log")
 
 
@@ -79,6 +92,7 @@ class SweepSpec:
     config: str | None = None          # default: the task's config
     keep_logs: str = "failed"
     faults: tuple[str, ...] = ()       # robots.sim.faults specs, all injected in every trial
+    leaves: tuple[str, ...] = ()       # Python files of user leaves the tree needs (mission.leaves)
 
     @property
     def tree(self) -> str:
@@ -115,7 +129,7 @@ def trial_seeds(seed: int, n: int) -> list[int]:
 
 def validate(spec: SweepSpec) -> None:
     """Raise SweepError (one sentence) for a request that cannot run."""
-    from mission.missions import mission_registry, tree_path
+    from mission.missions import tree_path
     from mission.worlds import resolve_world
     from mission.xml import load_tree
 
@@ -132,7 +146,7 @@ def validate(spec: SweepSpec) -> None:
     if spec.config is not None and not Path(spec.config).is_file():
         raise SweepError(f"--config {spec.config}: no such file")
     try:
-        load_tree(tree_path(spec.tree), mission_registry())
+        load_tree(tree_path(spec.tree), _registry(spec.leaves))
         world = resolve_world(spec.world_name)
         _config(spec.config_path)
         from robots.sim.faults import check_markers
@@ -156,29 +170,51 @@ def _config(path: str | None):
     return load_config(path)
 
 
+@lru_cache(maxsize=4)
+def _registry(leaves: tuple[str, ...]):
+    from mission.leaves import load_leaf_modules
+    from mission.missions import mission_registry
+
+    registry = mission_registry()
+    load_leaf_modules(leaves, registry)
+    return registry
+
+
 _CENTRED = re.compile(r"centred on 'target' after ([0-9.]+) s")
 
 
-def paper_time(task: str, result, leg_start_s: float | None) -> float | None:
-    """The time comparable to the paper's number for this task (see the module docstring)."""
+def paper_interval(task: str, result, leg_start_s: float | None) -> tuple[float, float] | None:
+    """(start, stop) mission seconds of the paper's clock for this task (module docstring)."""
     if result.status != "succeeded":
         return None
-    if task == "centre":
-        for e in result.events:
-            m = _CENTRED.search(e["text"])
-            if m:
-                return float(m.group(1))
+    experiment = task.removeprefix("paper-")
+    for e in result.events if experiment == "centre" else ():
+        m = _CENTRED.search(e["text"])
+        if m:
+            return e["t_s"] - float(m.group(1)), e["t_s"]
+    if leg_start_s is None or experiment not in ("forward", "forward-return"):
         return None
-    if leg_start_s is None:
-        return None
-    if task == "forward":
-        for e in result.events:
-            if _CENTRED.search(e["text"]):
-                return e["t_s"] - leg_start_s
-        return None
-    if task == "forward-return":
-        return result.mission_time_s - leg_start_s if result.landed else None
+    for e in result.events:
+        if experiment == "forward" and _CENTRED.search(e["text"]):
+            return leg_start_s, e["t_s"]
+        if experiment == "forward-return" and e["text"] == "landing" and result.landed:
+            return leg_start_s, e["t_s"]
     return None
+
+
+def paper_time(task: str, result, leg_start_s: float | None) -> float | None:
+    """The time comparable to the paper's number for this task, exact seconds."""
+    interval = paper_interval(task, result, leg_start_s)
+    return None if interval is None else interval[1] - interval[0]
+
+
+def paper_clock(task: str, result, leg_start_s: float | None, seed: int) -> int | None:
+    """The same time as the paper's whole-second log stamps would show it."""
+    interval = paper_interval(task, result, leg_start_s)
+    if interval is None:
+        return None
+    phase = float(np.random.default_rng([seed, 0x1c1c]).random())
+    return math.floor(phase + interval[1]) - math.floor(phase + interval[0])
 
 
 def _faults(specs: tuple[str, ...]) -> list:
@@ -192,7 +228,8 @@ def _faults(specs: tuple[str, ...]) -> list:
 def _mission(spec: SweepSpec, seed: int):
     from mission.missions import sim_mission
     return sim_mission(spec.tree, _scene(spec.world_name), seed=seed, noise=spec.noise,
-                       controller=spec.controller, config=_config(spec.config_path), faults=_faults(spec.faults))
+                       controller=spec.controller, config=_config(spec.config_path), faults=_faults(spec.faults),
+                       registry=_registry(spec.leaves))
 
 
 def run_trial(spec: SweepSpec, index: int, seed: int, log_dir: str | None) -> dict:
@@ -212,25 +249,30 @@ def run_trial(spec: SweepSpec, index: int, seed: int, log_dir: str | None) -> di
     log = None
     if spec.keep_logs == "all" and log_dir:
         log = Path(log_dir) / f"seed-{seed}.mcap"
-        result = record_mission(mission, log, **_metadata(spec, seed))
+        result = record_mission(mission, log, **_metadata(spec, seed, mission))
     else:
         result = mission.run()
     if result.status != "succeeded" and spec.keep_logs == "failed" and log_dir:
         # Deterministic: the same seed flies the same mission again, this time recorded.
         log = Path(log_dir) / f"seed-{seed}.mcap"
-        record_mission(_mission(spec, seed), log, **_metadata(spec, seed))
+        again = _mission(spec, seed)
+        record_mission(again, log, **_metadata(spec, seed, again))
     return {
         "trial": index, "seed": seed, "success": result.status == "succeeded", "status": result.status,
         "reason": result.reason, "target_seen_s": result.target_seen_s,
         "paper_time_s": paper_time(spec.task, result, marks.get("leg")),
+        "paper_clock_s": paper_clock(spec.task, result, marks.get("leg"), seed),
         "mission_time_s": result.mission_time_s, "landing_error_m": result.landing_error_m,
         "landed_on_cobot": result.landed_on_cobot, "path_length_m": result.path_length_m,
         "ticks": result.ticks, "log": str(log) if log else "", "wall_time_s": result.wall_time_s,
     }
 
 
-def _metadata(spec: SweepSpec, seed: int) -> dict:
-    return {"tree": spec.tree, "world": spec.world_name, "seed": str(seed), "noise": spec.noise,
+def _metadata(spec: SweepSpec, seed: int, mission) -> dict:
+    from mission.leaves import leaf_log_metadata
+
+    return {**leaf_log_metadata(mission.root, mission.registry),
+            "tree": spec.tree, "world": spec.world_name, "seed": str(seed), "noise": spec.noise,
             "controller": spec.controller, "sweep_task": spec.task, "sweep_seed": str(spec.seed),
             "sweep_faults": list(spec.faults)}
 
@@ -314,11 +356,13 @@ def summarise(spec: SweepSpec, rows: list[dict]) -> dict:
         "task": spec.task, "tree": spec.tree, "world": spec.world_name, "controller": spec.controller,
         "noise": spec.noise, "config": spec.config_path or "<bundled default>", "sweep_seed": spec.seed,
         "faults": list(spec.faults),
+        "metrics": [{"key": m.key, "name": m.name, "unit": m.unit} for m in task_metrics(spec.task)],
         "trials_requested": spec.trials, "trials_done": len(rows), "successes": len(ok),
         "success_rate": len(ok) / len(rows) if rows else None,
         "seeds": [r["seed"] for r in rows],
         "mission_time_s": stats([r["mission_time_s"] for r in ok]),
         "paper_time_s": stats([r["paper_time_s"] for r in ok]),
+        "paper_clock_s": stats([r["paper_clock_s"] for r in ok]),
         "target_seen_s": stats([r["target_seen_s"] for r in ok]),
         "landing_error_m": stats([r["landing_error_m"] for r in ok]),
         "path_length_m": stats([r["path_length_m"] for r in ok]),
@@ -348,39 +392,6 @@ def write_rows(path: Path, rows: list[dict], append: bool = False) -> None:
 def read_rows(path: Path) -> list[dict]:
     with Path(path).open(newline="") as f:
         return list(csv.DictReader(f))
-
-
-def save_plot(summary: dict, rows: list[dict], path: Path) -> Path:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.ticker import MaxNLocator
-
-    ok = [r for r in rows if r["success"]]
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-    panels = [("mission_time_s", "mission time (s)", 1.0), ("landing_error_m", "landing error (cm)", 100.0)]
-    for ax, (key, label, scale) in zip(axes, panels):
-        values = [r[key] * scale for r in ok if r[key] is not None]
-        if values:
-            ax.hist(values, bins=min(20, max(5, len(values) // 2)), color="tab:blue", edgecolor="white")
-            s = summary[key]
-            ax.axvline(s["median"] * scale, color="tab:orange", label=f"median {s['median'] * scale:.2f}")
-            ax.axvline(s["p95"] * scale, color="tab:red", linestyle="--", label=f"p95 {s['p95'] * scale:.2f}")
-            ax.legend()
-        else:
-            ax.text(0.5, 0.5, "no successful trials" if not ok else "not measured", ha="center",
-                    va="center", transform=ax.transAxes)
-        ax.set_xlabel(label)
-        ax.set_ylabel("trials")
-        ax.yaxis.set_major_locator(MaxNLocator(integer=True))
-    rate = summary["success_rate"]
-    fig.suptitle(f"{summary['task']} ({summary['controller']} controller, {summary['world']}): "
-                 f"{summary['successes']}/{summary['trials_done']} succeeded"
-                 + (f" ({rate:.0%})" if rate is not None else "") + f", sweep seed {summary['sweep_seed']}")
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
 
 
 def versions() -> dict:
@@ -467,12 +478,15 @@ def run_sweep(spec: SweepSpec, out: Path, *, jobs: int | None = None,
 def run_paper(trials: int, seed: int, out: Path, *, jobs: int | None = None, noise: str = "nominal",
               keep_logs: str = "failed", on_trial: Callable[[str, dict, int, int], None] | None = None,
               executor: str = "process", scheduler: str | None = None) -> tuple[list[SweepResult], bool]:
-    """The paper's three experiments with both controllers, paper-faithful config."""
+    """The paper's three experiments, each flown twice: the paper's protocol (its `paper_*`
+    tree, configs/paper.yaml, the paper's controller) and cosearch's own method (its tree,
+    the default config, the improved controller)."""
     results = []
-    for task in PAPER_TASKS:
-        for controller in CONTROLLERS:
+    for experiment in PAPER_TASKS:
+        for pattern, controller in PAPER_ROWS:
+            task = pattern.format(experiment)
             spec = SweepSpec(task, trials=trials, seed=seed, controller=controller, noise=noise,
-                             config=str(PAPER_CONFIG), keep_logs=keep_logs)
+                             keep_logs=keep_logs)
             label = f"{task}/{controller}"
             cb = (lambda row, d, n, label=label: on_trial(label, row, d, n)) if on_trial else None
             result = run_sweep(spec, Path(out) / f"{task}-{controller}", jobs=jobs, on_trial=cb,
@@ -484,54 +498,13 @@ def run_paper(trials: int, seed: int, out: Path, *, jobs: int | None = None, noi
     (Path(out) / "paper_table.md").write_text(table + "\n")
     (Path(out) / "summary.json").write_text(json.dumps(
         {"trials": trials, "sweep_seed": seed, "seeds": trial_seeds(seed, trials), "noise": noise,
-         "config": str(PAPER_CONFIG), "versions": versions(),
-         "sweeps": [{k: r.summary[k] for k in ("task", "controller", "success_rate", "trials_done",
-                                                "paper_time_s", "mission_time_s", "landing_error_m")}
+         "versions": versions(),
+         "sweeps": [{k: r.summary[k] for k in ("task", "controller", "config", "success_rate", "trials_done",
+                                                "paper_time_s", "paper_clock_s", "mission_time_s",
+                                                "landing_error_m")}
                     for r in results]}, indent=2) + "\n")
     return results, False
 
 
-def _f(v: float | None, digits: int = 2) -> str:
-    return "-" if v is None else f"{v:.{digits}f}"
-
-
-def paper_table(results: list[SweepResult]) -> str:
-    """Markdown: the paper's numbers beside ours, one row per task and controller."""
-    lines = ["| experiment | controller | success | paper mean (s) | paper sd (s) | ours mean (s) | ours sd (s) "
-             "| ours median (s) | ours p95 (s) | mission time mean (s) | landing error median (cm) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in results:
-        s, p = r.summary, PAPER_RESULTS.get(r.spec.task, {})
-        t, m, e = s["paper_time_s"], s["mission_time_s"], s["landing_error_m"]
-        lines.append(f"| {r.spec.task} | {r.spec.controller} | {s['successes']}/{s['trials_done']} "
-                     f"| {_f(p.get('mean_s'))}{'*' if r.spec.task == 'centre' else ''} | {_f(p.get('sd_s'))} "
-                     f"| {_f(t['mean'])} | {_f(t['sd'])} | {_f(t['median'])} | {_f(t['p95'])} "
-                     f"| {_f(m['mean'])} | {_f(e['median'] * 100 if e['median'] is not None else None, 1)} |")
-    return "\n".join(lines)
-
-
-def summary_lines(summary: dict) -> list[str]:
-    """The printed summary table of one sweep."""
-    def row(name: str, s: dict, scale: float = 1.0, unit: str = "s") -> str:
-        if not s["n"]:
-            return f"  {name:<18} -"
-        return (f"  {name:<18} mean {s['mean'] * scale:7.2f} {unit}  sd {s['sd'] * scale:6.2f}  "
-                f"median {s['median'] * scale:7.2f}  p95 {s['p95'] * scale:7.2f}  (n={s['n']})")
-
-    rate = summary["success_rate"]
-    out = [f"  success rate       {summary['successes']}/{summary['trials_done']}"
-           + (f" ({rate:.0%})" if rate is not None else "")
-           + ("" if summary["statuses"].keys() <= {"succeeded"} else
-              "  [" + ", ".join(f"{k} {v}" for k, v in summary["statuses"].items()) + "]"),
-           row("mission time", summary["mission_time_s"])]
-    if summary["paper_time_s"]["n"]:
-        out.append(row("paper metric", summary["paper_time_s"]))
-    e = summary["landing_error_m"]
-    out.append(f"  landing error      median {e['median'] * 100:.1f} cm  p95 {e['p95'] * 100:.1f} cm"
-               if e["n"] else "  landing error      -")
-    return out
-
-
-__all__ = ["SweepSpec", "SweepResult", "SweepError", "TASKS", "PAPER_TASKS", "PAPER_RESULTS", "trial_seeds",
-           "run_sweep", "run_paper", "paper_table", "summary_lines", "summarise", "stats", "read_rows",
-           "run_trial", "validate"]
+__all__ = ["SweepSpec", "SweepResult", "SweepError", "TASKS", "PAPER_TASKS", "PAPER_ROWS", "trial_seeds",
+           "run_sweep", "run_paper", "summarise", "stats", "read_rows", "run_trial", "validate"]

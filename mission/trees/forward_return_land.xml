@@ -10,7 +10,7 @@
                         <ReactiveFallback name="SearchTarget">
                             <MarkerVisible name="TargetVisible" marker="target"/>
                             <ForceFailure name="ForwardLegUnfound">
-                                <FlyLeg name="ForwardLeg" direction="forward" distance="3.0"/>
+                                <FlyLeg name="ForwardLeg" direction="forward" distance="3.0" offset_px="600.0"/>
                             </ForceFailure>
                         </ReactiveFallback>
                         <RetryUntilSuccessful name="RetryCentre" num_attempts="3">
@@ -27,7 +27,6 @@
                                 <CentreOnMarker name="CentreOnTarget" marker="target"/>
                             </Sequence>
                         </RetryUntilSuccessful>
-                        <Hover name="HoverOverTarget" duration="2.0" marker="target"/>
                     </Sequence>
                 </ReactiveSequence>
             </ForceSuccess>
@@ -39,7 +38,7 @@
                                 <ReactiveFallback name="ReverseUntilHome">
                                     <MarkerVisible name="HomeVisible" marker="home"/>
                                     <ForceFailure name="ReverseTrajectoryUnfound">
-                                        <ReverseTrajectory/>
+                                        <ReverseTrajectory offset_px="500.0"/>
                                     </ForceFailure>
                                 </ReactiveFallback>
                                 <ReactiveFallback name="SearchForHome">
@@ -49,7 +48,7 @@
                                     </ForceFailure>
                                 </ReactiveFallback>
                             </Fallback>
-                            <CentreOnMarker name="CentreOnHome" marker="home" threshold_px="30.0" hold_frames="15" descend_to="0.45"/>
+                            <CentreOnMarker name="CentreOnHome" marker="home" threshold_px="30.0" hold_frames="15" descend_to="0.75"/>
                         </Sequence>
                     </RetryUntilSuccessful>
                     <Sequence name="FindHomeFarther">
@@ -73,7 +72,7 @@
                                         </Sequence>
                                     </ForceFailure>
                                 </ReactiveFallback>
-                                <CentreOnMarker name="CentreOnHomeAfterWideSearch" marker="home" threshold_px="30.0" hold_frames="15" descend_to="0.45"/>
+                                <CentreOnMarker name="CentreOnHomeAfterWideSearch" marker="home" threshold_px="30.0" hold_frames="15" descend_to="0.75"/>
                             </Sequence>
                         </RetryUntilSuccessful>
                     </Sequence>
@@ -100,6 +99,7 @@
             <input_port name="distance" type="double" default="0.0">metres along the leg (or set duration)</input_port>
             <input_port name="duration" type="double" default="0.0">seconds along the leg (or set distance)</input_port>
             <input_port name="offset_px" type="double" default="100.0">imagined marker's distance from the image centre</input_port>
+            <input_port name="frame" type="std::string" default="takeoff">the legs' frame: takeoff (the take-off heading, whatever a leaf did to the yaw since) or heading (the heading when this flight starts)</input_port>
             <description>Fly one leg toward an imagined marker `offset_px` from the image centre.</description>
         </Action>
         <Action ID="FollowPattern">
@@ -114,16 +114,12 @@
             <input_port name="turn" type="std::string" default="left">left (counter-clockwise) or right</input_port>
             <input_port name="points" type="std::string" default="">waypoints: 'x,y; x,y' body-frame metres from the start</input_port>
             <input_port name="offset_px" type="double" default="100.0">imagined marker's distance from the image centre</input_port>
+            <input_port name="frame" type="std::string" default="takeoff">the legs' frame: takeoff (the take-off heading, whatever a leaf did to the yaw since) or heading (the heading when this flight starts)</input_port>
             <description>Fly a registered search pattern's legs one after another.</description>
         </Action>
         <Action ID="GoToLastSighting">
             <input_port name="marker" type="std::string">marker name from the mission config</input_port>
             <description>Fly back to where a marker was last seen, on visual odometry.</description>
-        </Action>
-        <Action ID="Hover">
-            <input_port name="duration" type="double">seconds</input_port>
-            <input_port name="marker" type="std::string" default="">hold over this marker while it is in view (optional)</input_port>
-            <description>Hover for `duration` seconds of mission time, optionally holding over a marker.</description>
         </Action>
         <Action ID="Land">
             <description>Land on whatever is below.</description>
@@ -133,6 +129,8 @@
             <description>Is the named marker in this tick's frame?</description>
         </Condition>
         <Action ID="ReverseTrajectory">
+            <input_port name="include" type="std::string" default="all">all (legs and centring) or legs (imagined-target legs only, the paper's)</input_port>
+            <input_port name="offset_px" type="double" default="100.0">odometry: the imagined marker toward the start at most this far out</input_port>
             <description>Fly back to where the trajectory started: the paper's way home (section 4.3).</description>
         </Action>
         <Action ID="TakeOff">

@@ -45,7 +45,6 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 from urllib.parse import urlsplit
 
 import cv2
@@ -60,9 +59,7 @@ from robots.clock import WallClock
 from robots.conventions import Conventions
 from robots.interfaces import Drone, FlightState, LinkReport, LinkStatus, NavData, Observation
 from robots.profiles import PlatformProfile, load_profile
-
-if TYPE_CHECKING:      # robots.video imports PyAV lazily; only the type is needed here
-    from robots.video import H264Decoder
+from robots.video import H264Decoder
 
 log = logging.getLogger(__name__)
 
@@ -192,8 +189,6 @@ class ARDroneDrone(Drone):
             return
         if self._closed:
             raise ConnectionError("this ARDroneDrone was closed; make a new one to reconnect.")
-        from robots.video import H264Decoder
-        H264Decoder()   # fail now, with the install hint, if PyAV is missing
         deadline = time.monotonic() + timeout_s
         try:
             self._at_sock = self._udp(self.at_port)
@@ -519,7 +514,6 @@ class ARDroneDrone(Drone):
 
     # Video -----------------------------------------------------------------------------
     def _video_loop(self) -> None:
-        from robots.video import H264Decoder
         first = True
         while not self._stop.is_set():
             try:

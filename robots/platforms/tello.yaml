@@ -18,6 +18,16 @@ camera:
   cy: 181.3          # (160 - 92) x 8/3: the 135-row band starts at row 92 of 320
   frame_rate: 30.0
   exposure_s: 0.012
+  # The Tello streams H.264 (baseline-like, no B-frames) on UDP 11111 at 960x720; the SDK's
+  # `setbitrate` picks 1-5 Mbit/s (0 = auto). The simulator encodes the 640x360 frame
+  # contract: 1200 kbit/s is an auto-rate 960x720 stream of ~3.5 Mbit/s (an estimate, not
+  # a measurement) scaled by pixel count. Keyframe interval: an estimate (the stream
+  # repeats SPS/PPS + IDR about once a second, which is how long a late joiner waits).
+  codec:
+    profile: baseline
+    bitrate_kbps: 1200
+    keyframe_interval: 30
+    preset: ultrafast
 dynamics:
   max_tilt_rad: 0.35
   tilt_tau_s: 0.08
@@ -43,13 +53,30 @@ navdata:
   velocity_sigma_mps: 0.05  # vgx/vgy are whole dm/s
   has_velocity: true
 drift:
-  sigma_mps: [0.02, 0.04]
-  correlation_s: [2.0, 5.0]
-  bias_mps: [0.01, 0.02]
-  takeoff_offset_m: [0.05, 0.20]
-  episode_probability: 0.125
-  episode_speed_mps: [0.20, 0.35]
-  episode_duration_s: [1.5, 3.0]
+  # Not fitted on a Tello: its vision positioning system holds a hover on optical flow as
+  # the AR.Drone does, so it takes the AR.Drone's calibrated structure and magnitudes.
+  calibrated:
+    sigma_mps: [0.005, 0.01]         # fitted: s = 0.01 m/s (sigma in [s/2, s])
+    correlation_s: [2.0, 5.0]        # the harsh model's range (one range tried)
+    bias_mps: [0.0, 0.0067]          # fitted: [0, 2s/3]
+    takeoff_offset_m: [0.02, 0.10]
+    episode_probability: 0.0
+    episode_speed_mps: [0.20, 0.35]
+    episode_duration_s: [1.5, 3.0]
+    estimator_sigma_mps: [0.0025, 0.005]  # fitted: [s/4, s/2]
+    estimator_correlation_s: [2.0, 5.0]
+    hover_holds_estimate: true
+  harsh:
+    sigma_mps: [0.02, 0.04]
+    correlation_s: [2.0, 5.0]
+    bias_mps: [0.01, 0.02]
+    takeoff_offset_m: [0.05, 0.20]
+    episode_probability: 0.125
+    episode_speed_mps: [0.20, 0.35]
+    episode_duration_s: [1.5, 3.0]
+    estimator_sigma_mps: [0.0, 0.0]
+    estimator_correlation_s: [1.0, 1.0]
+    hover_holds_estimate: false
 noise:
   none:
     sensor_sigma: 0.0
@@ -58,6 +85,7 @@ noise:
     drop_rate: 0.0
     freeze_rate: 0.0
     jpeg_quality: 0
+    drift: calibrated
     drift_scale: 0.0
     latency_jitter: false
   nominal:
@@ -67,6 +95,7 @@ noise:
     drop_rate: 0.02
     freeze_rate: 0.01
     jpeg_quality: 60
+    drift: calibrated
     drift_scale: 1.0
     latency_jitter: true
   harsh:
@@ -76,6 +105,7 @@ noise:
     drop_rate: 0.06
     freeze_rate: 0.03
     jpeg_quality: 35
+    drift: harsh
     drift_scale: 2.0
     latency_jitter: true
 # How the wire data relate to the interface (robots/conventions.py). Each default is the

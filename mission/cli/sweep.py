@@ -1,13 +1,4 @@
-"""`cosearch sweep`: Monte Carlo trials of one task, or the paper's table (`--paper`).
-
-Wire into mission/cli.py:
-    from mission.sweep_cli import add_sweep_command
-    add_sweep_command(sub, _Parser)
-    ...
-    if args.command == "sweep":
-        from mission.sweep_cli import run_sweep_command
-        return run_sweep_command(args)
-"""
+"""`cosearch sweep`: Monte Carlo trials of one task, or the paper's table (`--paper`)."""
 
 from __future__ import annotations
 
@@ -17,21 +8,23 @@ import sys
 import time
 from pathlib import Path
 
-from mission.args import non_negative_int, positive_int
+from mission.cli.common import (EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, add_leaves_option,
+                                non_negative_int, positive_int)
 from robots.profiles import NOISE_LEVELS
 
-EXIT_USAGE = 2
 
-
-def add_sweep_command(subparsers, parser_class) -> argparse.ArgumentParser:
+def add_commands(subparsers: argparse._SubParsersAction) -> None:
+    """Add `sweep`."""
     sweep = subparsers.add_parser(
         "sweep", help="run N seeded missions of a task in parallel and summarise",
         description="Exit code: 0 when every trial succeeded (always 0 for a completed --paper run), "
                     "1 when some failed, 2 for a bad argument, 130 when interrupted (finished rows kept).")
     sweep.add_argument("--task", default=None,
-                       help="centre, forward, forward-return, cobot or a tree .xml file (default forward-return)")
+                       help="centre, forward, forward-return (cosearch's trees, default config), paper-centre, "
+                            "paper-forward, paper-forward-return (the paper's protocol, configs/paper.yaml), cobot "
+                            "or a tree .xml file (default forward-return)")
     sweep.add_argument("--paper", action="store_true",
-                       help="the paper's three experiments with both controllers, beside the paper's numbers")
+                       help="the paper's three experiments, the paper's method and cosearch's, beside the paper's numbers")
     sweep.add_argument("--trials", type=positive_int, default=20, help="number of trials (default 20)")
     sweep.add_argument("--seed", type=non_negative_int, default=0, help="sweep seed; trial seeds derive from it (default 0)")
     sweep.add_argument("--jobs", type=positive_int, default=None, help="worker processes (default: the core count)")
@@ -39,7 +32,7 @@ def add_sweep_command(subparsers, parser_class) -> argparse.ArgumentParser:
     sweep.add_argument("--noise", choices=NOISE_LEVELS, default="nominal")
     sweep.add_argument("--world", default=None, help="world for a tree file task (default: the task's, office)")
     sweep.add_argument("--config", type=Path, default=None,
-                       help="mission config YAML (default: configs/paper.yaml for the paper tasks, else bundled)")
+                       help="mission config YAML (default: configs/paper.yaml for the paper-* tasks, else bundled)")
     sweep.add_argument("--out", type=Path, default=None, help="output folder (default runs/sweep-<timestamp>)")
     sweep.add_argument("--executor", choices=("process", "dask"), default=None,
                        help="process: a local process pool (default); dask: a Dask cluster (cosearch[distributed])")
@@ -51,7 +44,13 @@ def add_sweep_command(subparsers, parser_class) -> argparse.ArgumentParser:
                        help="sweep the task under this fault (robots.sim.faults), repeatable: one sweep per "
                             "--fault, each in OUT/<fault>/, and a table of success rates; join faults that act "
                             "together with '+'; 'none' is the fault-free baseline")
-    return sweep
+    add_leaves_option(sweep)
+    sweep.set_defaults(handler=run_sweep_command)
+
+
+def _leaves(args: argparse.Namespace) -> tuple[str, ...]:
+    """--leaves files as absolute paths: trial workers run in their own directories."""
+    return tuple(str(p.resolve()) for p in args.leaves)
 
 
 def _usage(message: str) -> int:
@@ -80,7 +79,8 @@ class _Progress:
             self.tasks[label] = self.bar.add_task(label, total=total, last="")
 
     def update(self, label: str, row: dict, done: int, total: int) -> None:
-        text = f"seed {row['seed']}: {row['status']}, {row['mission_time_s']:.1f} s"
+        why = "" if row["success"] else f" ({row['reason']})"
+        text = f"seed {row['seed']}: {row['status']}{why}, {row['mission_time_s']:.1f} s"
         if self.bar is not None:
             self.add(label, total)
             self.bar.update(self.tasks[label], completed=done, last=text)
@@ -93,8 +93,8 @@ class _Progress:
 
 
 def run_sweep_command(args: argparse.Namespace) -> int:
-    from mission.sweep import (PAPER_TASKS, CONTROLLERS, SweepError, SweepSpec, paper_table, run_paper,
-                               run_sweep, summary_lines, trial_seeds, validate)
+    from mission.sweep import PAPER_ROWS, PAPER_TASKS, SweepError, SweepSpec, run_paper, run_sweep, trial_seeds, validate
+    from mission.sweep_report import metric_notes, paper_table, summary_lines
 
     out = args.out or Path("runs") / time.strftime("sweep-%Y%m%d-%H%M%S")
     if out.exists() and not out.is_dir():
@@ -106,16 +106,19 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     pool = {"executor": executor, "scheduler": args.scheduler}
     if args.paper:
         if args.task is not None or args.world is not None or args.config is not None:
-            return _usage("--paper runs its own tasks with configs/paper.yaml; drop --task, --world and --config")
+            return _usage("--paper runs its own tasks, worlds and configs; drop --task, --world and --config")
         if args.fault:
             return _usage("--paper runs the paper's experiments as published, without faults; drop --fault")
-        for task in PAPER_TASKS:
-            for controller in CONTROLLERS:
+        if args.leaves:
+            return _usage("--paper flies the bundled trees, which need no leaves of yours; drop --leaves")
+        for experiment in PAPER_TASKS:
+            for pattern, controller in PAPER_ROWS:
                 try:
-                    validate(SweepSpec(task, trials=args.trials, controller=controller))
+                    validate(SweepSpec(pattern.format(experiment), trials=args.trials, controller=controller))
                 except SweepError as exc:
                     return _usage(str(exc))
-        progress = _Progress(args.trials, f"{PAPER_TASKS[0]}/{CONTROLLERS[0]}")
+        first_task, first_controller = PAPER_ROWS[0][0].format(PAPER_TASKS[0]), PAPER_ROWS[0][1]
+        progress = _Progress(args.trials, f"{first_task}/{first_controller}")
         try:
             results, interrupted = run_paper(args.trials, args.seed, out, jobs=jobs, noise=args.noise,
                                              keep_logs=args.keep_logs, on_trial=progress.update, **pool)
@@ -124,22 +127,24 @@ def run_sweep_command(args: argparse.Namespace) -> int:
         finally:
             progress.stop()
         print(f"cosearch sweep --paper: {args.trials} trials per experiment, sweep seed {args.seed} "
-              f"(trial seeds {trial_seeds(args.seed, min(args.trials, 3))}...), noise {args.noise}, "
-              f"configs/paper.yaml")
+              f"(trial seeds {trial_seeds(args.seed, min(args.trials, 3))}...), noise {args.noise}; "
+              f"the paper's method: paper_* trees, configs/paper.yaml, paper controller; cosearch's: its trees, "
+              f"the default config, improved controller")
         print(paper_table(results))
-        print("* the paper gives the centring time as '0.7' with an ambiguous unit (ms/s); read as seconds.")
+        print()
+        print(metric_notes())
         if interrupted:
             print(f"cosearch sweep: interrupted; finished trials kept in {out}/", file=sys.stderr)
-            return 130
+            return EXIT_INTERRUPTED
         print(f"  output        {out}/ (paper_table.md, summary.json, one folder per experiment)")
-        return 0    # the table is the product; failed trials are part of it
+        return EXIT_OK    # the table is the product; failed trials are part of it
 
     task = args.task or "forward-return"
     if args.fault:
         return _fault_sweeps(args, task, out, jobs, pool)
     spec = SweepSpec(task, trials=args.trials, seed=args.seed, controller=args.controller, noise=args.noise,
                      world=args.world, config=str(args.config) if args.config else None,
-                     keep_logs=args.keep_logs)
+                     keep_logs=args.keep_logs, leaves=_leaves(args))
     try:
         validate(spec)
     except SweepError as exc:
@@ -164,8 +169,8 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     if result.interrupted:
         print(f"cosearch sweep: interrupted after {s['trials_done']} of {spec.trials} trials; rows kept",
               file=sys.stderr)
-        return 130
-    return 0 if s["success_rate"] == 1.0 else 1
+        return EXIT_INTERRUPTED
+    return EXIT_OK if s["success_rate"] == 1.0 else EXIT_FAILED
 
 
 def fault_condition(text: str) -> tuple[str, ...]:
@@ -174,34 +179,19 @@ def fault_condition(text: str) -> tuple[str, ...]:
     return () if text.strip() == "none" else tuple(part.strip() for part in text.split("+"))
 
 
-def fault_table(results: list) -> str:
-    """Markdown: one row per fault condition with its success rate and what happened."""
-    lines = ["| fault | success | outcomes | mission time median (s) | landing error median (cm) |",
-             "|---|---|---|---|---|"]
-    for r in results:
-        s = r.summary
-        rate = s["success_rate"]
-        t, e = s["mission_time_s"], s["landing_error_m"]
-        lines.append(f"| {' + '.join(r.spec.faults) or 'none'} | {s['successes']}/{s['trials_done']}"
-                     + (f" ({rate:.0%})" if rate is not None else "") + " | "
-                     + ", ".join(f"{k} {v}" for k, v in s["statuses"].items()) + " | "
-                     + ("-" if t["median"] is None else f"{t['median']:.1f}") + " | "
-                     + ("-" if e["median"] is None else f"{e['median'] * 100:.1f}") + " |")
-    return "\n".join(lines)
-
-
 def _fault_sweeps(args: argparse.Namespace, task: str, out: Path, jobs: int, pool: dict) -> int:
     """`--fault ...`: the same seeds under each fault condition, one sweep folder each."""
     import json
     import re
 
     from mission.sweep import SweepError, SweepSpec, run_sweep, validate
+    from mission.sweep_report import fault_table
 
     specs = []
     for text in args.fault:
         spec = SweepSpec(task, trials=args.trials, seed=args.seed, controller=args.controller, noise=args.noise,
                          world=args.world, config=str(args.config) if args.config else None,
-                         keep_logs=args.keep_logs, faults=fault_condition(text))
+                         keep_logs=args.keep_logs, faults=fault_condition(text), leaves=_leaves(args))
         try:
             validate(spec)
         except SweepError as exc:
@@ -239,27 +229,5 @@ def _fault_sweeps(args: argparse.Namespace, task: str, out: Path, jobs: int, poo
     print(f"  output        {out}/ (faults_table.md, summary.json, one folder per fault)")
     if interrupted:
         print("cosearch sweep: interrupted; finished trials kept", file=sys.stderr)
-        return 130
-    return 0 if all(r.summary["success_rate"] == 1.0 for r in results) else 1
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Stand-alone entry (`python -m mission.sweep_cli`) until the lead wires it into `cosearch`."""
-    from mission.cli import UsageError, _Parser
-
-    parser = _Parser(prog="cosearch")
-    sub = parser.add_subparsers(dest="command", parser_class=_Parser)
-    add_sweep_command(sub, _Parser)
-    try:
-        args = parser.parse_args(["sweep", *(sys.argv[1:] if argv is None else argv)])
-        return run_sweep_command(args)
-    except UsageError as exc:
-        print(str(exc), file=sys.stderr)
-        return EXIT_USAGE
-    except KeyboardInterrupt:
-        print("cosearch: interrupted", file=sys.stderr)
-        return 130
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+        return EXIT_INTERRUPTED
+    return EXIT_OK if all(r.summary["success_rate"] == 1.0 for r in results) else EXIT_FAILED
