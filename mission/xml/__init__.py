@@ -9,21 +9,24 @@ external) forbidden, nothing in it is executed or imported, and size, element co
 nesting depth and SubTree expansion are bounded. Every mistake is a `TreeError` whose
 message is one sentence: "<file>: line <n>: <what is wrong>".
 
-Supported: `<root BTCPP_format="4" main_tree_to_execute="...">`, any number of
-`<BehaviorTree ID="...">`, one `<TreeNodesModel>` (its SubTree port lists are used to
-check SubTree instances; node models are informative, the registry is authoritative),
-compact (`<Sequence>`) and explicit (`<Control ID="Sequence">`) node forms, `name`,
-`_description`, SubTree remapping with `{key}`, `{=}`, literals and `_autoremap`.
-Rejected with a clear message: `<include>`, BT.CPP scripting attributes (`_skipIf`,
-`_successIf`, `_failureIf`, `_while`, `_onSuccess`, `_onFailure`, `_onHalted`, `_post`).
+Supported: `<root BTCPP_format="4" main_tree_to_execute="...">` (without BTCPP_format: a
+`TreeWarning`, as BT.CPP warns; other attributes of <root> and <BehaviorTree> are ignored,
+as BT.CPP ignores them), any number of `<BehaviorTree ID="...">`, one `<TreeNodesModel>`
+(its SubTree port lists are used to check SubTree instances; node models are informative,
+the registry is authoritative), compact (`<Sequence>`) and explicit (`<Control
+ID="Sequence">`) node forms, `name`, `_description`, the pre/post-condition scripts
+(`_skipIf`, `_successIf`, `_failureIf`, `_while`, `_onSuccess`, `_onFailure`, `_onHalted`,
+`_post`, parsed on load by mission.bt.script), SubTree remapping with `{key}`, `{=}`,
+literals and `_autoremap`; `" {k} "` is the reference `{k}`. Rejected with a clear
+message: `<include>` and BT.CPP 3's `SequenceStar`.
 """
 
 from mission.xml.build import MAX_NODES, MAX_TREE_DEPTH, build_tree, load_tree
-from mission.xml.check import TreeDefinition, TreeDocument, parse_document
+from mission.xml.check import TreeDefinition, TreeDocument, TreeWarning, parse_document
 from mission.xml.export import export_tree, tree_nodes_model
 from mission.xml.parse import MAX_BYTES, MAX_DEPTH, MAX_ELEMENTS, TreeError, XmlElement
 from mission.xml.render import count_nodes, render_tree, to_dot
 
-__all__ = ["TreeError", "TreeDocument", "TreeDefinition", "XmlElement", "parse_document", "build_tree", "load_tree",
+__all__ = ["TreeError", "TreeWarning", "TreeDocument", "TreeDefinition", "XmlElement", "parse_document", "build_tree", "load_tree",
            "export_tree", "tree_nodes_model", "to_dot", "render_tree", "count_nodes",
            "MAX_BYTES", "MAX_ELEMENTS", "MAX_DEPTH", "MAX_NODES", "MAX_TREE_DEPTH"]
