@@ -23,7 +23,7 @@ from py_trees.common import Access, Status
 from behaviours.base import Port, PortError, PortsMixin, Scope, is_reference, reference_key, scope_of
 from mission.bt.controls import SKIPPED, emit_wake_up, halt
 
-__all__ = ["Decorator", "Inverter", "ForceSuccess", "ForceFailure", "KeepRunningUntilFailure",
+__all__ = ["Decorator", "SteppedDecorator", "Inverter", "ForceSuccess", "ForceFailure", "KeepRunningUntilFailure",
            "RetryUntilSuccessful", "Repeat", "Timeout", "Delay", "RunOnce", "SubTree"]
 
 _COMPLETED = (Status.SUCCESS, Status.FAILURE)
@@ -77,7 +77,7 @@ class Decorator(PortsMixin, py_trees.decorators.Decorator):
         self.iterator = self.tick()
 
 
-class _Stepped(Decorator):
+class SteppedDecorator(Decorator):
     """A decorator whose `_run()` decides whether to tick the child at all."""
 
     def update(self) -> Status:  # pragma: no cover - _run() replaces the tick-then-update frame
@@ -111,7 +111,7 @@ class KeepRunningUntilFailure(Decorator):
         return Status.FAILURE if self.decorated.status == Status.FAILURE else Status.RUNNING
 
 
-class RetryUntilSuccessful(_Stepped):
+class RetryUntilSuccessful(SteppedDecorator):
     """Ticks a failing child again, up to num_attempts times in all.
 
     Ports: num_attempts (int, -1 = forever). SUCCESS as soon as the child succeeds,
@@ -148,7 +148,7 @@ class RetryUntilSuccessful(_Stepped):
         return Status.FAILURE
 
 
-class Repeat(_Stepped):
+class Repeat(SteppedDecorator):
     """Ticks a succeeding child again until it has succeeded num_cycles times.
 
     Ports: num_cycles (int, -1 = forever). SUCCESS after num_cycles successes, FAILURE as
@@ -184,7 +184,7 @@ class Repeat(_Stepped):
         return Status.SUCCESS
 
 
-class _Clocked(_Stepped):
+class _Clocked(SteppedDecorator):
     """A decorator that reads the mission clock given to setup(now_ns=...)."""
 
     def __init__(self, child: Behaviour, name: str | None = None, **ports: Any) -> None:
@@ -255,7 +255,7 @@ class Delay(_Clocked):
         return status
 
 
-class RunOnce(_Stepped):
+class RunOnce(SteppedDecorator):
     """Ticks the child until it finishes once, then never again.
 
     Ports: then_skip (bool, default true). Afterwards it is SKIPPED (py_trees INVALID,

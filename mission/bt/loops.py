@@ -19,7 +19,7 @@ from py_trees.common import Status
 
 from behaviours.base import Port, PortError, convert_literal, is_reference, reference_key
 from mission.bt.controls import SKIPPED
-from mission.bt.decorators import _Stepped
+from mission.bt.decorators import SteppedDecorator
 
 __all__ = ["LoopInt", "LoopBool", "LoopDouble", "LoopString", "LOOPS", "split_queue", "status_named"]
 
@@ -42,7 +42,7 @@ def split_queue(text: str, item_type: type, label: str) -> list[Any]:
         raise PortError(f"{label}: port 'queue' item {exc}") from None
 
 
-class _Loop(_Stepped):
+class _Loop(SteppedDecorator):
     """Base of LoopT: pops a value per child run into `value`."""
 
     ITEM: ClassVar[type] = str

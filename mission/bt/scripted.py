@@ -27,7 +27,7 @@ from py_trees.common import Status
 
 from behaviours.base import Leaf, Port, PortError, PortsMixin, is_reference
 from mission.bt.controls import SKIPPED
-from mission.bt.decorators import _Stepped
+from mission.bt.decorators import SteppedDecorator
 from mission.bt.loops import status_named
 from mission.bt.script import Environment, Script, ScriptError, describe, parse_script, truthy
 
@@ -137,7 +137,7 @@ class ScriptCondition(_ScriptLeaf):
         return Status.SUCCESS if self._check_script("code") else Status.FAILURE
 
 
-class Precondition(_Scripted, _Stepped):
+class Precondition(_Scripted, SteppedDecorator):
     """Ticks the child if the script in `if` is true, else returns `else`.
 
     Ports: if (the condition), else (SUCCESS, FAILURE or SKIPPED; default FAILURE). Once

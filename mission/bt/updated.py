@@ -19,7 +19,7 @@ from py_trees.common import Status
 
 from behaviours.base import Leaf, Port, PortError, is_reference, reference_key
 from mission.bt.controls import SKIPPED
-from mission.bt.decorators import _Stepped
+from mission.bt.decorators import SteppedDecorator
 
 __all__ = ["WasEntryUpdated", "SkipUnlessUpdated", "WaitValueUpdate"]
 
@@ -57,7 +57,7 @@ class WasEntryUpdated(Leaf):
         return Status.SUCCESS if current != previous else Status.FAILURE
 
 
-class _Updated(_Stepped):
+class _Updated(SteppedDecorator):
     """Ticks the child only when the entry was written since the previous tick."""
 
     PORTS = (_ENTRY,)
