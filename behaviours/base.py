@@ -43,7 +43,7 @@ from py_trees.common import Access, Status
 __all__ = [
     "REQUIRED", "Port", "PortError", "PortsMixin", "Leaf", "Scope",
     "is_reference", "reference_key", "convert_literal", "format_value", "type_name",
-    "scope_of", "reset_blackboard",
+    "scope_of", "reset_blackboard", "set_entry",
 ]
 
 
@@ -203,6 +203,19 @@ def _first_paragraph(cls: type) -> str:
     if not doc:
         return ""
     return inspect.cleandoc(doc).split("\n\n")[0].replace("\n", " ").strip()
+
+
+def _count_write(absolute: str) -> None:
+    """Count a write of `absolute` (BT.CPP's entry sequence_id, read by WasEntryUpdated)."""
+    metadata = py_trees.blackboard.Blackboard.metadata.setdefault(absolute, py_trees.blackboard.KeyMetaData())
+    metadata.sequence_id = getattr(metadata, "sequence_id", 0) + 1  # type: ignore[attr-defined]
+
+
+def set_entry(absolute: str, value: Any) -> None:
+    """Write an absolute key from outside the tree (the runner's observation, @battery_low),
+    counted like a node's write so WasEntryUpdated and SkipUnlessUpdated see it."""
+    py_trees.blackboard.Blackboard.set(absolute, value)
+    _count_write(absolute)
 
 
 def reset_blackboard() -> None:
@@ -365,8 +378,7 @@ class PortsMixin:
         """Set `key` in this node's scope (counting the write, see `key_sequence`)."""
         absolute = self._absolute(key, Access.WRITE)
         self._bb().set(absolute, value)
-        metadata = py_trees.blackboard.Blackboard.metadata.setdefault(absolute, py_trees.blackboard.KeyMetaData())
-        metadata.sequence_id = getattr(metadata, "sequence_id", 0) + 1  # type: ignore[attr-defined]
+        _count_write(absolute)
 
     def key_exists(self, key: str) -> bool:
         """Whether `key` holds a value in this node's scope."""

@@ -19,7 +19,7 @@ import py_trees
 from py_trees.behaviour import Behaviour
 from py_trees.common import Status
 
-from behaviours.base import reset_blackboard
+from behaviours.base import reset_blackboard, set_entry
 from behaviours.context import BATTERY_LOW_KEY, COBOT_STATUS_KEY, COMMAND_KEY, OBSERVATION_KEY, MissionContext
 from behaviours.markers import CentreOnMarker, MarkerVisible
 from control import VelocityCommand
@@ -188,10 +188,10 @@ class MissionRunner:
         obs = backend.drone.read()
         cobot = backend.cobot.read()
         storage = py_trees.blackboard.Blackboard
-        storage.set(OBSERVATION_KEY.replace("@", "/"), obs)
-        storage.set(COBOT_STATUS_KEY.replace("@", "/"), cobot)
-        storage.set(COMMAND_KEY.replace("@", "/"), None)
-        storage.set(BATTERY_LOW_KEY.replace("@", "/"), self.supervisor.battery_low)
+        set_entry(OBSERVATION_KEY.replace("@", "/"), obs)
+        set_entry(COBOT_STATUS_KEY.replace("@", "/"), cobot)
+        set_entry(COMMAND_KEY.replace("@", "/"), None)
+        set_entry(BATTERY_LOW_KEY.replace("@", "/"), self.supervisor.battery_low)
         self._flew = self._flew or obs.navdata.state != FlightState.LANDED
         if self.odometry is not None:
             step = self.odometry.update(obs.frame, obs.navdata.altitude_m)

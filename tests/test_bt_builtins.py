@@ -352,3 +352,14 @@ def test_every_built_in_survives_export_and_load(case: tuple) -> None:
 def test_the_property_test_covers_all_41_built_ins_and_the_registry_has_42_with_subtree() -> None:
     assert len(NODE_IDS) == 41 and "SubTree" not in NODE_IDS
     assert {"Switch6", "LoopString", "WaitValueUpdate", "ScriptCondition", "TryCatch"} <= set(NODE_IDS)
+
+
+def test_writes_from_outside_the_tree_count_as_updates() -> None:
+    # the runner writes @observation and @battery_low every tick with set_entry
+    from behaviours.base import set_entry
+
+    checker = bt.WasEntryUpdated(entry="@battery_low")
+    set_entry("/battery_low", False)
+    assert tick(checker) == S and tick(checker) == F
+    set_entry("/battery_low", False)      # the same value written again is an update, as in BT.CPP
+    assert tick(checker) == S
