@@ -85,5 +85,7 @@ def test_scripted_search_flies_its_loop_of_legs_and_lands():
     result = sim_mission("scripted_search", "office", seed=0, noise="none").run()
     storage = py_trees.blackboard.Blackboard.storage
     assert result.status == "succeeded" and result.found and result.landed_on_cobot, result.reason
-    assert storage["/pattern"] == "legs" and 1 <= storage["/legs_flown"] <= 3
-    assert storage["/direction"] in ("left", "back", "right")
+    # the leg in flight when the target came into view, and the legs completed before it
+    legs = ["forward", "left", "back", "right"]
+    assert storage["/pattern"] == "legs" and storage["/direction"] in legs
+    assert storage["/legs_flown"] == legs.index(storage["/direction"])
