@@ -85,19 +85,25 @@ def test_scripted_search_flies_its_loop_of_legs_and_lands():
     result = sim_mission("scripted_search", "office", seed=0, noise="none").run()
     storage = py_trees.blackboard.Blackboard.storage
     assert result.status == "succeeded" and result.found and result.landed_on_cobot, result.reason
-    assert storage["/pattern"] == "legs" and 1 <= storage["/legs_flown"] <= 3
-    assert storage["/direction"] in ("left", "back", "right")
+    # the leg in flight when the target came into view, and the legs completed before it
+    legs = ["forward", "left", "back", "right"]
+    assert storage["/pattern"] == "legs" and storage["/direction"] in legs
+    assert storage["/legs_flown"] == legs.index(storage["/direction"])
 
 
 def test_a_tello_mission_flies_on_the_tello_camera():
-    """The Tello's bottom camera is 510 px, not the AR.Drone's 700: the leaves, odometry
-    and the improved controller take it from the profile; the forward search finds the
+    """The Tello's bottom camera (680 px on its cropped, turned and scaled 640x360 picture) is
+    not the AR.Drone's 700: the leaves, odometry and the improved controller take it from the
+    profile; the forward search finds the
     target, centres over it (within 50 px on the Tello's camera) and lands."""
     from mission.missions import sim_mission
+    from robots.profiles import load_profile
 
     mission = sim_mission("forward_search", "paper", seed=1, noise="nominal", profile="tello",
                           controller="improved")
-    assert mission.context.camera.fx == 510.0
-    assert mission.context.make_controller().gains.focal_px == 510.0
+    tello_fx = load_profile("tello").camera.fx
+    assert tello_fx != load_profile("ardrone2").camera.fx
+    assert mission.context.camera.fx == tello_fx
+    assert mission.context.make_controller().gains.focal_px == tello_fx
     result = mission.run()
     assert result.status == "succeeded" and result.centred and result.landed, (result.reason, result.mission_time_s)
