@@ -14,6 +14,7 @@ importing `logs` never imports `mission` (mission/cli imports logs.cli)."""
 
 from __future__ import annotations
 
+import dataclasses
 import struct
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -21,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from control import VelocityCommand
+from logs import messages as m
 from logs.reader import REPLAY_TOPICS, LoggedTick, LogError, McapLog
 from robots.interfaces import CoBot, CoBotStatus, Drone, LinkStatus, Observation
 
@@ -184,7 +186,12 @@ def load_logged_mission(log: McapLog, tree: str | Path | None = None) -> tuple[A
         raise LogError(f"{where}: the log has no config.yaml attachment, so it cannot be replayed")
     config = parse_config(_yaml(files["config.yaml"], f"{where}:config.yaml"), f"{where}:config.yaml")
     if "profile.yaml" in files:
-        profile = parse_profile(_yaml(files["profile.yaml"], f"{where}:profile.yaml"), f"{where}:profile.yaml")
+        data = _yaml(files["profile.yaml"], f"{where}:profile.yaml")
+        if _format_major(log) < 2 and isinstance(data, dict) and isinstance(data.get("camera"), dict):
+            # Format 1.x profiles predate camera.codec; a replay decodes nothing of theirs
+            # (their frames are raw), so the bundled ARDrone 2.0 stream stands in.
+            data["camera"].setdefault("codec", dataclasses.asdict(load_profile("ardrone2").codec))
+        profile = parse_profile(data, f"{where}:profile.yaml")
     elif config.profile in profile_names():
         profile = load_profile(config.profile)
     else:   # a path written in someone's log is not a file to read here
@@ -201,6 +208,20 @@ def load_logged_mission(log: McapLog, tree: str | Path | None = None) -> tuple[A
         described = "mission.xml (attached)"
     check_tree_markers(config, root)
     return root, config, profile, described
+
+
+def _format_major(log: McapLog) -> int:
+    version = log.metadata().get("cosearch.run", {}).get("format_version", "1.0")
+    try:
+        return int(version.split(".")[0])
+    except ValueError:
+        return 0
+
+
+def written_by(log: McapLog) -> str:
+    """"log format X by cosearch Y", from the log's own metadata."""
+    run = log.metadata().get("cosearch.run", {})
+    return f"log format {run.get('format_version', '?')} by cosearch {run.get('cosearch_version', '?')}"
 
 
 # Comparing --------------------------------------------------------------------------------
@@ -299,4 +320,6 @@ def check(path: str | Path, tree: str | Path | None = None) -> ReplayReport:
                     f"the tree finished ({root.status.name}) after tick {nxt.index - 1}")
         if comparer.unmatched:
             report.notes.append(f"{len(comparer.unmatched)} logged nodes are not in this tree and were not compared")
+        if _format_major(log) != int(m.FORMAT_VERSION.split(".")[0]):
+            report.notes.append(f"written in {written_by(log)}; this version writes format {m.FORMAT_VERSION}")
         return report

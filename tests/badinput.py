@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import io
 import signal
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,7 +26,7 @@ TREES = sorted((ROOT / "mission" / "trees").glob("*.xml"))
 WORLDS = sorted((ROOT / "mission" / "worlds").glob("*.yaml"))
 CONFIGS = sorted((ROOT / "mission" / "configs").glob("*.yaml"))
 PROFILES = sorted((ROOT / "robots" / "platforms").glob("*.yaml"))
-GOLDEN = ROOT / "tests" / "golden" / "forward_search.mcap"
+GOLDEN = ROOT / "tests" / "golden" / "cobot_search.mcap"
 
 HANG_S = 60          # one CLI call on a broken file takes well under a second
 
@@ -125,10 +126,12 @@ def damaged_bytes(draw, data: bytes) -> bytes:
 # Logs -------------------------------------------------------------------------------------
 def rewrite_log(src: Path, dst: Path, *, attachments: dict[str, bytes] | None = None,
                 extra_attachments: dict[str, bytes] | None = None, metadata: dict[str, dict[str, str]] | None = None,
-                max_ticks: int | None = None, messages: bool = True, chunk_size: int = 1 << 20) -> Path:
+                max_ticks: int | None = None, messages: bool = True, chunk_size: int = 1 << 20,
+                skip_ticks: int = 0, edit: Callable[[str, int, bytes], bytes] | None = None) -> Path:
     """A copy of the log `src` written afresh with the mcap package (valid CRCs throughout):
     `attachments` replaces the attached files, `extra_attachments` adds to them,
-    `metadata` replaces the metadata records, `max_ticks` keeps the first ticks only."""
+    `metadata` replaces the metadata records, `max_ticks` keeps the first ticks only,
+    `skip_ticks` leaves out the first ticks, `edit(topic, tick, data)` rewrites messages."""
     from mcap.reader import make_reader
     from mcap.writer import Writer
 
@@ -144,15 +147,18 @@ def rewrite_log(src: Path, dst: Path, *, attachments: dict[str, bytes] | None = 
         for schema, channel, message in (reader.iter_messages(log_time_order=False) if messages else ()):
             if not stamps or stamps[-1] != message.log_time:
                 stamps.append(message.log_time)
-                if max_ticks is not None and len(stamps) > max_ticks:
+                if max_ticks is not None and len(stamps) > skip_ticks + max_ticks:
                     break
+            if len(stamps) <= skip_ticks:
+                continue
+            data = message.data if edit is None else edit(channel.topic, len(stamps) - 1, message.data)
             if schema is not None and schema.id not in schemas:
                 schemas[schema.id] = writer.register_schema(schema.name, schema.encoding, schema.data)
             if channel.id not in channels:
                 channels[channel.id] = writer.register_channel(channel.topic, channel.message_encoding,
                                                                schemas.get(channel.schema_id, 0),
                                                                dict(channel.metadata))
-            writer.add_message(channels[channel.id], message.log_time, message.data, message.publish_time,
+            writer.add_message(channels[channel.id], message.log_time, data, message.publish_time,
                                message.sequence)
         for name, data in {**(files if attachments is None else attachments), **(extra_attachments or {})}.items():
             writer.add_attachment(0, 0, name, "application/octet-stream", data)

@@ -18,7 +18,7 @@ from mcap.reader import make_reader
 from logs.reader import LogError, McapLog, log_info, verify
 from logs.replay import check
 
-GOLDEN = Path(__file__).parent / "golden" / "forward_search.mcap"
+GOLDEN = Path(__file__).parent / "golden" / "cobot_search.mcap"
 ROOT = Path(__file__).resolve().parent.parent
 
 

@@ -1,6 +1,8 @@
-"""The committed golden log (tests/golden/forward_search.mcap, `python -m logs.make_golden`)
+"""The committed golden log (tests/golden/cobot_search.mcap, `python -m logs.make_golden`)
 guards the log format: this version must read it and replay it identically, or say which
-version wrote it. Also the log commands of the CLI, on it."""
+version wrote it; the same bytes must decode to the same pixels (a frame hash). The golden
+log of format 1.1 (tests/golden/format1_forward_search.mcap) still opens and replays. Also
+the log commands of the CLI, on them, and the one sentence for video that cannot be decoded."""
 
 from __future__ import annotations
 
@@ -9,14 +11,22 @@ import io
 import json
 from pathlib import Path
 
+import hashlib
+
 import cv2
+from mcap.reader import make_reader
 
 from logs import messages as m
 from logs.cli import add_log_commands, run_log_command
-from logs.reader import McapLog, log_info
+from logs.reader import McapLog, decoder_factories, log_info
+from robots.video import is_self_contained_keyframe
 from logs.testing import assert_replays
 
-GOLDEN = Path(__file__).parent / "golden" / "forward_search.mcap"
+GOLDEN = Path(__file__).parent / "golden" / "cobot_search.mcap"
+FORMAT1 = Path(__file__).parent / "golden" / "format1_forward_search.mcap"
+# sha256 of the BGR bytes of tick 900's frame: H.264 decoding is bit-exact and the colour
+# conversion is fixed (robots.video.i420_to_bgr), so every machine gets these pixels.
+FRAME_900 = "4f7bd7ce690bdacb"
 
 
 def test_the_golden_log_is_small_and_of_this_format():
@@ -28,6 +38,8 @@ def test_the_golden_log_is_small_and_of_this_format():
     assert info.indexed and not info.truncated and info.replayable
     assert info.result["status"] == "succeeded" and info.ticks == info.result["ticks"]
     assert info.topics[m.IMAGE] < info.ticks          # it holds dropped frames
+    assert info.schemas[m.IMAGE] == "foxglove.CompressedVideo"
+    assert run["world"] == "office" and run["noise"] == "nominal"
 
 
 def test_the_golden_log_reads_as_typed_ticks():
@@ -36,12 +48,62 @@ def test_the_golden_log_reads_as_typed_ticks():
     assert [t.index for t in ticks] == list(range(len(ticks)))
     assert all(b.stamp_ns > a.stamp_ns for a, b in zip(ticks, ticks[1:]))
     assert {t.frame_state for t in ticks} == {m.FRAME_LOGGED, m.FRAME_DROPPED}
+    assert all(len(t.video) == 1 and t.frame.shape == (360, 640, 3) for t in ticks if t.frame_state == m.FRAME_LOGGED)
+    assert hashlib.sha256(ticks[900].frame.tobytes()).hexdigest()[:16] == FRAME_900
     assert any(t.detections.get("target") for t in ticks)
     assert all(t.truth is not None for t in ticks)
-    assert ticks[0].events and ticks[0].events[0][1] == "TakeOff"
+    assert ticks[0].events and ticks[0].events[0][1] == "DriveToSearchArea"
     sources = {t.source for t in ticks}
-    assert {"ForwardLeg", "CentreOnTarget", "HoverOverTarget"} <= sources
+    assert {"ForwardLeg", "CentreOnTarget", "ReverseTrajectory", "CentreOnHome"} <= sources
     assert ticks[-1].tree_status.root_status == "SUCCESS"
+    # Every tick's full status is rebuilt from changes and keyframe snapshots.
+    assert len({len(t.tree_status.nodes) for t in ticks}) == 1
+
+
+def test_the_compact_status_is_small_and_snapshots_on_keyframes():
+    with McapLog(GOLDEN) as log:
+        statuses = [(json.loads(msg.data), msg.log_time) for _s, channel, msg in
+                    make_reader(open(GOLDEN, "rb")).iter_messages([m.BT_STATUS])]
+        keyframe_stamps = {msg.log_time for _s, _c, msg, video in make_reader(
+            open(GOLDEN, "rb"), decoder_factories=decoder_factories()).iter_decoded_messages([m.IMAGE])
+            if is_self_contained_keyframe(video.data)}
+    snapshots = {stamp for data, stamp in statuses if data["snapshot"]}
+    assert snapshots == keyframe_stamps | {statuses[0][1]}
+    size = sum(len(json.dumps(data, separators=(",", ":"))) for data, _ in statuses) / len(statuses)
+    assert size < 1000          # bytes a tick, before zstd
+
+
+def test_the_format_1_golden_log_opens_and_replays_naming_its_version():
+    info = log_info(FORMAT1)
+    assert info.ticks > 0 and info.schemas[m.IMAGE] == "foxglove.RawImage"
+    assert any("written in log format 1.0" in note for note in info.notes)
+    report = assert_replays(FORMAT1)
+    assert report.ticks == info.ticks and any("log format 1.0" in note for note in report.notes)
+
+
+def test_a_log_that_starts_mid_gop_gets_one_sentence(tmp_path):
+    from tests.badinput import rewrite_log
+    mid = rewrite_log(GOLDEN, tmp_path / "mid.mcap", skip_ticks=40, max_ticks=60)
+    code, out, err = _cli("replay", str(mid))
+    assert code == 2 and err.strip().count("\n") == 0
+    assert "tick 40" in err and "starts without a keyframe" in err
+
+
+def test_undecodable_video_gets_one_sentence_naming_the_tick(tmp_path):
+    from foxglove.messages import CompressedVideo
+    from tests.badinput import rewrite_log
+
+    def garble(topic: str, tick: int, data: bytes) -> bytes:
+        if topic != m.IMAGE or tick != 20:
+            return data
+        # A P-slice NAL header followed by zeros: what a lost or scrambled packet leaves.
+        return CompressedVideo(frame_id=m.CAMERA_FRAME, data=b"\x00\x00\x00\x01\x41" + bytes(50),
+                               format="h264").encode()
+
+    bad = rewrite_log(GOLDEN, tmp_path / "bad.mcap", max_ticks=60, edit=garble)
+    code, out, err = _cli("replay", str(bad))
+    assert code == 2 and err.strip().count("\n") == 0
+    assert "tick 20" in err and "cannot be decoded" in err
 
 
 def test_the_golden_log_replays_identically():

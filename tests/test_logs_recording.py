@@ -218,7 +218,6 @@ def test_live_server_streams_on_loopback_and_stops(tmp_path):
         server.stop()
 
 
-@pytest.mark.skipif(not os.environ.get("COSEARCH_SLOW"), reason="every bundled mission: set COSEARCH_SLOW=1")
 @pytest.mark.parametrize("tree", ["centre_on_marker", "forward_search", "forward_return_land", "square_search",
                                   "lawnmower_search", "expanding_square_search", "cobot_search"])
 def test_every_bundled_mission_records_and_replays_identically(tmp_path, tree):
