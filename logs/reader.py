@@ -43,8 +43,8 @@ from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
 
 from logs import messages as m
 from perception import Detection
-from robots.interfaces import CoBotStatus, LinkStatus, NavData, Observation
-from robots.video import H264Decoder, is_self_contained_keyframe
+from robots.interfaces import AccessUnit, CoBotStatus, FrameView, LinkStatus, NavData, Observation
+from robots.video import H264Decoder, apply_view, is_self_contained_keyframe
 from control import VelocityCommand
 
 MAGIC = b"\x89MCAP0\r\n"
@@ -94,7 +94,8 @@ class LoggedTick:
     @property
     def observation(self) -> Observation:
         """The Observation the tree read on this tick (for a replay drone)."""
-        return Observation(self.frame, self.frame_stamp_ns, self.navdata)
+        return Observation(self.frame, self.frame_stamp_ns, self.navdata,
+                           tuple(AccessUnit(u, is_self_contained_keyframe(u)) for u in self.video))
 
 
 @dataclass
@@ -333,6 +334,19 @@ class McapLog:
         except Exception as exc:   # noqa: BLE001
             raise self._damaged(exc) from None
 
+    def _frame_view(self) -> FrameView:
+        """The `frame_view` of the run metadata: the identity when absent (the simulator)."""
+        text = self.metadata().get("cosearch.run", {}).get("frame_view")
+        if text is None:
+            return FrameView()
+        try:
+            data = json.loads(text)
+            crop, size = data["crop"], data["size"]
+            return FrameView(None if crop is None else tuple(int(v) for v in crop),
+                             None if size is None else tuple(int(v) for v in size))
+        except (ValueError, KeyError, TypeError) as exc:
+            raise LogError(f"{self.path}: cosearch.run frame_view is not a crop and size ({_describe(exc)})") from None
+
     def metadata(self) -> dict[str, dict[str, str]]:
         """name -> fields of every metadata record (a later record of a name wins)."""
         out: dict[str, dict[str, str]] = {}
@@ -390,7 +404,7 @@ class McapLog:
         group: list[tuple[str, Any, Any]] = []
         stamp: int | None = None
         self.incomplete_ticks = 0
-        self._video = _VideoTrack(str(self.path))
+        self._video = _VideoTrack(self._frame_view())
         self._want_video = topics is None or m.IMAGE in topics
         self._status = m.TreeStatusTracker()
         for channel, message, decoded in self._decoded(topics):
@@ -441,7 +455,7 @@ class McapLog:
         elif self._want_video and frame_state == m.FRAME_LOGGED and not units:
             raise LogError(f"tick {index} (t = {stamp * 1e-9:.3f} s): its navdata says a frame arrived but "
                            f"{m.IMAGE} holds no access unit for it")
-        elif self._want_video and frame_state in (m.FRAME_LOGGED, m.FRAME_REPEATED) and (units or self._video.started):
+        elif self._want_video and (units or (frame_state == m.FRAME_REPEATED and self._video.started)):
             frame = self._video.frame(index, stamp, units, frame_state)
         command, source = m.parse_command(by_topic[m.CMD_VEL])
         det = by_topic.get(m.DETECTIONS)
@@ -533,33 +547,44 @@ class McapLog:
 class _VideoTrack:
     """The log's H.264 stream decoded tick by tick, as the tree's decoder did."""
 
-    def __init__(self, source: str) -> None:
-        self.source = source
+    def __init__(self, view: FrameView) -> None:
+        self.view = view
         self.started = False
+        self.keyframe_seen = False
         self._decoder: H264Decoder | None = None
         self._last: np.ndarray | None = None
 
     def frame(self, index: int, stamp: int, units: tuple[bytes, ...], state: str) -> np.ndarray | None:
+        """The frame the tree saw on this tick, after feeding the decoder the tick's units.
+        A hardware stream may bring units that decode to nothing (P-frames before the first
+        keyframe, a damaged datagram): the live decoder skipped them, and so does this one,
+        unless the tick says the tree saw a frame."""
         where = f"tick {index} (t = {stamp * 1e-9:.3f} s)"
         if not self.started:
-            if not is_self_contained_keyframe(units[0]):
-                raise LogError(f"{where}: the video starts without a keyframe (its first access unit is not an "
-                               "IDR with SPS/PPS), so its frames cannot be decoded; replay needs the log from "
-                               "a keyframe on")
             self._decoder = H264Decoder()
             self.started = True
         assert self._decoder is not None
+        picture = None
+        for unit in units:
+            self.keyframe_seen = self.keyframe_seen or is_self_contained_keyframe(unit)
+            decoded = self._decoder.decode_access_unit(unit)
+            if decoded:
+                picture = decoded[-1]
+        if state == m.FRAME_DROPPED:
+            return None
         if state == m.FRAME_REPEATED:
             return self._last
-        for unit in units:
-            errors = self._decoder.errors
-            decoded = self._decoder.decode_access_unit(unit)
-            if self._decoder.errors > errors or not decoded:
-                raise LogError(f"{where}: the {len(unit)}-byte H.264 access unit on {m.IMAGE} cannot be "
-                               "decoded, so the frame the tree saw is lost")
-            self._last = decoded[-1]
-            self._last.setflags(write=False)
-        return self._last
+        if not self.keyframe_seen:
+            raise LogError(f"{where}: the video starts without a keyframe (no access unit up to this tick is an "
+                           "IDR with SPS/PPS), so its frames cannot be decoded; replay needs the log from a "
+                           "keyframe on")
+        frame = apply_view(self.view, picture) if picture is not None else None
+        if frame is None:
+            raise LogError(f"{where}: the {len(units[-1])}-byte H.264 access unit on {m.IMAGE} cannot be "
+                           "decoded, so the frame the tree saw is lost")
+        frame.setflags(write=False)
+        self._last = frame
+        return frame
 
 
 def _frame(image: Any) -> np.ndarray:

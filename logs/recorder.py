@@ -70,8 +70,9 @@ PACKAGES = ("cosearch", "foxglove-sdk", "mcap", "mcap-protobuf-support", "protob
             "opencv-python-headless", "py-trees", "PyYAML")
 
 # zstd level 1 and one compression thread: H.264 does not compress further, and the JSON
-# topics compress ~10x at level 1 already.
-CHUNK_SIZE = 2 * 1024 * 1024
+# topics compress ~10x at level 1 already. 256 kB chunks hold about 1.5 s of a mission, which
+# is what a killed process can lose.
+CHUNK_SIZE = 256 * 1024
 ZSTD_LEVEL = 1
 
 # The bottom camera in the drone's FLU body frame: optical axis (z) down, image right (x)
@@ -396,6 +397,8 @@ def mission_recorder(mission: Any, path: str | Path | None, **metadata: Any) -> 
             fields["faults"] = sim.faults.to_json()     # robots.sim.faults: the schedule as drawn
     else:
         fields.update({"clock": "wall", "drone": mission.url})
+    # How the drone's decoded pictures became its frames, so a replay makes the same ones.
+    fields["frame_view"] = m.dumps(dataclasses.asdict(mission.context.drone.frame_view())).decode()
     fields.update({k: v if isinstance(v, str) else json.dumps(v) for k, v in metadata.items()})
     return McapRecorder(path, fields, mission_attachments(mission), calibration=mission.profile.camera,
                         vision=Vision(mission.config.markers))

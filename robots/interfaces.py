@@ -64,6 +64,17 @@ class AccessUnit:
 
 
 @dataclass(frozen=True)
+class FrameView:
+    """How a backend turns a decoded picture into the frame the tree sees: crop the box
+    (x0, y0, x1, y1) of the decoded buffer when one is given, then resize to size (w, h)
+    when one is given and differs. The identity by default (the simulator's camera). A log
+    records it, so a replay turns the logged access units into the same frames."""
+
+    crop: tuple[int, int, int, int] | None = None
+    size: tuple[int, int] | None = None
+
+
+@dataclass(frozen=True)
 class Observation:
     """One read of the drone: the bottom-camera frame and the navdata.
 
@@ -114,6 +125,10 @@ class Drone(abc.ABC):
     def link(self) -> LinkStatus:
         """Age of the latest navdata and video."""
         return LinkStatus()
+
+    def frame_view(self) -> FrameView:
+        """How this backend's decoded pictures become its frames (the identity by default)."""
+        return FrameView()
 
     @abc.abstractmethod
     def takeoff(self) -> None:

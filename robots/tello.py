@@ -42,14 +42,13 @@ from collections.abc import Callable
 from dataclasses import dataclass, fields
 from urllib.parse import parse_qsl, urlsplit
 
-import cv2
 import numpy as np
 
 from control.command import VelocityCommand
 from robots.clock import WallClock
-from robots.interfaces import Drone, FlightState, LinkStatus, NavData, Observation
+from robots.interfaces import AccessUnit, Drone, FlightState, FrameView, LinkStatus, NavData, Observation
 from robots.profiles import PlatformProfile, load_profile
-from robots.video import H264Decoder, RateLimitedLog
+from robots.video import H264Decoder, RateLimitedLog, apply_view, is_self_contained_keyframe
 
 log = logging.getLogger(__name__)
 
@@ -221,13 +220,13 @@ class DownvisionLayout:
         x0 = self.x + (self.width - cols) // 2
         return x0, self.y, x0 + cols, self.y + self.height
 
+    def view(self, out_width: int, out_height: int) -> FrameView:
+        """The crop and scale as a FrameView (what a log records, so a replay does the same)."""
+        return FrameView(self.crop_box(out_width, out_height), (out_width, out_height))
+
     def extract(self, buffer: np.ndarray, out_width: int, out_height: int) -> np.ndarray | None:
         """The output frame from one decoded buffer; None if the buffer is too small."""
-        x0, y0, x1, y1 = self.crop_box(out_width, out_height)
-        if buffer.shape[0] < y1 or buffer.shape[1] < x1:
-            return None
-        view = buffer[y0:y1, x0:x1]
-        return cv2.resize(view, (out_width, out_height), interpolation=cv2.INTER_LINEAR)
+        return apply_view(self.view(out_width, out_height), buffer)
 
 
 # The command link ----------------------------------------------------------------------------
@@ -318,6 +317,7 @@ class TelloDrone(Drone):
         self._frame_ns: int | None = None
         self._frame_seq = 0
         self._frame_read_seq = 0
+        self._units: list[AccessUnit] = []     # received since the last read, as received
         self._command = VelocityCommand.hover()
         self._command_at = -math.inf              # time.monotonic() of the last send()
         self._rc_sent_at = -math.inf              # time.monotonic() of the last rc datagram
@@ -451,13 +451,17 @@ class TelloDrone(Drone):
             if self._frame_seq != self._frame_read_seq and self._frame is not None:
                 frame, stamp = self._frame, self._frame_ns
                 self._frame_read_seq = self._frame_seq
+            video, self._units = tuple(self._units), []
             flight = self._flight.state
             state = self._state
         if state is None:
             navdata = NavData(altitude_m=0.0, battery_pct=0.0, state=flight)
         else:
             navdata = navdata_from_state(state, flight)
-        return Observation(frame=frame, stamp_ns=stamp, navdata=navdata)
+        return Observation(frame=frame, stamp_ns=stamp, navdata=navdata, video=video)
+
+    def frame_view(self) -> FrameView:
+        return self.layout.view(self.profile.camera.width, self.profile.camera.height)
 
     # Sockets and threads -------------------------------------------------------------------
     def _require_connection(self) -> None:
@@ -666,7 +670,10 @@ class TelloDrone(Drone):
                 continue
             except OSError:
                 return
-            for buffer in decoder.feed(data, end_of_frame=len(data) < VIDEO_DATAGRAM_BYTES):
+            buffers = decoder.feed(data, end_of_frame=len(data) < VIDEO_DATAGRAM_BYTES)
+            units = [AccessUnit(u, is_self_contained_keyframe(u)) for u in decoder.last_access_units]
+            frames = []
+            for buffer in buffers:
                 self.last_buffer_shape = buffer.shape
                 frame = self.layout.extract(buffer, camera.width, camera.height)
                 if frame is None:
@@ -674,11 +681,14 @@ class TelloDrone(Drone):
                                             "layout; is downvision on?", buffer.shape)
                     continue
                 frame.setflags(write=False)
-                now_ns = self.clock.now_ns()
-                with self._lock:
-                    self._frame, self._frame_ns = frame, now_ns
+                frames.append(frame)
+            now_ns = self.clock.now_ns()
+            with self._lock:     # the units and the frame they made arrive together
+                self._units += units
+                if frames:
+                    self._frame, self._frame_ns = frames[-1], now_ns
                     self._frame_seq += 1
-                    self.frames_decoded += 1
+                    self.frames_decoded += len(frames)
 
 
 # URLs ----------------------------------------------------------------------------------------

@@ -23,7 +23,7 @@ import av
 import cv2
 import numpy as np
 
-from robots.interfaces import AccessUnit
+from robots.interfaces import AccessUnit, FrameView
 from robots.profiles import CameraCodec
 
 log = logging.getLogger(__name__)
@@ -64,6 +64,19 @@ class RateLimitedLog:
         self._held = 0
         self._last = now
         self.logger.warning(message, *args)
+
+
+def apply_view(view: FrameView, image: np.ndarray) -> np.ndarray | None:
+    """The frame `view` makes of a decoded picture; None when the picture is smaller than
+    its crop box."""
+    if view.crop is not None:
+        x0, y0, x1, y1 = view.crop
+        if image.shape[0] < y1 or image.shape[1] < x1:
+            return None
+        image = image[y0:y1, x0:x1]
+    if view.size is not None and image.shape[1::-1] != tuple(view.size):
+        image = cv2.resize(image, tuple(view.size), interpolation=cv2.INTER_LINEAR)
+    return np.ascontiguousarray(image)
 
 
 NAL_IDR, NAL_SPS, NAL_PPS = 5, 7, 8

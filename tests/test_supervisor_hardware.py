@@ -141,3 +141,24 @@ def test_a_stuck_tick_in_flight_gets_a_hover_from_the_watchdog_and_the_flight_en
     # (the backend's own keep-alive would only hover after 0.5 s)
     assert 0.2 <= hovers[0].wall_ns * 1e-9 - stall.stalled_at <= 0.45
     assert any(e["node"] == "supervisor" and "watchdog" in e["text"] for e in result.events)
+
+
+def test_a_hardware_flight_logs_the_access_units_the_drone_sent_and_replays(emulator, tmp_path):
+    from logs.recorder import record_mission
+    from logs.reader import McapLog
+    from logs.replay import check
+    from mission.config import load_config
+    from mission.missions import hardware_mission
+
+    config = load_config().with_overrides(mission_time_s=3.0)
+    mission = hardware_mission("forward_search", url_of(emulator), config=config)
+    log = tmp_path / "tello.mcap"
+    record_mission(mission, log)
+    with McapLog(log) as opened:
+        ticks = list(opened.ticks())
+    logged = [unit for tick in ticks for unit in tick.video]
+    # Never decoded and re-encoded: the bytes the emulator put on the wire, in order.
+    assert len(logged) > 30 and logged == emulator.units_sent[:len(logged)]
+    assert sum(t.frame is not None for t in ticks) > 30
+    report = check(log)
+    assert report.identical, report.summary()

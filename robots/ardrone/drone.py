@@ -47,8 +47,8 @@ from robots.ardrone.navdata import (NAVDATA_INIT, DroneStateBits, NavdataError, 
                                     parse_navdata)
 from robots.ardrone.pave import PaVEHeader, PaVEReader
 from robots.clock import WallClock
-from robots.interfaces import Drone, FlightState, LinkStatus, NavData, Observation
-from robots.video import H264Decoder
+from robots.interfaces import AccessUnit, Drone, FlightState, FrameView, LinkStatus, NavData, Observation
+from robots.video import H264Decoder, is_self_contained_keyframe
 
 log = logging.getLogger(__name__)
 
@@ -147,6 +147,7 @@ class ARDroneDrone(Drone):
         self._frame_ns: int | None = None
         self._frame_count = 0
         self._frame_read = 0
+        self._units: list[AccessUnit] = []     # PaVE payloads since the last read, as received
         # Counters.
         self._at_datagrams = 0
         self._navdata_packets = 0
@@ -276,10 +277,15 @@ class ARDroneDrone(Drone):
         with self._lock:
             now = self.clock.now_ns()
             navdata = self._navdata or _NO_NAVDATA
+            video, self._units = tuple(self._units), []
             if self._frame_count != self._frame_read and self._frame is not None:
                 self._frame_read = self._frame_count
-                return Observation(self._frame, self._frame_ns, navdata)
-            return Observation(None, now, navdata)
+                return Observation(self._frame, self._frame_ns, navdata, video)
+            return Observation(None, now, navdata, video)
+
+    def frame_view(self) -> FrameView:
+        # The SPS crop already trims the macroblock padding that PaVE's display size names.
+        return FrameView(size=FRAME_SIZE)
 
     def link(self) -> LinkStatus:
         now = self.clock.now_ns()
@@ -467,8 +473,9 @@ class ARDroneDrone(Drone):
                     self._warnings.warn("video-eof", "the drone closed the video stream; reconnecting")
                 return
             for frame in reader.feed(data):
-                for image in decoder.decode_access_unit(frame.payload):
-                    self._store_frame(self._to_contract(image, frame.header))
+                unit = AccessUnit(bytes(frame.payload), is_self_contained_keyframe(frame.payload))
+                images = [self._to_contract(image, frame.header) for image in decoder.decode_access_unit(unit.data)]
+                self._store_frame(unit, images[-1] if images else None)
             if reader.skipped_bytes != skipped:
                 with self._lock:
                     self._video_skipped += reader.skipped_bytes - skipped
@@ -485,9 +492,14 @@ class ARDroneDrone(Drone):
             image = cv2.resize(image, FRAME_SIZE, interpolation=cv2.INTER_LINEAR)
         return np.ascontiguousarray(image)
 
-    def _store_frame(self, image: np.ndarray) -> None:
-        image.setflags(write=False)
+    def _store_frame(self, unit: AccessUnit, image: np.ndarray | None) -> None:
+        """The access unit as received and, when it decoded, its frame: together, so a read
+        never sees one without the other."""
         with self._changed:
+            self._units.append(unit)
+            if image is None:
+                return
+            image.setflags(write=False)
             self._frame = image
             self._frame_ns = self.clock.now_ns()
             self._frame_count += 1

@@ -118,6 +118,7 @@ class ARDroneEmulator:
         # Video: the physics thread leaves the latest frame here; the video thread sends.
         self._video_queue: queue.Queue[tuple[str, object]] = queue.Queue(maxsize=4)
         self.frames_sent = 0
+        self.payloads_sent: list[bytes] = []     # every H.264 access unit, as sent
         self.video_connections = 0
 
     @staticmethod
@@ -427,6 +428,7 @@ class ARDroneEmulator:
         else:
             image = np.full((height, width, 3), FRONT_GREY, np.uint8)
         payload = encoder.encode(np.ascontiguousarray(image))
+        self.payloads_sent.append(payload)
         units = _nal_units(payload)
         types = [t for _, _, t in units]
         sizes = {t: end - begin for begin, end, t in units}

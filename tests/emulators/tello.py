@@ -119,6 +119,7 @@ class TelloEmulator:
         self.refuse: set[str] = set()            # commands answered `error` (test hook)
         self.state_sent = 0
         self.frames_sent = 0
+        self.units_sent: list[bytes] = []      # every H.264 access unit, as sent
         self.video_bytes = 0
 
     @classmethod
@@ -301,6 +302,7 @@ class TelloEmulator:
                 self.state_sent += 1
         if self._streaming and self._downvision and snap.frame is not None:
             access_unit = self._encoder.encode(downvision_buffer(snap.frame))
+            self.units_sent.append(access_unit)
             for start in range(0, len(access_unit), DATAGRAM_BYTES):
                 self._send_to_client(access_unit[start:start + DATAGRAM_BYTES], self.video_port)
             self.frames_sent += 1
