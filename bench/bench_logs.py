@@ -17,8 +17,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from logs.recorder import mission_recorder
-from logs.replay import check
+from mission.recording import mission_recorder
+from mission.replay import check
 from mission.missions import sim_mission
 from mission.worlds import resolve_world
 from robots.sim.simulator import Scene

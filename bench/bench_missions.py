@@ -16,7 +16,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from logs.recorder import record_mission
+from mission.recording import record_mission
 from mission.missions import sim_mission
 from mission.sweep import SweepSpec, run_sweep
 from mission.worlds import resolve_world

@@ -1,6 +1,8 @@
-"""Every tick to MCAP: `McapRecorder` is a `MissionRunner` observer that writes what the
-tree saw and did, with foxglove-sdk's MCAP writer, so a person can watch it in Foxglove and
-`logs.replay` can feed it back through the tree.
+"""Every tick to MCAP: `McapRecorder` writes what the tree saw and did (a `RecordedTick`:
+mission.runner's Tick is one) with foxglove-sdk's MCAP writer, so a person can watch it in
+Foxglove and a replay can feed it back through the tree. Wiring it to a running mission
+(metadata, attachments, the result) is mission.recording's job: this module knows the
+format, not the mission.
 
 One long-lived `foxglove.Context` per recording: channels belong to it, and a collected
 context silently closes its channels, so the recorder holds it for its whole life (and a
@@ -15,12 +17,11 @@ status is in the file is complete (that matters when a killed process cut the fi
 simulator's encoder or the drone's firmware): never decoded and re-encoded here.
 
 The file always ends as a valid, indexed MCAP: `close()` (also from `__exit__`, and from
-`record_mission`'s `finally`) finishes the writer on success, failure, exception and
+mission.recording.record_mission's `finally`) finishes the writer on success, failure, exception and
 Ctrl-C. Close it explicitly: relying on garbage collection closes it too, but late."""
 
 from __future__ import annotations
 
-import dataclasses
 import datetime as _dt
 import importlib.metadata
 import json
@@ -29,7 +30,7 @@ import subprocess
 import time
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import foxglove
 from foxglove import Channel, Context
@@ -61,8 +62,11 @@ from foxglove.messages import (
 )
 
 from logs import messages as m
+from control import VelocityCommand
 from perception import Vision
+from robots.interfaces import CoBotStatus, LinkStatus, Observation
 from robots.profiles import CameraIntrinsics
+from robots.sim.simulator import GroundTruth
 
 RUN_METADATA = "cosearch.run"
 RESULT_METADATA = "cosearch.result"
@@ -83,6 +87,30 @@ _LABEL = Color(r=1.0, g=1.0, b=1.0, a=1.0)
 _LABEL_BG = Color(r=0.0, g=0.0, b=0.0, a=0.7)
 _LOG_LEVELS = {"debug": LogLevel.Debug, "info": LogLevel.Info, "warning": LogLevel.Warning,
                "error": LogLevel.Error, "fatal": LogLevel.Fatal}
+
+
+class RecordedContext(Protocol):
+    """What the recorder reads of the tree's context: its detectors' one-frame cache and
+    the events the leaves reported (behaviours.MissionContext is one)."""
+
+    vision: Vision
+    events: list[Any]
+
+
+class RecordedTick(Protocol):
+    """One tick as the recorder needs it (mission.runner.Tick is one): what the tree saw,
+    what it did, the tree itself, and the ground truth in simulation."""
+
+    index: int
+    stamp_ns: int
+    observation: Observation
+    cobot_status: CoBotStatus
+    command: VelocityCommand
+    source: str
+    root: Any                 # the py_trees root behaviour
+    context: RecordedContext
+    truth: GroundTruth | None
+    link: LinkStatus
 
 
 def _stamp(ns: int) -> Timestamp:
@@ -226,7 +254,7 @@ class McapRecorder:
         return self._server
 
     # One tick -------------------------------------------------------------------------------
-    def __call__(self, tick: Any) -> None:
+    def __call__(self, tick: RecordedTick) -> None:
         if self.closed:
             raise RuntimeError("McapRecorder: the recording is closed")
         t = tick.stamp_ns
@@ -234,7 +262,7 @@ class McapRecorder:
         obs = tick.observation
         if self.ticks == 0 and self.calibration is not None:
             self._write_calibration(t)
-        video = getattr(obs, "video", ())
+        video = obs.video
         for unit in video:
             self._video.log(CompressedVideo(timestamp=_stamp(t), frame_id=m.CAMERA_FRAME, data=unit.data,
                                             format="h264"), log_time=t)
@@ -247,7 +275,7 @@ class McapRecorder:
         self._annotations.log(self._annotate(found, t), log_time=t)
         self._json[m.CMD_VEL].log(m.dumps(m.command_message(i, tick.command, tick.source)), log_time=t)
         self._json[m.NAVDATA].log(m.dumps(m.navdata_message(i, obs.navdata, obs.stamp_ns, frame_state,
-                                                            getattr(tick, "link", None))), log_time=t)
+                                                            tick.link)), log_time=t)
         self._json[m.COBOT].log(m.dumps(m.cobot_message(i, tick.cobot_status)), log_time=t)
         if tick.truth is not None:
             self._json[m.TRUTH].log(m.dumps(m.truth_message(i, tick.truth)), log_time=t)
@@ -258,7 +286,7 @@ class McapRecorder:
         self._json[m.BT_STATUS].log(m.dumps(status), log_time=t)   # last: the tick is complete
         self.ticks += 1
 
-    def _detections(self, tick: Any) -> dict[str, tuple]:
+    def _detections(self, tick: RecordedTick) -> dict[str, tuple]:
         obs = tick.observation
         vision = tick.context.vision
         # The tree's cached result when it looked at this frame (the usual case) ...
@@ -288,7 +316,7 @@ class McapRecorder:
                                             font_size=14.0, text_color=_LABEL, background_color=_LABEL_BG))
         return ImageAnnotations(circles=circles, points=points, texts=texts)
 
-    def _transforms(self, truth: Any, t: int) -> FrameTransforms:
+    def _transforms(self, truth: GroundTruth, t: int) -> FrameTransforms:
         ts = _stamp(t)
         d, c = truth.drone, truth.cobot
         return FrameTransforms(transforms=[
@@ -312,8 +340,8 @@ class McapRecorder:
             R=[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
             P=[c.fx, 0.0, c.cx, 0.0, 0.0, c.fy, c.cy, 0.0, 0.0, 0.0, 1.0, 0.0]), log_time=t)
 
-    def _write_events(self, context: Any, t: int) -> None:
-        events = getattr(context, "events", None) or []
+    def _write_events(self, context: RecordedContext, t: int) -> None:
+        events = context.events
         for event in events[self._events_seen:]:
             self._log.log(Log(timestamp=_stamp(t), level=_LOG_LEVELS.get(event.level, LogLevel.Unknown),
                               message=event.text, name=event.node), log_time=t)
@@ -325,107 +353,3 @@ def live_server(host: str = "127.0.0.1", port: int = 8765, *, context: Context |
     stream live), bound to loopback unless told otherwise. port 0 picks a free port.
     Returns the server; `.port` is the bound port, `.stop()` stops it."""
     return foxglove.start_server(name="cosearch", host=host, port=port, context=context)
-
-
-# Wiring into a simulated mission ---------------------------------------------------------
-def _config_yaml(config: Any) -> str:
-    """The mission config as used: the file as read when it says what was flown, else the
-    effective values (overrides such as --controller applied) as YAML."""
-    import yaml
-
-    from mission.config import parse_config     # lazy: mission imports logs, not the reverse
-
-    if config.text:
-        try:
-            parsed = parse_config(yaml.safe_load(config.text), config.source)
-            same = all(getattr(parsed, k) == getattr(config, k)
-                       for k in ("markers", "profile", "controller", "close_legs_on", "mission_time_s", "safety"))
-        except Exception:   # noqa: BLE001 - any doubt: write the effective values
-            same = False
-        if same:
-            return config.text
-    data = {"markers": config.markers, "profile": config.profile, "controller": config.controller,
-            "close_legs_on": config.close_legs_on, "limits": {"mission_time_s": config.mission_time_s},
-            "safety": _safety_yaml(config.safety)}
-    return f"# effective mission config (from {config.source}, with overrides)\n" + yaml.safe_dump(data, sort_keys=False)
-
-
-def _safety_yaml(safety: Any) -> dict:
-    data = dataclasses.asdict(safety)
-    if data["geofence"] is None:
-        del data["geofence"]
-    else:
-        data["geofence"] = {k: v for k, v in data["geofence"].items() if v is not None}
-    return data
-
-
-def _profile_yaml(name_or_path: str) -> str | None:
-    from robots.profiles import profile_names
-
-    from importlib import resources
-    if name_or_path in profile_names():
-        return (resources.files("robots") / "platforms" / f"{name_or_path}.yaml").read_text(encoding="utf-8")
-    path = Path(name_or_path)
-    return path.read_text(encoding="utf-8") if path.is_file() else None
-
-
-def mission_attachments(mission: Any) -> dict[str, str]:
-    """mission.xml, config.yaml, profile.yaml (so the replay needs no bundled file) and
-    world.yaml when the world came from a file."""
-    out = {"mission.xml": mission.tree_xml, "config.yaml": _config_yaml(mission.config)}
-    profile = _profile_yaml(mission.config.profile)
-    if profile is not None:
-        out["profile.yaml"] = profile
-    source = Path(mission.world.source) if mission.world is not None else None
-    if source is not None and source.is_file():
-        out["world.yaml"] = source.read_text(encoding="utf-8")
-    return out
-
-
-def mission_recorder(mission: Any, path: str | Path | None, **metadata: Any) -> McapRecorder:
-    """A recorder for a `mission.missions.SimMission` or `HardwareMission`, with its
-    metadata and attachments; not yet wired: add it to `mission.runner.observers` (or use
-    `record_mission`)."""
-    sim = mission.sim
-    fields = {"profile": mission.profile.name, "controller": mission.config.controller,
-              "close_legs_on": mission.config.close_legs_on,
-              "mission_time_s": repr(mission.config.mission_time_s), "tree": getattr(mission.root, "name", "")}
-    if sim is not None:
-        fields.update({"seed": str(sim.seed), "world": mission.world.name, "world_source": mission.world.source,
-                       "noise": sim.noise, "clock": "sim"})
-        if getattr(sim, "faults", None):
-            fields["faults"] = sim.faults.to_json()     # robots.sim.faults: the schedule as drawn
-    else:
-        fields.update({"clock": "wall", "drone": mission.url})
-    # How the drone's decoded pictures became its frames, so a replay makes the same ones.
-    fields["frame_view"] = m.dumps(dataclasses.asdict(mission.context.drone.frame_view())).decode()
-    fields.update({k: v if isinstance(v, str) else json.dumps(v) for k, v in metadata.items()})
-    return McapRecorder(path, fields, mission_attachments(mission), calibration=mission.profile.camera,
-                        vision=Vision(mission.config.markers))
-
-
-def record_mission(mission: Any, path: str | Path | None, *, live: bool = False,
-                   live_host: str = "127.0.0.1", live_port: int = 8765, **metadata: Any) -> Any:
-    """Run a mission (simulated or on hardware) with every tick recorded to `path`; returns
-    its MissionResult.
-    With `live`, the same channels also stream to Foxglove (path None: live only).
-
-    The recorder is always closed (a valid indexed MCAP) and the result, or why the run
-    stopped, is written as `cosearch.result`, whatever happens; exceptions propagate."""
-    recorder = mission_recorder(mission, path, **metadata)
-    mission.runner.observers.append(recorder)
-    try:
-        if live:
-            recorder.live_server(live_host, live_port)
-        result = mission.run()
-        faults = getattr(mission.sim, "faults", None)
-        # The schedule again, now with when each fault began (its trigger may come mid-flight).
-        recorder.write_result({**result.to_dict(), **({"faults": faults.to_dict()} if faults else {})})
-        return result
-    except BaseException as exc:
-        reason = "interrupted" if isinstance(exc, KeyboardInterrupt) else f"{type(exc).__name__}: {exc}"
-        recorder.write_result({"status": "aborted", "reason": reason, "ticks": recorder.ticks})
-        raise
-    finally:
-        mission.runner.observers.remove(recorder)
-        recorder.close()

@@ -100,7 +100,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     from mission.tree_cli import add_tree_commands
     add_tree_commands(sub, _Parser)
-    from logs.cli import add_log_commands
+    from mission.log_cli import add_log_commands
     add_log_commands(sub, _Parser)
     from mission.sweep_cli import add_sweep_command
     add_sweep_command(sub, _Parser)
@@ -137,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
             from mission.sweep_cli import run_sweep_command
             return run_sweep_command(args)
         if args.command in ("replay", "log"):
-            from logs.cli import run_log_command
+            from mission.log_cli import run_log_command
             return run_log_command(args)
         if args.command == "tree":
             from mission.missions import mission_registry
@@ -246,7 +246,7 @@ def _run_folder(args: argparse.Namespace) -> tuple[Path, Path | None]:
 
 def _fly(mission, args: argparse.Namespace, log: Path | None, **metadata: str):
     """Run a mission with the progress display, recorded unless there is no log to write."""
-    from logs.recorder import record_mission
+    from mission.recording import record_mission
     from mission.progress import MissionProgress
 
     with MissionProgress(sys.stderr if args.json else sys.stdout) as progress:

@@ -197,7 +197,7 @@ def _mission(spec: SweepSpec, seed: int):
 
 def run_trial(spec: SweepSpec, index: int, seed: int, log_dir: str | None) -> dict:
     """Fly one trial; returns its trials.csv row (plus `wall_time_s`, not written to the CSV)."""
-    from logs.recorder import record_mission
+    from mission.recording import record_mission
 
     mission = _mission(spec, seed)
     takeoff = [n for n in mission.root.iterate() if type(n).__name__ == "TakeOff"]

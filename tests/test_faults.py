@@ -362,8 +362,8 @@ def test_every_bundled_tree_guards_its_search_with_the_battery_flag():
 
 def test_a_faulted_mission_records_its_schedule_and_replays_identically(tmp_path):
     from logs.reader import read_metadata
-    from logs.recorder import record_mission
-    from logs.testing import assert_replays
+    from mission.recording import record_mission
+    from mission.testing import assert_replays
 
     faults = ["frame_drop:at=0.5,duration=3,bursts=2,burst=0.3", "frozen_camera:after=takeoff,at=2,duration=0.5",
               "latency_spike:at=3,duration=1", "command_loss:after=takeoff,at=4,duration=0.5", "gust:at=1"]

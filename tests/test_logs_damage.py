@@ -16,7 +16,7 @@ import pytest
 from mcap.reader import make_reader
 
 from logs.reader import LogError, McapLog, log_info, verify
-from logs.replay import check
+from mission.replay import check
 
 GOLDEN = Path(__file__).parent / "golden" / "cobot_search.mcap"
 ROOT = Path(__file__).resolve().parent.parent
@@ -94,7 +94,7 @@ def test_a_file_cut_inside_its_header_is_a_log_error(golden_copy):
 KILLER = textwrap.dedent("""
     import os, signal, sys
     from mission.missions import sim_mission
-    from logs.recorder import record_mission
+    from mission.recording import record_mission
 
     def killer(tick):
         if tick.index == 60:

@@ -1,4 +1,4 @@
-"""The committed golden log (tests/golden/cobot_search.mcap, `python -m logs.make_golden`)
+"""The committed golden log (tests/golden/cobot_search.mcap, `python -m mission.make_golden`)
 guards the log format: this version must read it and replay it identically, or say which
 version wrote it; the same bytes must decode to the same pixels (a frame hash). The golden
 log of format 1.1 (tests/golden/format1_forward_search.mcap) still opens and replays. Also
@@ -17,10 +17,10 @@ import cv2
 from mcap.reader import make_reader
 
 from logs import messages as m
-from logs.cli import add_log_commands, run_log_command
+from mission.log_cli import add_log_commands, run_log_command
 from logs.reader import McapLog, decoder_factories, log_info
 from robots.video import is_self_contained_keyframe
-from logs.testing import assert_replays
+from mission.testing import assert_replays
 
 GOLDEN = Path(__file__).parent / "golden" / "cobot_search.mcap"
 FORMAT1 = Path(__file__).parent / "golden" / "format1_forward_search.mcap"

@@ -16,9 +16,10 @@ from mcap.reader import make_reader
 
 from logs import messages as m
 from logs.reader import REPLAY_TOPICS, LogError, McapLog, decoder_factories, log_info, read_metadata
-from logs.recorder import McapRecorder, live_server, record_mission
-from logs.replay import check
-from logs.testing import assert_replays
+from logs.recorder import McapRecorder, live_server
+from mission.recording import record_mission
+from mission.replay import check
+from mission.testing import assert_replays
 from mission.missions import sim_mission
 from mission.worlds import resolve_world
 from robots.sim.simulator import Scene

@@ -15,6 +15,7 @@ import pytest
 import yaml
 
 from logs import recorder
+from mission import recording
 from logs.reader import read_attachments
 from tests.badinput import GOLDEN, ROOT, assert_one_sentence, rewrite_log, run_cli
 
@@ -126,7 +127,7 @@ def test_a_result_record_without_ticks_does_not_break_log_info(tmp_path):
 def test_every_live_server_entry_point_defaults_to_loopback():
     assert inspect.signature(recorder.live_server).parameters["host"].default == "127.0.0.1"
     assert inspect.signature(recorder.McapRecorder.live_server).parameters["host"].default == "127.0.0.1"
-    assert inspect.signature(recorder.record_mission).parameters["live_host"].default == "127.0.0.1"
+    assert inspect.signature(recording.record_mission).parameters["live_host"].default == "127.0.0.1"
 
 
 class _Stop(Exception):

@@ -44,8 +44,8 @@ def when_flying(emu: TelloEmulator, action, after_s: float) -> threading.Thread:
 
 
 def test_link_loss_hovers_then_lands_and_ends_the_mission(emulator, tmp_path):
-    from logs.recorder import record_mission
-    from logs.replay import check
+    from mission.recording import record_mission
+    from mission.replay import check
     from mission.config import load_config
     from mission.missions import hardware_mission
     from mission.supervisor import SafetyLimits
@@ -144,9 +144,9 @@ def test_a_stuck_tick_in_flight_gets_a_hover_from_the_watchdog_and_the_flight_en
 
 
 def test_a_hardware_flight_logs_the_access_units_the_drone_sent_and_replays(emulator, tmp_path):
-    from logs.recorder import record_mission
+    from mission.recording import record_mission
     from logs.reader import McapLog
-    from logs.replay import check
+    from mission.replay import check
     from mission.config import load_config
     from mission.missions import hardware_mission
 

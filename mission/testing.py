@@ -1,6 +1,6 @@
 """A pytest helper: hold recorded missions as regression tests.
 
-    from logs.testing import assert_replays
+    from mission.testing import assert_replays
 
     def test_search_still_flies_the_same():
         assert_replays("tests/missions/search.mcap")                 # the attached tree
@@ -11,7 +11,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from logs.replay import ReplayReport, check
+from logs.replay import ReplayReport
+from mission.replay import check
 
 
 def assert_replays(path: str | Path, tree: str | Path | None = None) -> ReplayReport:

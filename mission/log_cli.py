@@ -64,7 +64,7 @@ def run_log_command(args: argparse.Namespace, out: TextIO | None = None, err: Te
 
 
 def _replay(args: argparse.Namespace, out: TextIO) -> int:
-    from logs.replay import check
+    from mission.replay import check
 
     tree = args.tree
     if tree is not None and not tree.is_file():

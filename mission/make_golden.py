@@ -1,4 +1,4 @@
-"""`python -m logs.make_golden [OUT]`: write the small committed golden log
+"""`python -m mission.make_golden [OUT]`: write the small committed golden log
 (tests/golden/cobot_search.mcap) that guards the log format from drifting: later versions
 must still read and replay it, or say clearly which version wrote it.
 
@@ -33,7 +33,7 @@ def golden_profile_text() -> str:
 
 
 def make_golden(out: str | Path = GOLDEN):
-    from logs.recorder import record_mission
+    from mission.recording import record_mission
     from mission.missions import sim_mission
     from mission.worlds import resolve_world
     from robots.sim.simulator import Scene

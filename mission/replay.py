@@ -1,0 +1,180 @@
+"""Re-running a tree over a log: `check()` rebuilds the logged mission from the log's
+attachments (mission.xml, config.yaml, profile.yaml, so a log replays on its own), runs
+its tree (or another) with the ordinary MissionRunner over logs.replay's backend, and
+compares every command (bit-exact floats and the issuing node) and every node's status
+with what the log says the tree did. The mission context is built exactly as
+`mission.missions.sim_mission` builds it (both call `build_context`)."""
+
+from __future__ import annotations
+
+import dataclasses
+import struct
+from pathlib import Path
+from typing import Any
+
+from py_trees.behaviour import Behaviour
+
+from control import VelocityCommand
+from logs import messages as m
+from logs.reader import REPLAY_TOPICS, LogError, McapLog
+from logs.replay import Divergence, EndOfLog, ReplayBackend, ReplayReport
+from mission.config import MissionConfig, check_tree_markers, parse_config
+from mission.missions import build_context, mission_registry
+from mission.runner import MissionRunner, Tick
+from mission.xml import load_tree
+from robots.profiles import PlatformProfile, load_profile, parse_profile, profile_names
+from robots.schema import parse_yaml
+
+
+class _Diverged(Exception):
+    """Stops the runner at the first divergence (check() catches it)."""
+
+
+
+# Building the mission as sim_mission does -------------------------------------------------
+def _yaml(text: bytes, where: str) -> Any:
+    """An attachment's YAML, safe-loaded and bounded like a file (ConfigError naming `where`)."""
+    return parse_yaml(text, where)
+
+
+def load_logged_mission(log: McapLog, tree: str | Path | None = None
+                        ) -> tuple[Behaviour, MissionConfig, PlatformProfile, str]:
+    """(root, config, profile, tree description) rebuilt from a log's attachments (or
+    `tree`, an XML file, instead of the attached tree)."""
+    files = log.attachments()
+    where = str(log.path)
+    if "config.yaml" not in files:
+        raise LogError(f"{where}: the log has no config.yaml attachment, so it cannot be replayed")
+    config = parse_config(_yaml(files["config.yaml"], f"{where}:config.yaml"), f"{where}:config.yaml")
+    if "profile.yaml" in files:
+        data = _yaml(files["profile.yaml"], f"{where}:profile.yaml")
+        if _format_major(log) < 2 and isinstance(data, dict) and isinstance(data.get("camera"), dict):
+            # Format 1.x profiles predate camera.codec; a replay decodes nothing of theirs
+            # (their frames are raw), so the bundled ARDrone 2.0 stream stands in.
+            data["camera"].setdefault("codec", dataclasses.asdict(load_profile("ardrone2").codec))
+        profile = parse_profile(data, f"{where}:profile.yaml")
+    elif config.profile in profile_names():
+        profile = load_profile(config.profile)
+    else:   # a path written in someone's log is not a file to read here
+        raise LogError(f"{where}: the log has no profile.yaml attachment and its config names profile "
+                       f"{config.profile[:60]!r}, which is not a bundled one, so it cannot be replayed")
+    registry = mission_registry()
+    if tree is not None:
+        root = load_tree(Path(tree), registry)
+        described = str(tree)
+    else:
+        if "mission.xml" not in files:
+            raise LogError(f"{where}: the log has no mission.xml attachment; give the tree with --tree")
+        root = load_tree(files["mission.xml"], registry, source=f"{where}:mission.xml")
+        described = "mission.xml (attached)"
+    check_tree_markers(config, root)
+    return root, config, profile, described
+
+
+def _format_major(log: McapLog) -> int:
+    version = log.metadata().get("cosearch.run", {}).get("format_version", "1.0")
+    try:
+        return int(version.split(".")[0])
+    except ValueError:
+        return 0
+
+
+def written_by(log: McapLog) -> str:
+    """"log format X by cosearch Y", from the log's own metadata."""
+    run = log.metadata().get("cosearch.run", {})
+    return f"log format {run.get('format_version', '?')} by cosearch {run.get('cosearch_version', '?')}"
+
+
+# Comparing --------------------------------------------------------------------------------
+def _bits(x: float) -> bytes:
+    return struct.pack("<d", x)
+
+
+def _command_text(c: VelocityCommand) -> str:
+    return f"(vx={c.vx!r}, vy={c.vy!r}, vz={c.vz!r}, yaw_rate={c.yaw_rate!r})"
+
+
+class _Comparer:
+    """A runner observer checking each replayed tick against the logged one."""
+
+    def __init__(self, backend: ReplayBackend) -> None:
+        self.backend = backend
+        self.ticks = 0
+        self.divergence: Divergence | None = None
+        self.unmatched: set[str] = set()
+
+    def __call__(self, tick: Tick) -> None:
+        logged = self.backend.current
+        self.ticks += 1
+        replayed = {path: node for path, node in m.tree_nodes(tick.root)}
+        wrong = []
+        for node in logged.tree_status.nodes:
+            mine = replayed.get(node.path)
+            if mine is None:
+                self.unmatched.add(node.path)
+                continue
+            if mine.status.name != node.status:
+                wrong.append((node.path.count("/"), node, mine.status.name))
+        if wrong:
+            # The deepest node that changed is the cause; its parents only follow it.
+            depth = max(w[0] for w in wrong)
+            first = next(w for w in wrong if w[0] == depth)
+            self._diverge(Divergence(logged.index, logged.stamp_ns, "status", first[1].path, first[1].status,
+                                     first[2], tuple(w[1].path for w in wrong if w is not first)))
+        c, lc = tick.command, logged.command
+        if any(_bits(a) != _bits(b) for a, b in ((c.vx, lc.vx), (c.vy, lc.vy), (c.vz, lc.vz),
+                                                  (c.yaw_rate, lc.yaw_rate))):
+            self._diverge(Divergence(logged.index, logged.stamp_ns, "command", tick.source,
+                                     f"{_command_text(lc)} from {logged.source}", _command_text(c)))
+        if tick.source != logged.source:
+            self._diverge(Divergence(logged.index, logged.stamp_ns, "source", tick.source, logged.source,
+                                     tick.source))
+
+    def _diverge(self, divergence: Divergence) -> None:
+        self.divergence = divergence
+        raise _Diverged()
+
+
+def check(path: str | Path, tree: str | Path | None = None) -> ReplayReport:
+    """Re-run the logged mission's tree (or `tree`, an XML file) over the logged
+    observations and compare every command and node status with the log.
+
+    Raises LogError for a file that cannot be replayed (missing, damaged, light mode, no
+    attachments) and mission.xml's TreeError / robots.schema.ConfigError for a bad tree."""
+    with McapLog(path) as log:
+        run = log.metadata().get("cosearch.run", {})
+        if run.get("replayable", "true") != "true":
+            raise LogError(f"{path}: recorded in light mode ({run.get('light', 'frames not all logged')}), "
+                           "so it cannot be replayed")
+        root, config, profile, described = load_logged_mission(log, tree)
+        backend = ReplayBackend(log.ticks(REPLAY_TOPICS), str(path))
+        context, odometry = build_context(config, profile, backend.drone, backend.cobot)
+        comparer = _Comparer(backend)
+        runner = MissionRunner(root, context, backend, time_limit_s=config.mission_time_s, safety=config.safety,
+                               odometry=odometry, observers=[comparer])
+        ended = False
+        try:
+            runner.run()
+        except _Diverged:
+            pass
+        except EndOfLog:
+            ended = True
+        report = ReplayReport(str(path), comparer.ticks, comparer.divergence is None, comparer.divergence,
+                              truncated=log.truncated, tree=described)
+        if report.identical and not ended:
+            # The tree finished; the log must finish on the same tick.
+            try:
+                backend.advance()
+            except EndOfLog:
+                pass
+            else:
+                nxt = backend.current
+                report.identical = False
+                report.first_divergence = Divergence(
+                    nxt.index, nxt.stamp_ns, "end", "", f"the mission continues (tick {nxt.index})",
+                    f"the tree finished ({root.status.name}) after tick {nxt.index - 1}")
+        if comparer.unmatched:
+            report.notes.append(f"{len(comparer.unmatched)} logged nodes are not in this tree and were not compared")
+        if _format_major(log) != int(m.FORMAT_VERSION.split(".")[0]):
+            report.notes.append(f"written in {written_by(log)}; this version writes format {m.FORMAT_VERSION}")
+        return report
