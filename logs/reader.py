@@ -347,6 +347,12 @@ class McapLog:
         except (ValueError, KeyError, TypeError) as exc:
             raise LogError(f"{self.path}: cosearch.run frame_view is not a crop and size ({_describe(exc)})") from None
 
+    def access_units(self) -> Iterator[tuple[int, bytes]]:
+        """(log_time, Annex-B bytes) of every H.264 access unit on /camera/image, in order."""
+        for _channel, message, decoded in self._decoded([m.IMAGE]):
+            if hasattr(decoded, "format"):
+                yield message.log_time, bytes(decoded.data)
+
     def metadata(self) -> dict[str, dict[str, str]]:
         """name -> fields of every metadata record (a later record of a name wins)."""
         out: dict[str, dict[str, str]] = {}

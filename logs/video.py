@@ -1,15 +1,21 @@
-"""The camera as an MP4 with the detections drawn: for `cosearch run --video` (live, as
-the mission flies) and `cosearch log export --video` (from a log)."""
+"""The camera as an MP4: with the detections drawn, for `cosearch run --video` (live, as
+the mission flies) and `cosearch log export --video` (from a log); or, `remux_h264`, the
+logged H.264 access units as they are, put in an MP4 without re-encoding
+(`cosearch log export --video --raw`)."""
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+from fractions import Fraction
 from pathlib import Path
 
+import av
 import cv2
 import numpy as np
 
 from perception.annotate import draw_detections
 from perception.vision import Detections
+from robots.video import H264Decoder, is_self_contained_keyframe
 
 
 class VideoError(ValueError):
@@ -22,6 +28,41 @@ def check_video_path(path: Path, option: str = "--video") -> Path:
     if path.is_dir():
         raise VideoError(f"{option} {path}: is a directory, expected an .mp4 file name")
     return path
+
+
+def remux_h264(units: Iterable[tuple[int, bytes]], path: str | Path) -> int:
+    """Write access units ((stamp ns, Annex-B bytes), in order) into an MP4 at their own
+    times, from the first keyframe on, without re-encoding; returns how many were written.
+    (The first keyframe is decoded once, for the picture size the MP4 header needs.)"""
+    path = check_video_path(Path(path))
+    written = 0
+    out = stream = None
+    start = 0
+    try:
+        for stamp, data in units:
+            if stream is None:
+                if not is_self_contained_keyframe(data):
+                    continue            # an MP4 must open on a keyframe
+                first = H264Decoder().decode_access_unit(data)
+                if not first:
+                    continue
+                path.parent.mkdir(parents=True, exist_ok=True)
+                out = av.open(str(path), "w")
+                stream = out.add_stream("h264", rate=30)
+                stream.height, stream.width = first[0].shape[:2]
+                stream.time_base = Fraction(1, 1_000_000)
+                start = stamp
+            packet = av.Packet(data)
+            packet.stream = stream
+            packet.pts = packet.dts = (stamp - start) // 1000
+            packet.time_base = stream.time_base
+            packet.is_keyframe = is_self_contained_keyframe(data)
+            out.mux(packet)
+            written += 1
+    finally:
+        if out is not None:
+            out.close()
+    return written
 
 
 class AnnotatedVideo:

@@ -2,7 +2,7 @@
 
     cosearch replay LOG [--tree OTHER.xml]     exit 0 identical, 1 diverged, 2 bad file
     cosearch log info LOG [--json]
-    cosearch log export LOG --video out.mp4
+    cosearch log export LOG --video out.mp4 [--raw]
 
 A bad file or argument is one sentence on stderr and exit 2, never a traceback."""
 
@@ -37,6 +37,8 @@ def add_log_commands(subparsers: argparse._SubParsersAction, parser_class: type[
     export = actions.add_parser("export", help="the camera with the detections drawn, as a video")
     export.add_argument("log", type=Path)
     export.add_argument("--video", type=Path, required=True, help="the .mp4 to write")
+    export.add_argument("--raw", action="store_true",
+                        help="the H.264 the camera sent, remuxed without re-encoding (no detections drawn)")
 
 
 def run_log_command(args: argparse.Namespace, out: TextIO | None = None, err: TextIO | None = None) -> int:
@@ -124,9 +126,19 @@ def _info(args: argparse.Namespace, out: TextIO) -> int:
 def _export(args: argparse.Namespace, out: TextIO) -> int:
     from logs import messages as m
     from logs.reader import REPLAY_TOPICS
-    from logs.video import AnnotatedVideo, VideoError
+    from logs.video import AnnotatedVideo, VideoError, check_video_path, remux_h264
 
     try:
+        if args.raw:
+            with McapLog(args.log) as log:
+                log.check_data_crc()
+                check_video_path(args.video)
+                units = remux_h264(log.access_units(), args.video)
+            if units == 0:
+                raise LogError(f"{args.log}: the log holds no H.264 video to remux (from a keyframe on)")
+            cut = "; the log was cut short, so the video ends with its last complete record" if log.truncated else ""
+            print(f"wrote {args.video} ({units} access units remuxed, not re-encoded{cut})", file=out)
+            return 0
         with McapLog(args.log) as log:
             log.check_data_crc()      # a damaged log is refused before a frame is written
             with AnnotatedVideo(args.video, _frame_rate(log)) as video:

@@ -166,3 +166,19 @@ def test_cli_log_export_video(tmp_path):
 def test_cli_log_without_an_action_is_a_usage_error():
     code, _, err = _cli("log")
     assert code == 2 and "expected an action" in err
+
+
+def test_cli_log_export_raw_remuxes_the_logged_h264(tmp_path):
+    import av
+    video = tmp_path / "raw.mp4"
+    code, out, _ = _cli("log", "export", str(GOLDEN), "--video", str(video), "--raw")
+    assert code == 0 and "not re-encoded" in out
+    with McapLog(GOLDEN) as log:
+        logged = [data for _, data in log.access_units()]
+    with av.open(str(video)) as container:
+        stream = container.streams.video[0]
+        assert (stream.codec_context.name, stream.width, stream.height) == ("h264", 640, 360)
+        packets = [p for p in container.demux(stream) if p.size]
+    assert len(packets) == len(logged)
+    code, _, err = _cli("log", "export", str(FORMAT1), "--video", str(tmp_path / "old.mp4"), "--raw")
+    assert code == 2 and "no H.264 video" in err
