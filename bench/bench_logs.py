@@ -1,12 +1,12 @@
 """MCAP logging and replay speed (issue 5), on one seeded `forward_search` mission in the
-`paper` world with nominal noise (640x360 noisy frames: the worst case for compression).
+`paper` world with nominal noise.
 
-Targets (one core): recording every topic with the raw bgr8 frame and zstd chunks <= 3 ms
-per tick; the whole simulated mission with logging >= 5x real time, i.e. <= 200 ms of wall
-time per simulated second; replay >= 300 ticks/s, i.e. <= 3.33 ms per tick.
+Targets (one core): recording every topic (the camera's H.264 access units, zstd chunks)
+<= 3 ms per tick; the whole simulated mission with logging >= 5x real time, i.e. <= 200 ms
+of wall time per simulated second; replay >= 300 ticks/s, i.e. <= 3.33 ms per tick.
 
-Per-tick costs are medians over 30-tick windows of the mean, so the chunk flushes (every
-~3 ticks at 2 MB chunks) count; a median of single ticks would hide them."""
+Per-tick costs are medians over 30-tick windows of the mean, so the chunk flushes count; a
+median of single ticks would hide them."""
 
 from __future__ import annotations
 
@@ -32,35 +32,40 @@ def _windows(samples: list[float]) -> float:
     return float(np.median(means)) * 1e3
 
 
+def record_timed(mission, path: Path, clock=time.perf_counter) -> tuple[object, list[float], float]:
+    """Run `mission` recorded to `path`: (its result, the recorder's time per tick, the
+    whole run's time), all on `clock`."""
+    recorder = mission_recorder(mission, path)
+    per_tick: list[float] = []
+
+    def timed(tick) -> None:
+        t0 = clock()
+        recorder(tick)
+        per_tick.append(clock() - t0)
+
+    mission.runner.observers.append(timed)
+    t0 = clock()
+    try:
+        result = mission.run()
+        recorder.write_result(result.to_dict())
+    finally:
+        recorder.close()
+    return result, per_tick, clock() - t0
+
+
 def run() -> list[dict]:
     cv2.setNumThreads(1)
     scene = Scene.build(resolve_world(WORLD))
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "bench.mcap"
-        mission = sim_mission(TREE, scene, seed=SEED, noise="nominal")
-        recorder = mission_recorder(mission, path)
-        per_tick: list[float] = []
-
-        def timed(tick) -> None:
-            t0 = time.perf_counter()
-            recorder(tick)
-            per_tick.append(time.perf_counter() - t0)
-
-        mission.runner.observers.append(timed)
-        t0 = time.perf_counter()
-        try:
-            result = mission.run()
-            recorder.write_result(result.to_dict())
-        finally:
-            recorder.close()
-        wall = time.perf_counter() - t0
+        result, per_tick, wall = record_timed(sim_mission(TREE, scene, seed=SEED, noise="nominal"), path)
         t0 = time.perf_counter()
         report = check(path)
         replay = time.perf_counter() - t0
         assert report.identical, report.summary()
     ticks = len(per_tick)
     return [
-        {"name": "logs: record one tick (all topics, raw bgr8, zstd)", "median_ms": _windows(per_tick),
+        {"name": "logs: record one tick (all topics, H.264, zstd)", "median_ms": _windows(per_tick),
          "target_ms": 3.0, "frames": ticks},
         {"name": f"logs: mission with logging, per simulated s ({result.mission_time_s / wall:.1f}x real time)",
          "median_ms": wall / result.mission_time_s * 1e3, "target_ms": 200.0, "frames": ticks},

@@ -32,7 +32,7 @@ from mcap.reader import make_reader
 
 from control.command import VelocityCommand
 from logs import messages as m
-from mission.recording import mission_recorder
+from bench.bench_logs import record_timed
 from mission.replay import check
 from mission.missions import sim_mission
 from mission.worlds import resolve_world
@@ -107,21 +107,8 @@ def _codec_rows(scene: Scene) -> list[dict]:
 def _log_rows(scene: Scene) -> list[dict]:
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "bench.mcap"
-        mission = sim_mission(TREE, scene, seed=SEED, noise="nominal")
-        recorder = mission_recorder(mission, path)
-        per_tick: list[float] = []
-
-        def timed(tick) -> None:
-            t0 = time.process_time()
-            recorder(tick)
-            per_tick.append(time.process_time() - t0)
-
-        mission.runner.observers.append(timed)
-        try:
-            result = mission.run()
-            recorder.write_result(result.to_dict())
-        finally:
-            recorder.close()
+        result, per_tick, _ = record_timed(sim_mission(TREE, scene, seed=SEED, noise="nominal"), path,
+                                           clock=time.process_time)
         size = path.stat().st_size
         status_bytes = 0
         with open(path, "rb") as f:
