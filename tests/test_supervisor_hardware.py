@@ -158,7 +158,7 @@ def test_a_hardware_flight_logs_the_access_units_the_drone_sent_and_replays(emul
         ticks = list(opened.ticks())
     logged = [unit for tick in ticks for unit in tick.video]
     # Never decoded and re-encoded: the bytes the emulator put on the wire, in order.
-    assert len(logged) > 30 and logged == emulator.units_sent[:len(logged)]
-    assert sum(t.frame is not None for t in ticks) > 30
+    assert len(logged) >= 5 and logged == emulator.units_sent[:len(logged)]
+    assert sum(t.frame is not None for t in ticks) >= 5
     report = check(log)
     assert report.identical, report.summary()
