@@ -89,7 +89,7 @@ def run_mission(tree: str | Path | Behaviour = "cobot_search", world: str | Path
     flight = mission(tree, world, seed=seed, noise=noise, controller=controller, config=config, registry=registry)
     if log is None:
         return flight.run()
-    from logs.recorder import record_mission
+    from mission.recording import record_mission
     from mission.leaves import leaf_log_metadata
 
     if Path(log).exists():
@@ -104,7 +104,7 @@ def replay_log(log: str | Path, tree: str | Path | None = None, registry: NodeRe
     """Re-run a log's tree (or `tree`) on its observations; `report.identical` is True when
     every command and node status matched. The registry must hold the log's own leaves
     (LeafModuleError names a missing module)."""
-    from logs.replay import check
+    from mission.replay import check
     from mission.leaves import check_log_leaves
 
     registry = registry or mission_registry()

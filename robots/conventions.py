@@ -21,6 +21,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from robots.interfaces import FrameView
+
 VELOCITY_FRAMES = ("body", "heading0")
 ROTATIONS_DEG = (0, 90, 180, 270)
 _CV_ROTATE = {90: cv2.ROTATE_90_CLOCKWISE, 180: cv2.ROTATE_180, 270: cv2.ROTATE_90_COUNTERCLOCKWISE}
@@ -95,17 +97,28 @@ class Conventions:
             return buffer_height, buffer_width
         return buffer_width, buffer_height
 
+    def frame_view(self, buffer_width: int, buffer_height: int, out_width: int,
+                   out_height: int) -> FrameView:
+        """The crop, turn and scale that make the interface frame of a decoded buffer of that
+        size: the view, its centre band at the output aspect (pixels stay square), scaled to
+        the output size. A log records it, so a replay makes the same frames."""
+        cx, cy, cw, ch = self.camera_crop or (0, 0, buffer_width, buffer_height)
+        vw, vh = self.view_size(buffer_width, buffer_height)
+        x0, y0, x1, y1 = centre_band(vw, vh, out_width, out_height)
+        # the band in the turned view, mapped back onto the unturned crop (cv2.rotate's maps)
+        if self.camera_rotation_deg == 90:
+            x0, y0, x1, y1 = y0, ch - x1, y1, ch - x0
+        elif self.camera_rotation_deg == 180:
+            x0, y0, x1, y1 = cw - x1, ch - y1, cw - x0, ch - y0
+        elif self.camera_rotation_deg == 270:
+            x0, y0, x1, y1 = cw - y1, x0, cw - y0, x1
+        return FrameView(crop=(cx + x0, cy + y0, cx + x1, cy + y1), size=(out_width, out_height),
+                         rotation_deg=self.camera_rotation_deg)
+
     def frame(self, buffer: np.ndarray, out_width: int, out_height: int) -> np.ndarray | None:
-        """The interface frame: the view, its centre band at the output aspect (pixels stay
-        square), scaled to the output size; None when the buffer is too small."""
-        view = self.view(buffer)
-        if view is None:
-            return None
-        x0, y0, x1, y1 = centre_band(view.shape[1], view.shape[0], out_width, out_height)
-        view = view[y0:y1, x0:x1]
-        if view.shape[1::-1] != (out_width, out_height):
-            view = cv2.resize(view, (out_width, out_height), interpolation=cv2.INTER_LINEAR)
-        return np.ascontiguousarray(view)
+        """The interface frame of one decoded buffer (`frame_view`); None when the buffer is
+        smaller than the crop."""
+        return apply_view(self.frame_view(buffer.shape[1], buffer.shape[0], out_width, out_height), buffer)
 
     def unrotate(self, view: np.ndarray) -> np.ndarray:
         """An image-up-forward view as the camera sends it (for emulators)."""
@@ -124,3 +137,18 @@ def centre_band(width: int, height: int, out_width: int, out_height: int) -> tup
     cols = int(round(height * out_width / out_height))
     x0 = (width - cols) // 2
     return x0, 0, x0 + cols, height
+
+
+def apply_view(view: FrameView, image: np.ndarray) -> np.ndarray | None:
+    """The frame `view` makes of a decoded picture (crop, turn clockwise, resize); None when
+    the picture is smaller than its crop box."""
+    if view.crop is not None:
+        x0, y0, x1, y1 = view.crop
+        if image.shape[0] < y1 or image.shape[1] < x1:
+            return None
+        image = image[y0:y1, x0:x1]
+    if view.rotation_deg:
+        image = cv2.rotate(image, _CV_ROTATE[view.rotation_deg])
+    if view.size is not None and image.shape[1::-1] != tuple(view.size):
+        image = cv2.resize(image, tuple(view.size), interpolation=cv2.INTER_LINEAR)
+    return np.ascontiguousarray(image)

@@ -51,9 +51,9 @@ import numpy as np
 from control.command import VelocityCommand
 from robots.clock import WallClock
 from robots.conventions import Conventions
-from robots.interfaces import Drone, FlightState, LinkReport, LinkStatus, NavData, Observation
+from robots.interfaces import AccessUnit, Drone, FlightState, FrameView, LinkReport, LinkStatus, NavData, Observation
 from robots.profiles import PlatformProfile, load_profile
-from robots.video import H264Decoder, RateLimitedLog
+from robots.video import H264Decoder, RateLimitedLog, is_self_contained_keyframe
 
 log = logging.getLogger(__name__)
 
@@ -62,6 +62,7 @@ DEFAULT_STATE_PORT = 8890
 DEFAULT_VIDEO_PORT = 11111
 LOCAL_COMMAND_PORT = 8889         # djitellopy binds its command socket here (DJITelloPy #163, #168)
 COMMAND_GAP_S = 0.1               # djitellopy's TIME_BTW_COMMANDS: the drone drops commands sent closer
+DOWNVISION_BUFFER = (720, 320)    # (height, width) of a decoded downvision buffer (DJITelloPy #140, #213)
 VIDEO_DATAGRAM_BYTES = 1460       # the Tello's video datagram size; a shorter one ends a frame
 MAX_TOF_CM = 1000                 # SDK: `tof?` reads 30..1000 cm; larger values are out of range
 RC_LIMIT = 100
@@ -298,6 +299,7 @@ class TelloDrone(Drone):
         self._frame_ns: int | None = None
         self._frame_seq = 0
         self._frame_read_seq = 0
+        self._units: list[AccessUnit] = []     # received since the last read, as received
         self._command = VelocityCommand.hover()
         self._command_at = -math.inf              # time.monotonic() of the last send()
         self._rc_sent_at = -math.inf              # time.monotonic() of the last rc datagram
@@ -448,13 +450,19 @@ class TelloDrone(Drone):
             if self._frame_seq != self._frame_read_seq and self._frame is not None:
                 frame, stamp = self._frame, self._frame_ns
                 self._frame_read_seq = self._frame_seq
+            video, self._units = tuple(self._units), []
             flight = self._flight.state
             state = self._state
         if state is None:
             navdata = NavData(altitude_m=0.0, battery_pct=0.0, state=flight)
         else:
             navdata = navdata_from_state(state, flight, self.profile.conventions)
-        return Observation(frame=frame, stamp_ns=stamp, navdata=navdata)
+        return Observation(frame=frame, stamp_ns=stamp, navdata=navdata, video=video)
+
+    def frame_view(self) -> FrameView:
+        camera = self.profile.camera
+        height, width = self.last_buffer_shape[:2] if self.last_buffer_shape else DOWNVISION_BUFFER
+        return self.profile.conventions.frame_view(width, height, camera.width, camera.height)
 
     # Sockets and threads -------------------------------------------------------------------
     def _require_connection(self) -> None:
@@ -698,7 +706,10 @@ class TelloDrone(Drone):
                 continue
             except OSError:
                 return
-            for buffer in decoder.feed(data, end_of_frame=len(data) < VIDEO_DATAGRAM_BYTES):
+            buffers = decoder.feed(data, end_of_frame=len(data) < VIDEO_DATAGRAM_BYTES)
+            units = [AccessUnit(u, is_self_contained_keyframe(u)) for u in decoder.last_access_units]
+            frames = []
+            for buffer in buffers:
                 self.last_buffer_shape = buffer.shape
                 frame = conventions.frame(buffer, camera.width, camera.height)
                 if frame is None:
@@ -706,11 +717,14 @@ class TelloDrone(Drone):
                                             "conventions.camera_crop; is downvision on?", buffer.shape)
                     continue
                 frame.setflags(write=False)
-                now_ns = self.clock.now_ns()
-                with self._lock:
-                    self._frame, self._frame_ns = frame, now_ns
+                frames.append(frame)
+            now_ns = self.clock.now_ns()
+            with self._lock:     # the units and the frame they made arrive together
+                self._units += units
+                if frames:
+                    self._frame, self._frame_ns = frames[-1], now_ns
                     self._frame_seq += 1
-                    self.frames_decoded += 1
+                    self.frames_decoded += len(frames)
 
 
 # URLs ----------------------------------------------------------------------------------------

@@ -16,9 +16,10 @@ from mcap.reader import make_reader
 
 from logs import messages as m
 from logs.reader import REPLAY_TOPICS, LogError, McapLog, decoder_factories, log_info, read_metadata
-from logs.recorder import McapRecorder, live_server, record_mission
-from logs.replay import check
-from logs.testing import assert_replays
+from logs.recorder import McapRecorder, live_server
+from mission.recording import record_mission
+from mission.replay import check
+from mission.testing import assert_replays
 from mission.missions import sim_mission
 from mission.worlds import resolve_world
 from robots.sim.simulator import Scene
@@ -218,7 +219,6 @@ def test_live_server_streams_on_loopback_and_stops(tmp_path):
         server.stop()
 
 
-@pytest.mark.skipif(not os.environ.get("COSEARCH_SLOW"), reason="every bundled mission: set COSEARCH_SLOW=1")
 @pytest.mark.parametrize("tree", ["centre_on_marker", "forward_search", "forward_return_land", "square_search",
                                   "lawnmower_search", "expanding_square_search", "cobot_search"])
 def test_every_bundled_mission_records_and_replays_identically(tmp_path, tree):

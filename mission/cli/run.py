@@ -154,7 +154,7 @@ def _run_folder(args: argparse.Namespace) -> tuple[Path, Path | None]:
 
 def _fly(mission, args: argparse.Namespace, log: Path | None, **metadata: str):
     """Run a mission with the progress display, recorded unless there is no log to write."""
-    from logs.recorder import record_mission
+    from mission.recording import record_mission
     from mission.leaves import leaf_log_metadata
     from mission.progress import MissionProgress
 

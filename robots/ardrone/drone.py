@@ -57,9 +57,9 @@ from robots.ardrone.navdata import (NAVDATA_INIT, DroneStateBits, NavdataError, 
 from robots.ardrone.pave import PaVEHeader, PaVEReader
 from robots.clock import WallClock
 from robots.conventions import Conventions
-from robots.interfaces import Drone, FlightState, LinkReport, LinkStatus, NavData, Observation
+from robots.interfaces import AccessUnit, Drone, FlightState, FrameView, LinkReport, LinkStatus, NavData, Observation
 from robots.profiles import PlatformProfile, load_profile
-from robots.video import H264Decoder
+from robots.video import H264Decoder, is_self_contained_keyframe
 
 log = logging.getLogger(__name__)
 
@@ -166,6 +166,7 @@ class ARDroneDrone(Drone):
         self._frame_ns: int | None = None
         self._frame_count = 0
         self._frame_read = 0
+        self._units: list[AccessUnit] = []     # PaVE payloads since the last read, as received
         # Counters.
         self._at_datagrams = 0
         self._navdata_packets = 0
@@ -304,10 +305,16 @@ class ARDroneDrone(Drone):
         with self._lock:
             now = self.clock.now_ns()
             navdata = self._navdata or _NO_NAVDATA
+            video, self._units = tuple(self._units), []
             if self._frame_count != self._frame_read and self._frame is not None:
                 self._frame_read = self._frame_count
-                return Observation(self._frame, self._frame_ns, navdata)
-            return Observation(None, now, navdata)
+                return Observation(self._frame, self._frame_ns, navdata, video)
+            return Observation(None, now, navdata, video)
+
+    def frame_view(self) -> FrameView:
+        # The SPS crop already trims the macroblock padding that PaVE's display size names;
+        # the stream is 640x360, turned by the profile's camera convention.
+        return self.profile.conventions.frame_view(*FRAME_SIZE, *FRAME_SIZE)
 
     def link(self) -> LinkStatus:
         now = self.clock.now_ns()
@@ -553,8 +560,10 @@ class ARDroneDrone(Drone):
             conventions = self.profile.conventions
             errors = decoder.errors
             for frame in reader.feed(data):
-                for image in decoder.decode_access_unit(frame.payload):
-                    self._store_frame(self._to_contract(image, frame.header, conventions))
+                unit = AccessUnit(bytes(frame.payload), is_self_contained_keyframe(frame.payload))
+                images = [self._to_contract(image, frame.header, conventions)
+                          for image in decoder.decode_access_unit(unit.data)]
+                self._store_frame(unit, images[-1] if images else None)
             if decoder.errors != errors:
                 with self._lock:
                     self._decode_errors += decoder.errors - errors
@@ -576,9 +585,14 @@ class ARDroneDrone(Drone):
             frame = np.ascontiguousarray(cv2.resize(image, FRAME_SIZE, interpolation=cv2.INTER_LINEAR))
         return frame
 
-    def _store_frame(self, image: np.ndarray) -> None:
-        image.setflags(write=False)
+    def _store_frame(self, unit: AccessUnit, image: np.ndarray | None) -> None:
+        """The access unit as received and, when it decoded, its frame: together, so a read
+        never sees one without the other."""
         with self._changed:
+            self._units.append(unit)
+            if image is None:
+                return
+            image.setflags(write=False)
             self._frame = image
             self._frame_ns = self.clock.now_ns()
             self._frame_count += 1
