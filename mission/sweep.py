@@ -589,6 +589,7 @@ def summary_lines(summary: dict) -> list[str]:
            row("mission time", summary["mission_time_s"])]
     if summary["paper_time_s"]["n"]:
         out.append(row("paper metric", summary["paper_time_s"]))
+        out.append(row("paper clock", summary["paper_clock_s"]))
     e = summary["landing_error_m"]
     out.append(f"  landing error      median {e['median'] * 100:.1f} cm  p95 {e['p95'] * 100:.1f} cm"
                if e["n"] else "  landing error      -")
