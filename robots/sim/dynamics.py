@@ -181,26 +181,27 @@ class DriftProcess:
     def velocity(self, flight_time_s: float, dt: float) -> tuple[tuple[float, float], tuple[float, float]]:
         """(disturbance, estimator error) velocities after `dt` more seconds, world axes."""
         p = self.params
-        a = math.exp(-dt / p.estimator_correlation_s)
-        kick = p.estimator_sigma_mps * math.sqrt(1.0 - a * a)
-        n = self._estimator_rng.standard_normal(2)
-        self._estimate_error[0] = self._estimate_error[0] * a + kick * n[0]
-        self._estimate_error[1] = self._estimate_error[1] * a + kick * n[1]
+        _ou_step(self._estimate_error, p.estimator_sigma_mps, p.estimator_correlation_s, dt, self._estimator_rng)
         return self._disturbance(flight_time_s, dt), (self._estimate_error[0], self._estimate_error[1])
 
     def _disturbance(self, flight_time_s: float, dt: float) -> tuple[float, float]:
         p = self.params
-        a = math.exp(-dt / p.correlation_s)
-        kick = p.sigma_mps * math.sqrt(1.0 - a * a)
-        n = self._rng.standard_normal(2)
-        self._ou[0] = self._ou[0] * a + kick * n[0]
-        self._ou[1] = self._ou[1] * a + kick * n[1]
+        _ou_step(self._ou, p.sigma_mps, p.correlation_s, dt, self._rng)
         vx, vy = p.bias[0] + self._ou[0], p.bias[1] + self._ou[1]
         e = p.episode
         if e is not None and e.start_s <= flight_time_s < e.start_s + e.duration_s:
             vx += e.velocity[0]
             vy += e.velocity[1]
         return vx, vy
+
+
+def _ou_step(state: list[float], sigma: float, correlation_s: float, dt: float, rng: np.random.Generator) -> None:
+    """One exact step of a 2-D Ornstein-Uhlenbeck process (stationary sd sigma), in place."""
+    a = math.exp(-dt / correlation_s)
+    kick = sigma * math.sqrt(1.0 - a * a)
+    n = rng.standard_normal(2)
+    state[0] = state[0] * a + kick * n[0]
+    state[1] = state[1] * a + kick * n[1]
 
 
 class CommandLink:
