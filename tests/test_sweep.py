@@ -128,3 +128,26 @@ def test_bad_arguments_exit_2_with_one_line(argv, tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert err.startswith("cosearch") and len(err.splitlines()) == 1, err
     assert not (tmp_path / "out").exists()
+
+
+def test_paper_clocks_start_and_stop_on_the_papers_events():
+    """The paper's clocks: centring from its first tick, forward from the leg's start to
+    within 50 px, forward-return from the leg's start to the Land command; whole seconds
+    as floor differences at a phase drawn from the seed (the same seed, the same clock)."""
+    from types import SimpleNamespace
+
+    from mission.sweep import paper_clock, paper_interval
+
+    events = [{"t_s": 2.0, "text": "taking off to 1.00 m"},
+              {"t_s": 11.2, "text": "centred on 'target' after 1.30 s"},
+              {"t_s": 20.4, "text": "landing"}]
+    result = SimpleNamespace(status="succeeded", events=events, landed=True)
+    assert paper_interval("paper-centre", result, 2.1) == pytest.approx((9.9, 11.2))
+    assert paper_interval("forward", result, 2.1) == (2.1, 11.2)
+    assert paper_interval("paper-forward-return", result, 2.1) == (2.1, 20.4)
+    assert paper_interval("cobot", result, 2.1) is None
+    assert paper_interval("forward", SimpleNamespace(status="failed", events=events, landed=False), 2.1) is None
+    clocks = [paper_clock("paper-centre", result, 2.1, seed) for seed in range(200)]
+    assert set(clocks) == {1, 2}                              # 1.3 s in whole-second stamps
+    assert sum(c == 2 for c in clocks) / len(clocks) == pytest.approx(0.3, abs=0.1)
+    assert clocks == [paper_clock("paper-centre", result, 2.1, seed) for seed in range(200)]
