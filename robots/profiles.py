@@ -228,10 +228,15 @@ def parse_profile(data: object, source: str) -> PlatformProfile:
     nav.reject_unknown()
     models = top.sub("drift")
     drift = {}
-    for model in models.data:
-        if not isinstance(model, str):
-            raise models.error(f"drift model names must be strings, got {model!r}")
-        drift[model] = _parse_drift(models.sub(model))
+    if isinstance(models.data, dict) and "sigma_mps" in models.data:
+        # A profile from before the named drift models (a log of format 1.x or 2.0 attaches
+        # one): its single model, whose hover braked the air velocity, for every level.
+        drift["calibrated"] = _parse_drift(models, legacy=True)
+    else:
+        for model in models.data:
+            if not isinstance(model, str):
+                raise models.error(f"drift model names must be strings, got {model!r}")
+            drift[model] = _parse_drift(models.sub(model))
     levels = top.sub("noise")
     noise = {}
     for level in levels.data:
@@ -249,7 +254,7 @@ def parse_profile(data: object, source: str) -> PlatformProfile:
                                   freeze_rate=f.number("freeze_rate", lo=0, hi=1),
                                   jpeg_quality=f.integer("jpeg_quality", lo=0, hi=100),
                                   drift_scale=f.number("drift_scale", lo=0, hi=10),
-                                  drift=f.string("drift"), **flags)
+                                  drift=f.string("drift", "calibrated"), **flags)
         if noise[level].drift not in drift:
             raise f.error(f"expected one of the profile's drift models ({', '.join(drift)}), "
                           f"got {noise[level].drift!r}", "drift")
@@ -265,10 +270,13 @@ def parse_profile(data: object, source: str) -> PlatformProfile:
     return profile
 
 
-def _parse_drift(dr: Fields) -> Drift:
-    hold = dr.raw("hover_holds_estimate")
+def _parse_drift(dr: Fields, legacy: bool = False) -> Drift:
+    """One drift model; `legacy`: the single model of an older profile, without the
+    estimator's fields (its hover braked the air velocity)."""
+    hold = dr.raw("hover_holds_estimate", False) if legacy else dr.raw("hover_holds_estimate")
     if not isinstance(hold, bool):
         raise dr.error("expected true or false", "hover_holds_estimate")
+    none = {"estimator_sigma_mps": (0.0, 0.0), "estimator_correlation_s": (1.0, 1.0)} if legacy else {}
     drift = Drift(sigma_mps=dr.range("sigma_mps", lo=0, hi=10),
                   correlation_s=dr.range("correlation_s", lo=0.01, hi=3600),
                   bias_mps=dr.range("bias_mps", lo=0, hi=10),
@@ -276,8 +284,10 @@ def _parse_drift(dr: Fields) -> Drift:
                   episode_probability=dr.number("episode_probability", lo=0, hi=1),
                   episode_speed_mps=dr.range("episode_speed_mps", lo=0, hi=10),
                   episode_duration_s=dr.range("episode_duration_s", lo=0, hi=3600),
-                  estimator_sigma_mps=dr.range("estimator_sigma_mps", lo=0, hi=10),
-                  estimator_correlation_s=dr.range("estimator_correlation_s", lo=0.01, hi=3600),
+                  estimator_sigma_mps=dr.range("estimator_sigma_mps", none.get("estimator_sigma_mps", ...),
+                                               lo=0, hi=10),
+                  estimator_correlation_s=dr.range("estimator_correlation_s",
+                                                   none.get("estimator_correlation_s", ...), lo=0.01, hi=3600),
                   hover_holds_estimate=hold)
     dr.reject_unknown()
     return drift
