@@ -19,12 +19,12 @@ PAD_MEDIAN_M = 0.08
 PAD_MAX_M = 0.20
 
 
-def check_landed_on_pad(rows: list[dict]) -> None:
+def check_landed_on_pad(rows: list[dict], median_m: float = PAD_MEDIAN_M, max_m: float = PAD_MAX_M) -> None:
     assert all(r["status"] == "succeeded" for r in rows), summary(rows)
     assert all(r["found"] and r["centred"] and r["landed_on_cobot"] for r in rows), summary(rows)
     errors = [r["landing_error_m"] for r in rows]
-    assert statistics.median(errors) <= PAD_MEDIAN_M, summary(rows)
-    assert max(errors) <= PAD_MAX_M, summary(rows)
+    assert statistics.median(errors) <= median_m, summary(rows)
+    assert max(errors) <= max_m, summary(rows)
 
 
 @pytest.mark.parametrize("tree", ["cobot_search", "square_search", "lawnmower_search", "expanding_square_search"])
@@ -33,7 +33,9 @@ def test_joint_missions_succeed_over_20_seeds(tree):
 
 
 def test_forward_return_land_succeeds_over_20_seeds():
-    check_landed_on_pad(run_seeds("forward_return_land", "paper"))
+    # Calibrated drift, the 0.75 m approach: measured 20/20, landing error median 5.9 cm,
+    # max 8.0 cm (seeds 0-19, default config).
+    check_landed_on_pad(run_seeds("forward_return_land", "paper"), median_m=0.075, max_m=0.12)
 
 
 def test_forward_search_hovers_over_the_target():
