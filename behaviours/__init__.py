@@ -4,15 +4,19 @@ talks to the robots only through the `robots` interfaces (via the MissionContext
 `register_mission_leaves(registry)` adds them to a mission.registry.NodeRegistry under
 the node IDs of the XML contract."""
 
+from behaviours.areas import BeginArea, EndArea, MarkerCentred
+from behaviours.charging import BatteryCovers, ChargeBattery
 from behaviours.cobot import CoBotNavigate
-from behaviours.context import MissionContext, MissionEvent, Sighting
+from behaviours.context import AreaVisit, Location, MapAnchor, MissionContext, MissionEvent, Sighting
 from behaviours.flight import Hover, Land, TakeOff
+from behaviours.mapping import AnchorOnPad, LocateMarker
 from behaviours.markers import CentreOnMarker, MarkerVisible
 from behaviours.safety import BatteryOk
 from behaviours.search import FlyLeg, FollowPattern, GoToLastSighting, ReverseTrajectory
 
 MISSION_LEAVES = (CoBotNavigate, TakeOff, FlyLeg, FollowPattern, MarkerVisible, CentreOnMarker, Hover,
-                  ReverseTrajectory, GoToLastSighting, Land, BatteryOk)
+                  ReverseTrajectory, GoToLastSighting, Land, BatteryOk, BeginArea, EndArea, MarkerCentred,
+                  AnchorOnPad, LocateMarker, BatteryCovers, ChargeBattery)
 
 
 def register_mission_leaves(registry):
@@ -22,6 +26,7 @@ def register_mission_leaves(registry):
     return registry
 
 
-__all__ = ["MISSION_LEAVES", "BatteryOk", "CentreOnMarker", "CoBotNavigate", "FlyLeg", "FollowPattern", "GoToLastSighting", "Hover", "Land",
+__all__ = ["MISSION_LEAVES", "AnchorOnPad", "AreaVisit", "BatteryCovers", "BeginArea", "ChargeBattery", "EndArea",
+           "Location", "LocateMarker", "MapAnchor", "MarkerCentred", "BatteryOk", "CentreOnMarker", "CoBotNavigate", "FlyLeg", "FollowPattern", "GoToLastSighting", "Hover", "Land",
            "MarkerVisible", "MissionContext", "MissionEvent", "ReverseTrajectory", "Sighting", "TakeOff",
            "register_mission_leaves"]

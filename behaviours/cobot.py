@@ -18,6 +18,7 @@ class CoBotNavigate(MissionLeaf):
     cancels the drive."""
 
     PORTS = (Port("goal", str, description="place on the CoBot's map"),)
+    RIDES_COBOT = True
 
     def initialise(self) -> None:
         self._goal = self.port("goal")

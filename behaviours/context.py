@@ -8,6 +8,7 @@ the one command of the tick, go through the blackboard (`BLACKBOARD_KEYS`)."""
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 
 from control import ImageFrameController, PatternRegistry, SpeedModel, Trajectory, default_patterns, make_controller
@@ -42,6 +43,54 @@ class MissionEvent:
     text: str
 
 
+@dataclass(frozen=True)
+class MapAnchor:
+    """Where the drone's visual odometry sits on the building map for this flight: the
+    odometry reading `odometry` (forward, left) was taken with the drone at map (x, y),
+    its forward axis at `theta` (rad, counter-clockwise from east)."""
+
+    x: float
+    y: float
+    theta: float
+    odometry: tuple[float, float]
+
+    def to_map(self, odometry: tuple[float, float]) -> tuple[float, float]:
+        """The map position of an odometry (forward, left) reading of this flight."""
+        fwd, left = odometry[0] - self.odometry[0], odometry[1] - self.odometry[1]
+        c, s = math.cos(self.theta), math.sin(self.theta)
+        return (self.x + c * fwd - s * left, self.y + s * fwd + c * left)
+
+
+@dataclass(frozen=True)
+class Location:
+    """A marker placed on the building map: the area it was found in and where."""
+
+    marker: str
+    area: str | None
+    x: float
+    y: float
+    stamp_ns: int
+
+
+@dataclass
+class AreaVisit:
+    """One visit of a search area: seconds spent driving (including to the dock and back),
+    charging, flying and searching (take-off to the end of the search), the outcome
+    (found | not_found | interrupted, or running) and the battery at start and end."""
+
+    area: str
+    start_ns: int
+    battery_start_pct: float
+    drive_s: float = 0.0
+    charge_s: float = 0.0
+    flight_s: float = 0.0
+    search_s: float | None = None
+    outcome: str = "running"
+    battery_end_pct: float | None = None
+    end_ns: int | None = None
+    took_off_ns: int | None = None
+
+
 @dataclass
 class MissionContext:
     drone: Drone
@@ -59,6 +108,35 @@ class MissionContext:
     last_seen: dict[str, tuple[float, float]] = field(default_factory=dict)  # marker -> odometry (fwd, left) m
     events: list[MissionEvent] = field(default_factory=list)
     commands_conflicting: int = 0
+    battery_flight_time_s: float | None = None  # the profile's full-battery flight time
+    battery_reserve_pct: float = 20.0           # what must be left on landing (the supervisor's low level)
+    map_anchor: MapAnchor | None = None         # this flight's odometry on the building map
+    located: dict[str, Location] = field(default_factory=dict)
+    area_visits: list[AreaVisit] = field(default_factory=list)
+
+    @property
+    def visit(self) -> AreaVisit | None:
+        """The area visit in progress, if any."""
+        if self.area_visits and self.area_visits[-1].outcome == "running":
+            return self.area_visits[-1]
+        return None
+
+    def end_search(self, stamp_ns: int) -> None:
+        """The search of the current area ended (found, or the way home began)."""
+        visit = self.visit
+        if visit is not None and visit.search_s is None and visit.took_off_ns is not None:
+            visit.search_s = (stamp_ns - visit.took_off_ns) * 1e-9
+
+    def account(self, period_s: float, driving: bool, airborne: bool) -> None:
+        """Add one tick to the current visit's drive and flight times (the runner calls
+        this every tick)."""
+        visit = self.visit
+        if visit is None:
+            return
+        if driving:
+            visit.drive_s += period_s
+        if airborne:
+            visit.flight_s += period_s
 
     def make_controller(self, threshold_px: float | None = None) -> ImageFrameController:
         """A fresh controller of this mission's preset (optionally with its own threshold)."""

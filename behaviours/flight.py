@@ -34,6 +34,9 @@ class TakeOff(MissionLeaf):
             self.context.trajectory = Trajectory()
             if self.context.odometry_position is not None:
                 self.context.odometry_position = (0.0, 0.0)
+            self.context.map_anchor = None          # each flight is anchored anew (AnchorOnPad)
+            if self.context.visit is not None:
+                self.context.visit.took_off_ns = self._start
 
     def update(self) -> Status:
         nav = self.observation.navdata

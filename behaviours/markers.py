@@ -38,6 +38,9 @@ class MarkerVisible(MissionLeaf):
                                  else f"{marker} not in view")
         return self._last
 
+    def searched_marker(self) -> str | None:
+        return self.raw_port("marker")
+
 
 class CentreOnMarker(MissionLeaf):
     """Fly over the named marker's centre by P control on its pixel error (paper eq. 1-4).
@@ -63,6 +66,12 @@ class CentreOnMarker(MissionLeaf):
         Port("descend_to", float, 0.0, "also descend to this altitude (m) while centring; 0 = hold",
              minimum=0.0, maximum=10.0),
     )
+
+    def searched_marker(self) -> str | None:
+        return self.raw_port("marker")
+
+    def centring_marker(self) -> str | None:
+        return self.raw_port("marker")
 
     def initialise(self) -> None:
         self._controller = self.context.make_controller(threshold_px=self.port("threshold_px"))

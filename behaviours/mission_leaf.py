@@ -15,9 +15,22 @@ FOCAL_PX = 700.0   # bottom camera focal length the image-frame maths assume (DE
 
 
 class MissionLeaf(Leaf):
-    """A Leaf that flies: helpers over the MissionContext and the blackboard."""
+    """A Leaf that flies: helpers over the MissionContext and the blackboard.
+
+    What the runner asks of a tree it asks of its leaves, so any leaf can take part:
+    `searched_marker()` (the marker this leaf looks for or centres on: a mission that
+    searched and never saw it ends `not_found`), `centring_marker()` (the marker it
+    centres over: a mission that saw it and never centred failed) and `RIDES_COBOT`
+    (the drone travels on the CoBot: a flight that ends on the floor failed)."""
 
     context: MissionContext
+    RIDES_COBOT = False
+
+    def searched_marker(self) -> str | None:
+        return None
+
+    def centring_marker(self) -> str | None:
+        return None
 
     def setup(self, **kwargs: Any) -> None:
         super().setup(**kwargs)

@@ -181,6 +181,7 @@ class ReverseTrajectory(MissionLeaf):
         self._near = 0
         self._use_odometry = (self.context.close_legs_on == "odometry"
                               and self.context.odometry_position is not None)
+        self.context.end_search(self.now())       # the way home begins
         self.log(f"reversing {self._record.duration_s:.1f} s of trajectory"
                  + (" on visual odometry" if self._use_odometry else ""))
 

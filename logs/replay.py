@@ -59,7 +59,7 @@ class ReplayDrone(Drone):
     def __init__(self, cursor: _Cursor) -> None:
         self._cursor = cursor
         self.sent: list[VelocityCommand] = []
-        self.calls: list[tuple[int, str]] = []      # (tick position, "takeoff" | "land")
+        self.calls: list[tuple[int, str]] = []      # (tick position, "takeoff" | "land" | "charge" | "stop charging")
 
     def read(self) -> Observation:
         return self._cursor.current.observation
@@ -72,6 +72,11 @@ class ReplayDrone(Drone):
 
     def land(self) -> None:
         self.calls.append((self._cursor.position, "land"))
+
+    def charge(self, on: bool) -> bool:
+        # The logged navdata carries the charge; the request is recorded like take-off.
+        self.calls.append((self._cursor.position, "charge" if on else "stop charging"))
+        return True
 
     def link(self) -> LinkStatus:
         return self._cursor.current.link
@@ -98,7 +103,8 @@ class ReplayBackend:
     """A `mission.runner.MissionRunner` backend over a log: now_ns() is the current tick's
     logged time, advance() moves to the next tick and raises EndOfLog after the last."""
 
-    kind = "replay"
+    live = False
+    replayed = True
 
     def __init__(self, ticks: Iterator[LoggedTick], source: str = "the log") -> None:
         self.cursor = _Cursor(ticks, source)
@@ -119,6 +125,12 @@ class ReplayBackend:
         return None
 
     def landing(self) -> None:
+        return None
+
+    def marker_position(self, name: str) -> None:
+        return None          # no ground truth
+
+    def area_at(self, x: float, y: float) -> None:
         return None
 
 

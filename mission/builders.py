@@ -18,10 +18,11 @@ from collections.abc import Callable
 
 from py_trees.behaviour import Behaviour
 
-from behaviours import (BatteryOk, CentreOnMarker, CoBotNavigate, FlyLeg, FollowPattern, GoToLastSighting, Hover,
-                        Land, MarkerVisible, ReverseTrajectory, TakeOff)
+from behaviours import (AnchorOnPad, BatteryCovers, BatteryOk, BeginArea, CentreOnMarker, ChargeBattery,
+                        CoBotNavigate, EndArea, FlyLeg, FollowPattern, GoToLastSighting, Hover, Land, LocateMarker,
+                        MarkerCentred, MarkerVisible, ReverseTrajectory, TakeOff)
 from mission.bt import (Fallback, ForceFailure, ForceSuccess, ReactiveFallback, ReactiveSequence,
-                        RetryUntilSuccessful, Sequence)
+                        RetryUntilSuccessful, Sequence, SubTree)
 
 HOVER_OVER_TARGET_S = 2.0
 LANDING_HOLD_FRAMES = 15     # half a second within the threshold over the pad
@@ -61,16 +62,18 @@ def pattern_node(pattern: str, **params) -> Behaviour:
                          pattern=pattern, **params)
 
 
-def find_and_hover(pattern: Behaviour, marker: str = "target") -> Behaviour:
+def find_and_hover(pattern: Behaviour, marker: str = "target", area: str | None = None) -> Behaviour:
     """Search with `pattern` until the marker is seen, centre over it and hover. A marker
-    lost while centring (a gust) is looked for close by and centred on again."""
+    lost while centring (a gust) is looked for close by and centred on again. With `area`
+    the centred marker is also located on the building map (LocateMarker)."""
     look_around = Sequence([GoToLastSighting(name="BackToLastSighting", marker=marker),
                             FollowPattern(name="LookAroundForTarget", pattern="expanding_square", step=0.3, legs=8)],
                            name="LookForTarget")
     centre = Sequence([until_found(marker, look_around, name="ReacquireTarget"),
                        CentreOnMarker(name="CentreOnTarget", marker=marker)], name="AcquireTarget")
+    locate = [LocateMarker(name="LocateTarget", marker=marker, area=area)] if area is not None else []
     return Sequence([until_found(marker, pattern), RetryUntilSuccessful(centre, name="RetryCentre", num_attempts=3),
-                     Hover(name="HoverOverTarget", duration=HOVER_OVER_TARGET_S, marker=marker)],
+                     *locate, Hover(name="HoverOverTarget", duration=HOVER_OVER_TARGET_S, marker=marker)],
                     name="FindTarget")
 
 
@@ -156,6 +159,52 @@ def expanding_square_search(step: float = 0.7, legs: int = 10, place: str = "off
     return cobot_search(place, "expanding_square", step=step, legs=legs)
 
 
+# The building's search areas in the order the CoBot visits them (mission/worlds/building.yaml):
+# (place, lawnmower width across the rows, row length, side the rows step to). Width 0 is a
+# single forward row, for a narrow room; the rows are 0.8 m apart (the camera sees 0.9 m
+# across at 1 m) and flown at a 150 px imagined offset (0.35 m/s).
+BUILDING_AREAS: tuple[tuple[str, float, float, str], ...] = (
+    ("copy_room", 0.0, 2.5, "left"), ("kitchen", 1.6, 2.5, "right"), ("lab", 1.6, 3.0, "right"),
+    ("office", 1.6, 2.5, "left"), ("storage", 0.8, 2.0, "left"))
+AREA_PATTERN = {"pattern": "lawnmower", "width": "{width}", "length": "{length}", "spacing": 0.8,
+                "turn": "{turn}", "offset_px": 150.0}
+CHARGE_TO_PCT = 95.0
+
+
+def search_area(dock: str = "dock") -> Behaviour:
+    """One area of the object search (the SearchArea subtree; ports area, width, length,
+    turn): drive there, charging on the dock first when the battery cannot cover the area;
+    take off, anchor the odometry on the pad, fly the area's lawnmower until the target is
+    centred and located; fly home and land. A search cut short by a low battery is flown
+    again after a charge. SUCCESS when the target was centred, FAILURE when the area was
+    searched without it."""
+    recharge = Sequence([CoBotNavigate(name="DriveToDock", goal=dock),
+                         ChargeBattery(name="ChargeBattery", to_pct=CHARGE_TO_PCT)], name="Recharge")
+    search = find_and_hover(FollowPattern(name="SearchPattern", **AREA_PATTERN), area="{area}")
+    visit = Sequence([BeginArea(name="BeginArea", area="{area}"),
+                      Fallback([BatteryCovers(name="BatteryCovers", **AREA_PATTERN), recharge], name="EnoughBattery"),
+                      CoBotNavigate(name="DriveToArea", goal="{area}"),
+                      TakeOff(name="TakeOff", altitude=1.0),
+                      AnchorOnPad(name="AnchorOnPad", marker="home"),
+                      ForceSuccess(while_battery_ok(search), name="SearchOnce"),
+                      return_home_and_land(),
+                      EndArea(name="EndArea", marker="target"),
+                      Fallback([MarkerCentred(name="TargetCentred", marker="target"),
+                                BatteryOk(name="SearchNotCutShort")], name="AreaDone")], name="VisitArea")
+    return Sequence([RetryUntilSuccessful(visit, name="ResumeAfterCharge", num_attempts=3),
+                     MarkerCentred(name="TargetFoundHere", marker="target")], name="SearchOneArea")
+
+
+def object_search(areas: tuple[tuple[str, float, float, str], ...] = BUILDING_AREAS) -> Behaviour:
+    """The object-search service: the CoBot carries the drone to each area in turn
+    (SearchArea subtrees under a Fallback), and the first area where the target is centred
+    ends the mission; when every area was searched without it the Fallback fails and the
+    mission ends not found."""
+    return Fallback([SubTree("SearchArea", search_area(), name=f"Search_{place}", area=place, width=width,
+                             length=length, turn=turn) for place, width, length, turn in areas],
+                    name="SearchAreasInOrder")
+
+
 # The bundled trees: file name -> builder (mission/trees/NAME.xml == export of the builder).
 BUNDLED: dict[str, Callable[[], Behaviour]] = {
     "cobot_search": cobot_search,
@@ -165,4 +214,5 @@ BUNDLED: dict[str, Callable[[], Behaviour]] = {
     "square_search": square_search,
     "lawnmower_search": lawnmower_search,
     "expanding_square_search": expanding_square_search,
+    "object_search": object_search,
 }

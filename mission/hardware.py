@@ -36,7 +36,8 @@ class HardwareBackend:
     waits for the next camera frame period, so the tree ticks at the frame rate. A tick
     that overran its period is not made up for (the next one starts at once)."""
 
-    kind = "hardware"
+    live = True
+    replayed = False
 
     def __init__(self, drone: Drone, cobot: CoBot | None, frame_rate: float,
                  clock: WallClock | None = None) -> None:
@@ -63,6 +64,12 @@ class HardwareBackend:
         return None          # a real flight has no ground truth
 
     def landing(self):
+        return None
+
+    def marker_position(self, name: str) -> None:
+        return None          # no ground truth
+
+    def area_at(self, x: float, y: float) -> None:
         return None
 
 

@@ -57,7 +57,9 @@ def build_context(config: MissionConfig, profile: PlatformProfile, drone, cobot
     context = MissionContext(drone=drone, cobot=cobot, vision=Vision(config.markers),
                              controller=config.controller, speed=speed_model(profile),
                              frame_period_s=1.0 / profile.camera.frame_rate,
-                             close_legs_on=config.close_legs_on)
+                             close_legs_on=config.close_legs_on,
+                             battery_flight_time_s=profile.battery.flight_time_s,
+                             battery_reserve_pct=config.safety.battery_low_pct)
     cam = profile.camera
     fence = config.safety.geofence
     needs_odometry = config.close_legs_on == "odometry" or (fence is not None and fence.radius_m is not None)

@@ -21,19 +21,23 @@ from py_trees.common import Status
 
 from behaviours.base import reset_blackboard
 from behaviours.context import BATTERY_LOW_KEY, COBOT_STATUS_KEY, COMMAND_KEY, OBSERVATION_KEY, MissionContext
-from behaviours.markers import CentreOnMarker, MarkerVisible
+from behaviours.mission_leaf import MissionLeaf
 from control import VelocityCommand
 from mission.supervisor import SafetyLimits, SafetySupervisor
 from perception import VisualOdometry
-from robots.interfaces import CoBot, CoBotStatus, Drone, FlightState, LinkStatus, Observation
+from robots.interfaces import CoBot, CoBotState, CoBotStatus, Drone, FlightState, LinkStatus, Observation
 
 LANDING_GRACE_S = 15.0     # how long the runner waits for a safety landing to finish
 
 
 class Backend(Protocol):
-    """What the runner needs from a world: robots, a mission clock and its advance."""
+    """What the runner needs from a world: robots, a mission clock and its advance, and
+    in simulation the ground truth. `live`: wall time passes even while a tick is stuck
+    (the supervisor then watches from a thread); `replayed`: the robots are a log, which
+    cannot fly on past its last tick."""
 
-    kind: str
+    live: bool
+    replayed: bool
     drone: Drone
     cobot: CoBot
 
@@ -41,12 +45,15 @@ class Backend(Protocol):
     def advance(self) -> None: ...
     def truth(self) -> Any: ...
     def landing(self) -> Any: ...
+    def marker_position(self, name: str) -> tuple[float, float] | None: ...
+    def area_at(self, x: float, y: float) -> str | None: ...
 
 
 class SimBackend:
     """The simulator as a runner backend (fixed-step mission clock)."""
 
-    kind = "sim"
+    live = False
+    replayed = False
 
     def __init__(self, sim) -> None:
         self.sim = sim
@@ -64,6 +71,12 @@ class SimBackend:
 
     def landing(self):
         return self.sim.landing
+
+    def marker_position(self, name: str) -> tuple[float, float] | None:
+        return self.sim.drone.marker_position(name)
+
+    def area_at(self, x: float, y: float) -> str | None:
+        return self.sim.world.area_at(x, y)
 
 
 @dataclass(frozen=True)
@@ -102,6 +115,12 @@ class MissionResult:
     tree_status: str
     commands_conflicting: int = 0
     events: list[dict] = field(default_factory=list)
+    areas: list[dict] = field(default_factory=list)      # every area visit, in order (AreaVisit)
+    found_in: str | None = None                           # the area the target was located in
+    target_map_m: tuple[float, float] | None = None       # where the mission put it on the map
+    target_true_m: tuple[float, float] | None = None      # sim: where it really is
+    target_true_area: str | None = None                   # sim: the area it really lies in
+    target_map_error_m: float | None = None
 
     @property
     def exit_code(self) -> int:
@@ -111,11 +130,12 @@ class MissionResult:
         return asdict(self)
 
 
+def _leaves(root: Behaviour) -> list[MissionLeaf]:
+    return [node for node in root.iterate() if isinstance(node, MissionLeaf)]
+
+
 def _searches(root: Behaviour, marker: str) -> bool:
-    for node in root.iterate():
-        if isinstance(node, (MarkerVisible, CentreOnMarker)) and node.raw_port("marker") == marker:
-            return True
-    return False
+    return any(leaf.searched_marker() == marker for leaf in _leaves(root))
 
 
 def failing_leaf(root: Behaviour) -> Behaviour | None:
@@ -155,7 +175,7 @@ class MissionRunner:
         wall = time.perf_counter()
         status, reason = "aborted", "interrupted"
         stop_watch = threading.Event()
-        if self.backend.kind == "hardware":      # live time passes even while a tick is stuck
+        if self.backend.live:      # live time passes even while a tick is stuck
             threading.Thread(target=self.supervisor.watch, args=(stop_watch,), name="supervisor",
                              daemon=True).start()
         try:
@@ -191,7 +211,9 @@ class MissionRunner:
         storage.set(COBOT_STATUS_KEY.replace("@", "/"), cobot)
         storage.set(COMMAND_KEY.replace("@", "/"), None)
         storage.set(BATTERY_LOW_KEY.replace("@", "/"), self.supervisor.battery_low)
-        self._flew = self._flew or obs.navdata.state != FlightState.LANDED
+        airborne = obs.navdata.state != FlightState.LANDED
+        self._flew = self._flew or airborne
+        self.context.account(self.context.frame_period_s, cobot.state == CoBotState.MOVING, airborne)
         if self.odometry is not None:
             step = self.odometry.update(obs.frame, obs.navdata.altitude_m)
             x, y = self.context.odometry_position or (0.0, 0.0)
@@ -244,7 +266,7 @@ class MissionRunner:
         return "succeeded", "mission complete"
 
     def _centres_on(self, marker: str) -> bool:
-        return any(isinstance(n, CentreOnMarker) and n.raw_port("marker") == marker for n in self.root.iterate())
+        return any(leaf.centring_marker() == marker for leaf in _leaves(self.root))
 
     def _safe_landing(self) -> None:
         """Make sure the drone ends on the ground: land and wait (mission time: simulated or
@@ -253,7 +275,7 @@ class MissionRunner:
         if drone.read().navdata.state == FlightState.LANDED:
             return
         drone.land()
-        if self.backend.kind == "replay":     # a log cannot fly on past its last tick
+        if self.backend.replayed:     # a log cannot fly on past its last tick
             return
         deadline = self.backend.now_ns() + int(LANDING_GRACE_S * 1e9)
         while drone.read().navdata.state != FlightState.LANDED and self.backend.now_ns() < deadline:
@@ -266,10 +288,12 @@ class MissionRunner:
         sighting = self.context.sightings.get(self.target)
         landed = self.backend.drone.read().navdata.state == FlightState.LANDED
         if status == "succeeded" and landing is not None and landing.surface != "cobot" and \
-                any(type(n).__name__ == "CoBotNavigate" for n in self.root.iterate()):
+                any(leaf.RIDES_COBOT for leaf in _leaves(self.root)):
             status, reason = "failed", "landed on the floor, not on the CoBot"
         if status == "succeeded" and sighting is not None:
             reason = "target found" + (", landed on the CoBot" if landing and landing.surface == "cobot" else "")
+        located = self.context.located.get(self.target)
+        truth = self.backend.marker_position(self.target)
         return MissionResult(
             status=status, reason=reason, found=sighting is not None,
             target_seen_px=(sighting.u, sighting.v) if sighting else None,
@@ -285,4 +309,20 @@ class MissionRunner:
             tree_status=self.root.status.value,
             commands_conflicting=self.context.commands_conflicting,
             events=[{"t_s": (e.stamp_ns - start_ns) * 1e-9, "level": e.level, "node": e.node, "text": e.text}
-                    for e in self.context.events])
+                    for e in self.context.events],
+            areas=[_visit_dict(v, start_ns) for v in self.context.area_visits],
+            found_in=located.area if located is not None else None,
+            target_map_m=(float(located.x), float(located.y)) if located is not None else None,
+            target_true_m=truth,
+            target_true_area=self.backend.area_at(*truth) if truth is not None else None,
+            target_map_error_m=float(math.dist((located.x, located.y), truth)) if located and truth else None)
+
+
+def _visit_dict(visit, start_ns: int) -> dict:
+    """One AreaVisit for result.json: times in seconds from the mission start."""
+    return {"area": visit.area, "outcome": visit.outcome,
+            "start_s": (visit.start_ns - start_ns) * 1e-9,
+            "end_s": (visit.end_ns - start_ns) * 1e-9 if visit.end_ns is not None else None,
+            "drive_s": visit.drive_s, "charge_s": visit.charge_s, "flight_s": visit.flight_s,
+            "search_s": visit.search_s, "battery_start_pct": visit.battery_start_pct,
+            "battery_end_pct": visit.battery_end_pct}

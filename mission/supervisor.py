@@ -4,7 +4,8 @@
 - Link loss: no navdata or video for `link_timeout_s` -> hover; still lost after
   `link_grace_s` more -> land and end the mission.
 - Battery: below `battery_low_pct` raises the blackboard flag `@battery_low` (the bundled
-  trees go home and land); below `battery_critical_pct` -> land where it is.
+  trees go home and land); below `battery_critical_pct` -> land where it is. A landed
+  drone charged 10 points above the low level lowers the flag again.
 - Geofence (optional): outside `radius_m` of the take-off point (visual odometry) or
   above `max_altitude_m`, the outward part of a command is removed; beyond the fence by
   `land_margin_m` -> land.
@@ -62,6 +63,7 @@ class Verdict:
 
 
 SUPERVISOR = "supervisor"
+BATTERY_CLEAR_MARGIN_PCT = 10.0   # a landed drone charged this far above the low level is no longer low
 Logger = Callable[[int, str, str, str], None]     # (stamp_ns, node, text, level)
 
 
@@ -138,6 +140,9 @@ class SafetySupervisor:
             self.battery_low = True
             self._event(now, f"battery low ({battery_pct:.0f} % < {self.limits.battery_low_pct:g} %): "
                              "raised @battery_low", "warning")
+        elif self.battery_low and not flying and battery_pct >= self.limits.battery_low_pct + BATTERY_CLEAR_MARGIN_PCT:
+            self.battery_low = False        # charged on the dock (ChargeBattery)
+            self._event(now, f"battery charged ({battery_pct:.0f} %): cleared @battery_low", "info")
         if flying and battery_pct < self.limits.battery_critical_pct:
             self._land(now, f"battery critical ({battery_pct:.0f} % < {self.limits.battery_critical_pct:g} %)")
 

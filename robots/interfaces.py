@@ -103,6 +103,11 @@ class Drone(abc.ABC):
         """Age of the latest navdata and video."""
         return LinkStatus()
 
+    def charge(self, on: bool) -> bool:
+        """Start (on) or stop charging the landed drone on the CoBot's dock; False when this
+        backend cannot charge (a real pack is swapped by hand)."""
+        return False
+
     @abc.abstractmethod
     def takeoff(self) -> None:
         """Start the take-off sequence (non-blocking); navdata reports its progress."""

@@ -75,6 +75,7 @@ class Latency:
 class Battery:
     flight_time_s: float
     idle_drain_pct_per_s: float
+    charge_rate_pct_per_s: float = 0.0     # on the CoBot's dock (simulated); 0 = cannot charge
 
 
 @dataclass(frozen=True)
@@ -176,7 +177,8 @@ def parse_profile(data: object, source: str) -> PlatformProfile:
     lat.reject_unknown()
     bat = top.sub("battery")
     battery = Battery(flight_time_s=bat.number("flight_time_s", positive=True, hi=86400),
-                      idle_drain_pct_per_s=bat.number("idle_drain_pct_per_s", lo=0, hi=100))
+                      idle_drain_pct_per_s=bat.number("idle_drain_pct_per_s", lo=0, hi=100),
+                      charge_rate_pct_per_s=bat.number("charge_rate_pct_per_s", 0.0, lo=0, hi=100))
     bat.reject_unknown()
     nav = top.sub("navdata")
     has_velocity = nav.raw("has_velocity", True)

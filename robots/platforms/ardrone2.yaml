@@ -32,6 +32,9 @@ latency:
 battery:
   flight_time_s: 720.0       # about 12 min on the stock 1000 mAh pack
   idle_drain_pct_per_s: 0.005
+  # The dock is simulated as a battery swap over ~45 s (a real 1C charge of the pack takes
+  # ~90 min, longer than any simulated mission); not a datasheet figure.
+  charge_rate_pct_per_s: 2.0
 navdata:
   altitude_sigma_m: 0.01     # ultrasonic
   velocity_sigma_mps: 0.03   # the firmware's optical-flow velocity estimate

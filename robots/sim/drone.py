@@ -73,6 +73,7 @@ class SimDrone(Drone):
         self.state = FlightState.LANDED
         self.s = DroneState()
         self.battery_pct = 100.0
+        self.charging = False
         self.landing: LandingResult | None = None
         self._flight_time_s = 0.0
         self._takeoff_target_z = 0.0
@@ -107,9 +108,16 @@ class SimDrone(Drone):
         off = self.drift.takeoff_offset
         self._takeoff_velocity = (off[0] / climb_s, off[1] / climb_s)
         self._riding = None
+        self.charging = False
         self.landing = None
         self._link.clear()
         self.state = FlightState.TAKING_OFF
+
+    def charge(self, on: bool) -> bool:
+        if self.profile.battery.charge_rate_pct_per_s <= 0:
+            return False
+        self.charging = on and self.state == FlightState.LANDED
+        return True
 
     def land(self) -> None:
         if self.state in (FlightState.FLYING, FlightState.TAKING_OFF):
@@ -151,6 +159,11 @@ class SimDrone(Drone):
         return self._observation
 
     # Simulation ------------------------------------------------------------------------
+    def marker_position(self, name: str) -> tuple[float, float] | None:
+        """Where a marker of the world is now (a moved_target fault moves it), or None."""
+        marker = self._markers.get(name)
+        return (marker.x, marker.y) if marker is not None else None
+
     def surface_height(self, x: float, y: float) -> float:
         """Height of what is directly below (x, y): the CoBot's deck or the floor."""
         c = self._cobot.pose
@@ -167,6 +180,8 @@ class SimDrone(Drone):
         if airborne:
             self._flight_time_s += dt
             self.battery_pct = max(0.0, self.battery_pct - 100.0 * dt / self.profile.battery.flight_time_s)
+        elif self.charging:
+            self.battery_pct = min(100.0, self.battery_pct + self.profile.battery.charge_rate_pct_per_s * dt)
         else:
             self.battery_pct = max(0.0, self.battery_pct - self.profile.battery.idle_drain_pct_per_s * dt)
         if self.faults:

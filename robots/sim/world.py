@@ -116,6 +116,20 @@ class CoBotSpec:
 
 
 @dataclass(frozen=True)
+class Area:
+    """A search area of the building: a rectangle of the floor the CoBot reaches at `place`
+    (ground truth for which area an object lies in; the tree names areas by place)."""
+
+    name: str
+    place: str
+    min_xy: tuple[float, float]
+    max_xy: tuple[float, float]
+
+    def contains(self, x: float, y: float) -> bool:
+        return self.min_xy[0] <= x <= self.max_xy[0] and self.min_xy[1] <= y <= self.max_xy[1]
+
+
+@dataclass(frozen=True)
 class World:
     name: str
     source: str
@@ -127,6 +141,14 @@ class World:
     cobot: CoBotSpec
     description: str = ""
     faults: tuple = ()              # robots.sim.faults.Fault: faults this world always has
+    areas: tuple[Area, ...] = ()    # search areas (optional)
+
+    def area_at(self, x: float, y: float) -> str | None:
+        """The name of the search area containing (x, y), if any."""
+        for area in self.areas:
+            if area.contains(x, y):
+                return area.name
+        return None
 
     def marker(self, name: str) -> Marker:
         for marker in self.markers:
@@ -226,6 +248,8 @@ def parse_world(data: object, source: str) -> World:
                                       math.radians(df.number("yaw_deg", 0.0, lo=-360, hi=360))))
         df.reject_unknown()
 
+    areas = _areas(top, source, floor, places)
+
     cf = top.sub("cobot")
     start = cf.string("start")
     if start not in places:
@@ -248,7 +272,27 @@ def parse_world(data: object, source: str) -> World:
     top.reject_unknown()
     return World(name=name, source=source, floor=floor, places=places, corridors=tuple(corridors),
                  markers=tuple(markers), distractors=tuple(distractors), cobot=cobot,
-                 description=description, faults=faults)
+                 description=description, faults=faults, areas=areas)
+
+
+def _areas(top: Fields, source: str, floor: Floor, places: dict[str, Place]) -> tuple[Area, ...]:
+    areas: list[Area] = []
+    for i, raw in enumerate(top.items("areas", [])):
+        af = Fields(raw, source, f"areas[{i}]")
+        name = af.string("name")
+        if any(a.name == name for a in areas):
+            raise af.error(f"area {name!r} is defined twice", "name")
+        place = af.string("place", name)
+        if place not in places:
+            raise af.error(f"unknown place {place!r} (places are: {', '.join(places)})", "place")
+        lo_xy = af.numbers("min", 2, lo=0.0)
+        hi_xy = af.numbers("max", 2)
+        if not (lo_xy[0] < hi_xy[0] <= floor.size[0] and lo_xy[1] < hi_xy[1] <= floor.size[1]):
+            raise af.error(f"expected min < max on both axes, on the floor (0..{floor.size[0]:g}, "
+                           f"0..{floor.size[1]:g}), got min {list(lo_xy)} max {list(hi_xy)}")
+        areas.append(Area(name, place, lo_xy, hi_xy))
+        af.reject_unknown()
+    return tuple(areas)
 
 
 def _marker(mf: Fields, floor: Floor) -> Marker:

@@ -1,0 +1,215 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<root BTCPP_format="4" main_tree_to_execute="MainTree">
+    <BehaviorTree ID="MainTree">
+        <Fallback name="SearchAreasInOrder">
+            <SubTree ID="SearchArea" name="Search_copy_room" area="copy_room" width="0.0" length="2.5" turn="left"/>
+            <SubTree ID="SearchArea" name="Search_kitchen" area="kitchen" width="1.6" length="2.5" turn="right"/>
+            <SubTree ID="SearchArea" name="Search_lab" area="lab" width="1.6" length="3.0" turn="right"/>
+            <SubTree ID="SearchArea" name="Search_office" area="office" width="1.6" length="2.5" turn="left"/>
+            <SubTree ID="SearchArea" name="Search_storage" area="storage" width="0.8" length="2.0" turn="left"/>
+        </Fallback>
+    </BehaviorTree>
+    <BehaviorTree ID="SearchArea">
+        <Sequence name="SearchOneArea">
+            <RetryUntilSuccessful name="ResumeAfterCharge" num_attempts="3">
+                <Sequence name="VisitArea">
+                    <BeginArea area="{area}"/>
+                    <Fallback name="EnoughBattery">
+                        <BatteryCovers pattern="lawnmower" width="{width}" length="{length}" spacing="0.8" turn="{turn}" offset_px="150.0"/>
+                        <Sequence name="Recharge">
+                            <CoBotNavigate name="DriveToDock" goal="dock"/>
+                            <ChargeBattery to_pct="95.0"/>
+                        </Sequence>
+                    </Fallback>
+                    <CoBotNavigate name="DriveToArea" goal="{area}"/>
+                    <TakeOff altitude="1.0"/>
+                    <AnchorOnPad marker="home"/>
+                    <ForceSuccess name="SearchOnce">
+                        <ReactiveSequence name="SearchWhileBatteryOk">
+                            <BatteryOk/>
+                            <Sequence name="FindTarget">
+                                <ReactiveFallback name="SearchTarget">
+                                    <MarkerVisible name="TargetVisible" marker="target"/>
+                                    <ForceFailure name="SearchPatternUnfound">
+                                        <FollowPattern name="SearchPattern" pattern="lawnmower" width="{width}" length="{length}" spacing="0.8" turn="{turn}" offset_px="150.0"/>
+                                    </ForceFailure>
+                                </ReactiveFallback>
+                                <RetryUntilSuccessful name="RetryCentre" num_attempts="3">
+                                    <Sequence name="AcquireTarget">
+                                        <ReactiveFallback name="ReacquireTarget">
+                                            <MarkerVisible name="TargetVisible" marker="target"/>
+                                            <ForceFailure name="LookForTargetUnfound">
+                                                <Sequence name="LookForTarget">
+                                                    <GoToLastSighting name="BackToLastSighting" marker="target"/>
+                                                    <FollowPattern name="LookAroundForTarget" pattern="expanding_square" step="0.3" legs="8"/>
+                                                </Sequence>
+                                            </ForceFailure>
+                                        </ReactiveFallback>
+                                        <CentreOnMarker name="CentreOnTarget" marker="target"/>
+                                    </Sequence>
+                                </RetryUntilSuccessful>
+                                <LocateMarker name="LocateTarget" marker="target" area="{area}"/>
+                                <Hover name="HoverOverTarget" duration="2.0" marker="target"/>
+                            </Sequence>
+                        </ReactiveSequence>
+                    </ForceSuccess>
+                    <Sequence name="ReturnHome">
+                        <Fallback name="ReachHome">
+                            <RetryUntilSuccessful name="RetryHome" num_attempts="3">
+                                <Sequence name="FindAndCentreOnHome">
+                                    <Fallback name="FindHome">
+                                        <ReactiveFallback name="ReverseUntilHome">
+                                            <MarkerVisible name="HomeVisible" marker="home"/>
+                                            <ForceFailure name="ReverseTrajectoryUnfound">
+                                                <ReverseTrajectory/>
+                                            </ForceFailure>
+                                        </ReactiveFallback>
+                                        <ReactiveFallback name="SearchForHome">
+                                            <MarkerVisible name="HomeVisible" marker="home"/>
+                                            <ForceFailure name="LookForHomeUnfound">
+                                                <FollowPattern name="LookForHome" pattern="expanding_square" step="0.3" legs="8"/>
+                                            </ForceFailure>
+                                        </ReactiveFallback>
+                                    </Fallback>
+                                    <CentreOnMarker name="CentreOnHome" marker="home" threshold_px="30.0" hold_frames="15" descend_to="0.45"/>
+                                </Sequence>
+                            </RetryUntilSuccessful>
+                            <Sequence name="FindHomeFarther">
+                                <ReactiveFallback name="SearchWiderForHome">
+                                    <MarkerVisible name="HomeVisible" marker="home"/>
+                                    <ForceFailure name="LookWiderUnfound">
+                                        <Sequence name="LookWider">
+                                            <ReverseTrajectory name="BackToStart"/>
+                                            <FollowPattern name="LookWiderForHome" pattern="expanding_square" step="0.3" legs="12"/>
+                                        </Sequence>
+                                    </ForceFailure>
+                                </ReactiveFallback>
+                                <RetryUntilSuccessful name="RetryCentreOnHome" num_attempts="3">
+                                    <Sequence name="AcquireHome">
+                                        <ReactiveFallback name="ReacquireHome">
+                                            <MarkerVisible name="HomeVisible" marker="home"/>
+                                            <ForceFailure name="LookAgainForHomeUnfound">
+                                                <Sequence name="LookAgainForHome">
+                                                    <GoToLastSighting name="BackToLastHomeSighting" marker="home"/>
+                                                    <FollowPattern name="LookAroundForHome" pattern="expanding_square" step="0.3" legs="8"/>
+                                                </Sequence>
+                                            </ForceFailure>
+                                        </ReactiveFallback>
+                                        <CentreOnMarker name="CentreOnHomeAfterWideSearch" marker="home" threshold_px="30.0" hold_frames="15" descend_to="0.45"/>
+                                    </Sequence>
+                                </RetryUntilSuccessful>
+                            </Sequence>
+                        </Fallback>
+                        <Land/>
+                    </Sequence>
+                    <EndArea marker="target"/>
+                    <Fallback name="AreaDone">
+                        <MarkerCentred name="TargetCentred" marker="target"/>
+                        <BatteryOk name="SearchNotCutShort"/>
+                    </Fallback>
+                </Sequence>
+            </RetryUntilSuccessful>
+            <MarkerCentred name="TargetFoundHere" marker="target"/>
+        </Sequence>
+    </BehaviorTree>
+    <TreeNodesModel>
+        <Action ID="AnchorOnPad">
+            <input_port name="marker" type="std::string" default="home">the pad on the CoBot (a marker name)</input_port>
+            <description>Anchor this flight's visual odometry on the building map.</description>
+        </Action>
+        <Condition ID="BatteryCovers">
+            <input_port name="pattern" type="std::string">registered pattern name</input_port>
+            <input_port name="distance" type="double" default="0.0">forward: metres ahead</input_port>
+            <input_port name="side" type="double" default="0.0">square: side in metres</input_port>
+            <input_port name="width" type="double" default="0.0">lawnmower: width across the rows (m)</input_port>
+            <input_port name="length" type="double" default="0.0">lawnmower: row length (m)</input_port>
+            <input_port name="spacing" type="double" default="0.0">lawnmower: distance between rows (m)</input_port>
+            <input_port name="step" type="double" default="0.0">expanding_square: first leg length (m)</input_port>
+            <input_port name="legs" type="int" default="0">expanding_square: number of legs</input_port>
+            <input_port name="turn" type="std::string" default="left">left (counter-clockwise) or right</input_port>
+            <input_port name="points" type="std::string" default="">waypoints: 'x,y; x,y' body-frame metres from the start</input_port>
+            <input_port name="offset_px" type="double" default="100.0">imagined marker's distance from the image centre</input_port>
+            <description>Can the battery fly one more area's search and the way back?</description>
+        </Condition>
+        <Condition ID="BatteryOk">
+            <input_port name="battery_low" type="bool" default="{@battery_low}">true when the battery is low (the supervisor's flag)</input_port>
+            <description>Is the battery still good enough to go on searching?</description>
+        </Condition>
+        <Action ID="BeginArea">
+            <input_port name="area" type="std::string">search area (a place on the CoBot's map)</input_port>
+            <description>Open the record of a visit of a search area (result.json's `areas`).</description>
+        </Action>
+        <Action ID="CentreOnMarker">
+            <input_port name="marker" type="std::string">marker name from the mission config</input_port>
+            <input_port name="threshold_px" type="double" default="50.0">success radius around the image centre</input_port>
+            <input_port name="hold_frames" type="int" default="3">consecutive frames within the threshold</input_port>
+            <input_port name="lost_timeout" type="double" default="2.0">seconds without the marker before failing</input_port>
+            <input_port name="descend_to" type="double" default="0.0">also descend to this altitude (m) while centring; 0 = hold</input_port>
+            <description>Fly over the named marker's centre by P control on its pixel error (paper eq. 1-4).</description>
+        </Action>
+        <Action ID="ChargeBattery">
+            <input_port name="to_pct" type="double" default="95.0">battery percent to charge to</input_port>
+            <description>Charge the landed drone on the CoBot's dock.</description>
+        </Action>
+        <Action ID="CoBotNavigate">
+            <input_port name="goal" type="std::string">place on the CoBot's map</input_port>
+            <description>Drive the CoBot to a named place of its map, carrying the landed drone.</description>
+        </Action>
+        <Action ID="EndArea">
+            <input_port name="marker" type="std::string">marker name from the mission config</input_port>
+            <description>Close the record of the current area visit with its outcome.</description>
+        </Action>
+        <Action ID="FollowPattern">
+            <input_port name="pattern" type="std::string">registered pattern name</input_port>
+            <input_port name="distance" type="double" default="0.0">forward: metres ahead</input_port>
+            <input_port name="side" type="double" default="0.0">square: side in metres</input_port>
+            <input_port name="width" type="double" default="0.0">lawnmower: width across the rows (m)</input_port>
+            <input_port name="length" type="double" default="0.0">lawnmower: row length (m)</input_port>
+            <input_port name="spacing" type="double" default="0.0">lawnmower: distance between rows (m)</input_port>
+            <input_port name="step" type="double" default="0.0">expanding_square: first leg length (m)</input_port>
+            <input_port name="legs" type="int" default="0">expanding_square: number of legs</input_port>
+            <input_port name="turn" type="std::string" default="left">left (counter-clockwise) or right</input_port>
+            <input_port name="points" type="std::string" default="">waypoints: 'x,y; x,y' body-frame metres from the start</input_port>
+            <input_port name="offset_px" type="double" default="100.0">imagined marker's distance from the image centre</input_port>
+            <description>Fly a registered search pattern's legs one after another.</description>
+        </Action>
+        <Action ID="GoToLastSighting">
+            <input_port name="marker" type="std::string">marker name from the mission config</input_port>
+            <description>Fly back to where a marker was last seen, on visual odometry.</description>
+        </Action>
+        <Action ID="Hover">
+            <input_port name="duration" type="double">seconds</input_port>
+            <input_port name="marker" type="std::string" default="">hold over this marker while it is in view (optional)</input_port>
+            <description>Hover for `duration` seconds of mission time, optionally holding over a marker.</description>
+        </Action>
+        <Action ID="Land">
+            <description>Land on whatever is below.</description>
+        </Action>
+        <Action ID="LocateMarker">
+            <input_port name="marker" type="std::string">marker name from the mission config</input_port>
+            <input_port name="area" type="std::string" default="">the search area, for the report</input_port>
+            <description>Put the named marker on the building map.</description>
+        </Action>
+        <Condition ID="MarkerCentred">
+            <input_port name="marker" type="std::string">marker name from the mission config</input_port>
+            <description>Has the drone centred over the named marker in this mission?</description>
+        </Condition>
+        <Condition ID="MarkerVisible">
+            <input_port name="marker" type="std::string">marker name from the mission config</input_port>
+            <description>Is the named marker in this tick's frame?</description>
+        </Condition>
+        <Action ID="ReverseTrajectory">
+            <description>Fly back to where the trajectory started: the paper's way home (section 4.3).</description>
+        </Action>
+        <Action ID="TakeOff">
+            <input_port name="altitude" type="double" default="1.0">metres above the surface below</input_port>
+            <description>Take off and climb to `altitude` above what is below.</description>
+        </Action>
+        <SubTree ID="SearchArea">
+            <input_port name="area"/>
+            <input_port name="width"/>
+            <input_port name="length"/>
+            <input_port name="turn"/>
+        </SubTree>
+    </TreeNodesModel>
+</root>
