@@ -75,6 +75,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="controller preset (default: the config's, paper)")
     run.add_argument("--config", type=Path, default=None, help="mission config YAML (default: bundled)")
     run.add_argument("--profile", default=None, help="platform profile (default: the config's)")
+    run.add_argument("--time-limit", type=float, default=None, metavar="S",
+                     help="mission time limit in seconds (default: the config's limits.mission_time_s)")
     run.add_argument("--out", type=Path, default=None, help="run folder (default runs/<timestamp>)")
     run.add_argument("--json", action="store_true", help="print the result as one JSON object")
     run.add_argument("--log", type=Path, default=None,
@@ -177,6 +179,10 @@ def _run(args: argparse.Namespace) -> int:
     from mission.xml import TreeError
 
     config = load_config(args.config)
+    if args.time_limit is not None:
+        if not (0 < args.time_limit <= 86400):
+            raise UsageError("cosearch run: --time-limit: expected seconds in (0, 86400]")
+        config = config.with_overrides(mission_time_s=args.time_limit)
     if args.drone is not None:
         if args.fault:
             raise UsageError("cosearch run: --fault: faults are injected in the simulator; drop --fault with --drone")
@@ -213,7 +219,8 @@ def _run(args: argparse.Namespace) -> int:
     landing = mission.sim.landing
     save_trajectory(world, mission.sim.scene.floor, trace, out / "trajectory.png",
                     sighting=result.target_seen_m, landing=(landing.x, landing.y) if landing else None,
-                    title=f"{Path(tree).stem} in '{world.name}', seed {args.seed}: {result.status}")
+                    title=f"{Path(tree).stem} in '{world.name}', seed {args.seed}: {result.status}",
+                    located=result.target_map_m, located_truth=result.target_true_m if result.target_map_m else None)
     if args.json:
         print(json.dumps(summary))
         return result.exit_code
@@ -226,12 +233,31 @@ def _run(args: argparse.Namespace) -> int:
     if mission.sim.faults:
         print(f"  faults        {mission.sim.faults.describe()}")
     print(f"  target seen   {seen}")
+    for line in _area_lines(result):
+        print(line)
     print(f"  landed        {'on the CoBot' if result.landed_on_cobot else 'on the floor' if result.landed else 'no'}, {err}")
     print(f"  mission time  {result.mission_time_s:.1f} s in {result.ticks} ticks "
           f"({result.wall_time_s:.1f} s wall, {result.real_time_factor:.0f}x real time)")
     files = ["result.json", "trajectory.png"] + ([log.name] if log else [])
     print(f"  run folder    {out}/ ({', '.join(files)})" + (f"; video {video.path}" if video else ""))
     return result.exit_code
+
+
+def _area_lines(result) -> list[str]:
+    """The summary's lines for a mission that searched area by area."""
+    lines = []
+    for visit in result.areas:
+        search = f", search {visit['search_s']:.1f} s" if visit["search_s"] is not None else ""
+        charge = f", charge {visit['charge_s']:.0f} s" if visit["charge_s"] else ""
+        end = f" -> {visit['battery_end_pct']:.0f} %" if visit["battery_end_pct"] is not None else ""
+        lines.append(f"  area          {visit['area']}: {visit['outcome'].replace('_', ' ')} (drive {visit['drive_s']:.1f} s"
+                     f"{charge}, flight {visit['flight_s']:.1f} s{search}; battery {visit['battery_start_pct']:.0f} %{end})")
+    if result.target_map_m is not None:
+        x, y = result.target_map_m
+        error = (f" ({result.target_map_error_m * 100:.1f} cm from the true position)"
+                 if result.target_map_error_m is not None else "")
+        lines.append(f"  located       found in {result.found_in!r} at ({x:.2f}, {y:.2f}) m{error}")
+    return lines
 
 
 def _run_folder(args: argparse.Namespace) -> tuple[Path, Path | None]:

@@ -49,6 +49,12 @@ def plan_figure(world: World, floor: TexturedPlane, title: str | None = None):
             ax.annotate("", xy=(place.x + 0.35 * math.cos(place.heading), place.y + 0.35 * math.sin(place.heading)),
                         xytext=(place.x, place.y), arrowprops=dict(arrowstyle="->", color="#1f3b73", lw=1.5),
                         zorder=3)
+    for area in world.areas:
+        (x0, y0), (x1, y1) = area.min_xy, area.max_xy
+        ax.add_patch(Polygon([(x0, y0), (x1, y0), (x1, y1), (x0, y1)], fill=False, ec="#5f3dc4", lw=1.4,
+                             ls=":", zorder=3))
+        ax.annotate(f"area {area.name}", (x0, y1), xytext=(3, -11), textcoords="offset points", fontsize=8,
+                    color="#5f3dc4", zorder=6)
     for m in world.markers:
         colour = _rgb(MARKER_PAINT[m.colour]) if m.kind == "colour" else (0.1, 0.1, 0.1)
         ax.add_patch(Circle((m.x, m.y), max(m.size_m, 0.12), fill=False, ec="black", lw=1.2, zorder=4))
@@ -158,9 +164,12 @@ def _runs(trace: FlightTrace):
 
 def save_trajectory(world: World, floor: TexturedPlane, trace: FlightTrace, out: str | Path, *,
                     title: str | None = None, sighting: tuple[float, float] | None = None,
-                    landing: tuple[float, float] | None = None, zoom_to_flight: bool = False) -> Path:
+                    landing: tuple[float, float] | None = None, zoom_to_flight: bool = False,
+                    located: tuple[float, float] | None = None,
+                    located_truth: tuple[float, float] | None = None) -> Path:
     """Write the plan with the mission on it as a PNG: CoBot route (dashed), drone path
-    coloured by phase, the target sighting (star) and the landing point (x)."""
+    coloured by phase, the target sighting (star), the landing point (x) and, for a
+    mission that put the target on the map, its estimated and true positions."""
     fig, ax = plan_figure(world, floor, title)
     if trace.cobot_xy and math.dist(trace.cobot_xy[0], trace.cobot_xy[-1]) + \
             max(math.dist(trace.cobot_xy[0], p) for p in trace.cobot_xy) > 0.05:
@@ -180,6 +189,11 @@ def save_trajectory(world: World, floor: TexturedPlane, trace: FlightTrace, out:
         ax.plot(*sighting, "*", color="#ffd43b", mec="black", ms=17, zorder=9, label="drone at first sight of the target")
     if landing is not None:
         ax.plot(*landing, "x", color="#c92a2a", ms=11, mew=2.5, zorder=9, label="landing")
+    if located_truth is not None:
+        ax.plot(*located_truth, "o", color="none", mec="black", mew=1.8, ms=13, zorder=9,
+                label="target (true position)")
+    if located is not None:
+        ax.plot(*located, "P", color="#f03e3e", mec="white", ms=11, zorder=10, label="target (estimated on the map)")
     handles, labels = ax.get_legend_handles_labels()
     if handles:
         ax.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, framealpha=0.9,

@@ -121,6 +121,7 @@ class MissionResult:
     target_true_m: tuple[float, float] | None = None      # sim: where it really is
     target_true_area: str | None = None                   # sim: the area it really lies in
     target_map_error_m: float | None = None
+    target_located_s: float | None = None                 # when it was put on the map
 
     @property
     def exit_code(self) -> int:
@@ -315,7 +316,8 @@ class MissionRunner:
             target_map_m=(float(located.x), float(located.y)) if located is not None else None,
             target_true_m=truth,
             target_true_area=self.backend.area_at(*truth) if truth is not None else None,
-            target_map_error_m=float(math.dist((located.x, located.y), truth)) if located and truth else None)
+            target_map_error_m=float(math.dist((located.x, located.y), truth)) if located and truth else None,
+            target_located_s=(located.stamp_ns - start_ns) * 1e-9 if located is not None else None)
 
 
 def _visit_dict(visit, start_ns: int) -> dict:

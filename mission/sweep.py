@@ -39,6 +39,8 @@ from pathlib import Path
 
 import numpy as np
 
+from mission import object_sweep
+
 PAPER_CONFIG = Path(__file__).with_name("configs") / "paper.yaml"
 
 # task -> (tree, default world, config: None = bundled default, "paper" = configs/paper.yaml)
@@ -47,6 +49,7 @@ TASKS: dict[str, tuple[str, str, str | None]] = {
     "forward": ("forward_search", "paper", "paper"),
     "forward-return": ("forward_return_land", "paper", "paper"),
     "cobot": ("cobot_search", "office", None),
+    "object-search": ("object_search", "building", None),
 }
 PAPER_TASKS = ("centre", "forward", "forward-return")
 CONTROLLERS = ("paper", "improved")
@@ -61,7 +64,8 @@ PAPER_RESULTS: dict[str, dict] = {
 }
 
 CSV_FIELDS = ("trial", "seed", "success", "status", "reason", "target_seen_s", "paper_time_s",
-              "mission_time_s", "landing_error_m", "landed_on_cobot", "path_length_m", "ticks", "log")
+              "mission_time_s", "landing_error_m", "landed_on_cobot", "path_length_m", "ticks", "log",
+              *object_sweep.FIELDS)
 
 
 class SweepError(ValueError):
@@ -191,8 +195,11 @@ def _faults(specs: tuple[str, ...]) -> list:
 
 def _mission(spec: SweepSpec, seed: int):
     from mission.missions import sim_mission
+    config = _config(spec.config_path)
+    if spec.task == object_sweep.TASK:
+        config = config.with_overrides(mission_time_s=object_sweep.TIME_LIMIT_S)
     return sim_mission(spec.tree, _scene(spec.world_name), seed=seed, noise=spec.noise,
-                       controller=spec.controller, config=_config(spec.config_path), faults=_faults(spec.faults))
+                       controller=spec.controller, config=config, faults=_faults(spec.faults))
 
 
 def run_trial(spec: SweepSpec, index: int, seed: int, log_dir: str | None) -> dict:
@@ -209,23 +216,30 @@ def run_trial(spec: SweepSpec, index: int, seed: int, log_dir: str | None) -> di
             marks["leg"] = tick.stamp_ns * 1e-9 - marks["t0"]
 
     mission.runner.observers.append(watch)
+    landings = object_sweep.LandingWatch(mission.sim)
+    mission.runner.observers.append(landings)
     log = None
     if spec.keep_logs == "all" and log_dir:
         log = Path(log_dir) / f"seed-{seed}.mcap"
         result = record_mission(mission, log, **_metadata(spec, seed))
     else:
         result = mission.run()
-    if result.status != "succeeded" and spec.keep_logs == "failed" and log_dir:
+    extra = {}
+    success = result.status == "succeeded"
+    if spec.task == object_sweep.TASK:
+        extra = object_sweep.trial_fields(result, landings, len(mission.world.areas))
+        success = object_sweep.trial_success(result, extra)
+    if not success and spec.keep_logs == "failed" and log_dir:
         # Deterministic: the same seed flies the same mission again, this time recorded.
         log = Path(log_dir) / f"seed-{seed}.mcap"
         record_mission(_mission(spec, seed), log, **_metadata(spec, seed))
     return {
-        "trial": index, "seed": seed, "success": result.status == "succeeded", "status": result.status,
+        "trial": index, "seed": seed, "success": success, "status": result.status,
         "reason": result.reason, "target_seen_s": result.target_seen_s,
         "paper_time_s": paper_time(spec.task, result, marks.get("leg")),
         "mission_time_s": result.mission_time_s, "landing_error_m": result.landing_error_m,
         "landed_on_cobot": result.landed_on_cobot, "path_length_m": result.path_length_m,
-        "ticks": result.ticks, "log": str(log) if log else "", "wall_time_s": result.wall_time_s,
+        "ticks": result.ticks, "log": str(log) if log else "", "wall_time_s": result.wall_time_s, **extra,
     }
 
 
@@ -310,7 +324,9 @@ def stats(values: list[float]) -> dict:
 def summarise(spec: SweepSpec, rows: list[dict]) -> dict:
     """Success rate over the finished trials; times and errors over the successful ones."""
     ok = [r for r in rows if r["success"]]
+    extra = {"object_search": object_sweep.summarise(rows, stats)} if spec.task == object_sweep.TASK else {}
     return {
+        **extra,
         "task": spec.task, "tree": spec.tree, "world": spec.world_name, "controller": spec.controller,
         "noise": spec.noise, "config": spec.config_path or "<bundled default>", "sweep_seed": spec.seed,
         "faults": list(spec.faults),
@@ -529,6 +545,8 @@ def summary_lines(summary: dict) -> list[str]:
     e = summary["landing_error_m"]
     out.append(f"  landing error      median {e['median'] * 100:.1f} cm  p95 {e['p95'] * 100:.1f} cm"
                if e["n"] else "  landing error      -")
+    if "object_search" in summary:
+        out += object_sweep.summary_lines(summary["object_search"], summary["trials_done"])
     return out
 
 

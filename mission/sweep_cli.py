@@ -29,7 +29,7 @@ def add_sweep_command(subparsers, parser_class) -> argparse.ArgumentParser:
         description="Exit code: 0 when every trial succeeded (always 0 for a completed --paper run), "
                     "1 when some failed, 2 for a bad argument, 130 when interrupted (finished rows kept).")
     sweep.add_argument("--task", default=None,
-                       help="centre, forward, forward-return, cobot or a tree .xml file (default forward-return)")
+                       help="centre, forward, forward-return, cobot, object-search or a tree .xml file (default forward-return)")
     sweep.add_argument("--paper", action="store_true",
                        help="the paper's three experiments with both controllers, beside the paper's numbers")
     sweep.add_argument("--trials", type=positive_int, default=20, help="number of trials (default 20)")
