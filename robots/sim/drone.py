@@ -117,6 +117,8 @@ class SimDrone(Drone):
         if self.profile.battery.charge_rate_pct_per_s <= 0:
             return False
         self.charging = on and self.state == FlightState.LANDED
+        if self.charging:
+            self.faults.note_charge(self._now())
         return True
 
     def land(self) -> None:

@@ -18,7 +18,7 @@ repeatable) or as an entry of a world file's `faults:` list, e.g.
 | occluded_target | a marker is covered: not rendered for a while |
 | moved_target | a marker is picked up and put down elsewhere after it was first seen |
 | cobot_blocked | the CoBot's way is blocked: it stops and reports FAILED |
-| battery_drain | navdata's battery falls fast (a sagging cell) down to a floor level |
+| battery_drain | navdata's battery falls fast (a sagging cell) down to a floor level, until the drone is charged on the dock |
 
 Every fault starts `at` seconds after a trigger `after`: `start` (mission time 0),
 `takeoff` (the drone leaves the deck) or `sighting` (the first delivered frame with the
@@ -366,6 +366,12 @@ class FaultSchedule:
     def note_takeoff(self, now_ns: int) -> None:
         if "takeoff" not in self.triggers:
             self._begin("takeoff", now_ns)
+
+    def note_charge(self, now_ns: int) -> None:
+        """The drone is put on the dock's charger: a sagging pack's fast fall (battery_drain)
+        ends there, as a charged or swapped pack does not sag on."""
+        for e in self._active("battery_drain", now_ns):
+            e.duration_s = (now_ns - e.began_ns) / NS
 
     def note_sighting(self, marker: str, now_ns: int) -> None:
         key = f"sighting:{marker}"
