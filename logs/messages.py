@@ -36,12 +36,14 @@ COBOT = "/cobot/status"
 TF = "/tf"
 TRUTH = "/sim/truth"
 LOG = "/log"
+LOCATED = "/map/located"                       # SceneUpdate: markers the mission put on the map
 
 # Frame ids (tf tree: world -> cobot, world -> drone -> camera).
 WORLD_FRAME = "world"
 DRONE_FRAME = "drone"
 COBOT_FRAME = "cobot"
 CAMERA_FRAME = "camera"
+LOCATED_FRAME_PREFIX = "located/"             # /tf child frame of a located marker: located/<marker>
 
 # What happened to the tick's frame (NavData.frame).
 FRAME_LOGGED = "logged"          # raw, bit-exact on /camera/image

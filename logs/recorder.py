@@ -40,6 +40,7 @@ from foxglove.channels import (
     ImageAnnotationsChannel,
     LogChannel,
     RawImageChannel,
+    SceneUpdateChannel,
 )
 from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 from foxglove.messages import (
@@ -47,6 +48,7 @@ from foxglove.messages import (
     CircleAnnotation,
     Color,
     CompressedImage,
+    CylinderPrimitive,
     FrameTransform,
     FrameTransforms,
     ImageAnnotations,
@@ -55,9 +57,13 @@ from foxglove.messages import (
     Point2,
     PointsAnnotation,
     PointsAnnotationType,
+    Pose,
     Quaternion,
     RawImage,
+    SceneEntity,
+    SceneUpdate,
     TextAnnotation,
+    TextPrimitive,
     Timestamp,
     Vector3,
 )
@@ -201,6 +207,8 @@ class McapRecorder:
         self._annotations = ImageAnnotationsChannel(m.ANNOTATIONS, context=ctx)
         self._tf = FrameTransformsChannel(m.TF, context=ctx)
         self._log = LogChannel(m.LOG, context=ctx)
+        self._located = SceneUpdateChannel(m.LOCATED, context=ctx)
+        self._located_seen: set[str] = set()
         self._json = {topic: Channel(topic, schema=m.SCHEMAS[name], message_encoding="json", context=ctx)
                       for topic, name in m.TOPIC_SCHEMAS.items()}
         self.metadata = {**run_metadata(**dict(metadata or {})), "replayable": "false" if light else "true",
@@ -276,6 +284,7 @@ class McapRecorder:
             self._json[m.TRUTH].log(m.dumps(m.truth_message(i, tick.truth)), log_time=t)
             self._tf.log(self._transforms(tick.truth, t), log_time=t)
         self._write_events(tick.context, t)
+        self._write_located(tick.context, t)
         self._json[m.BT_STATUS].log(m.dumps(m.tree_status_message(i, tick.root)), log_time=t)   # last: complete
         self.ticks += 1
 
@@ -345,6 +354,31 @@ class McapRecorder:
             K=[c.fx, 0.0, c.cx, 0.0, c.fy, c.cy, 0.0, 0.0, 1.0],
             R=[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
             P=[c.fx, 0.0, c.cx, 0.0, 0.0, c.fy, c.cy, 0.0, 0.0, 0.0, 1.0, 0.0]), log_time=t)
+
+    def _write_located(self, context: Any, t: int) -> None:
+        """A marker the mission has just put on the map: its /tf frame (located/<marker> in
+        the world frame) and a 3-D panel entity (a pink disc and its label)."""
+        located = getattr(context, "located", None) or {}
+        for name in sorted(set(located) - self._located_seen):
+            self._located_seen.add(name)
+            where = located[name]
+            ts = _stamp(t)
+            frame = m.LOCATED_FRAME_PREFIX + name
+            self._tf.log(FrameTransforms(transforms=[FrameTransform(
+                timestamp=ts, parent_frame_id=m.WORLD_FRAME, child_frame_id=frame,
+                translation=Vector3(x=where.x, y=where.y, z=0.0), rotation=_yaw_pitch_roll_quaternion(0.0, 0.0, 0.0))]),
+                log_time=t)
+            label = f"{name}" + (f" in {where.area}" if where.area else "") + f" ({where.x:.2f}, {where.y:.2f}) m"
+            self._located.log(SceneUpdate(entities=[SceneEntity(
+                timestamp=ts, frame_id=m.WORLD_FRAME, id=frame,
+                cylinders=[CylinderPrimitive(pose=Pose(position=Vector3(x=where.x, y=where.y, z=0.02),
+                                                       orientation=_yaw_pitch_roll_quaternion(0.0, 0.0, 0.0)),
+                                             size=Vector3(x=0.3, y=0.3, z=0.04), bottom_scale=1.0, top_scale=1.0,
+                                             color=Color(r=1.0, g=0.4, b=0.7, a=0.9))],
+                texts=[TextPrimitive(pose=Pose(position=Vector3(x=where.x, y=where.y, z=0.4),
+                                               orientation=_yaw_pitch_roll_quaternion(0.0, 0.0, 0.0)),
+                                     billboard=True, font_size=14.0, scale_invariant=True,
+                                     color=Color(r=1.0, g=1.0, b=1.0, a=1.0), text=label)])]), log_time=t)
 
     def _write_events(self, context: Any, t: int) -> None:
         events = getattr(context, "events", None) or []

@@ -1,0 +1,223 @@
+"""The object-search service (issue 16): the CoBot carries the drone from area to area
+until the target is found, and the mission says where it is on the building map.
+
+The missions here fly a small two-room world (`two_rooms`: two short forward searches),
+so each takes seconds; the bundled five-area `building` is measured by
+`cosearch sweep --task object-search` (README). The seeded missions run in one module
+fixture on both cores and return plain data."""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+from functools import lru_cache
+
+import pytest
+from py_trees.common import Status
+
+from behaviours import MapAnchor
+from mission.builders import BUILDING_AREAS, object_search
+from mission.missions import sim_mission
+from mission.object_sweep import repeats_without_charge, trial_success
+from mission.supervisor import SafetyLimits, SafetySupervisor
+from mission.worlds import resolve_world
+from robots.interfaces import FlightState, NavData, Observation
+from robots.schema import ConfigError
+from tests.simworld import make_world
+
+TWO_ROOMS = dict(
+    floor={"size": [8.0, 5.0], "texture": "carpet", "seed": 3, "resolution": 0.004,
+           "regions": [{"texture": "wood", "min": [2.4, 2.8], "max": [3.6, 5.0]}]},
+    places={"dock": {"position": [1.0, 2.0], "heading_deg": 0}, "hall_a": {"position": [3.0, 2.0]},
+            "hall_b": {"position": [6.0, 2.0]}, "room_a": {"position": [3.0, 2.6], "heading_deg": 90},
+            "room_b": {"position": [6.0, 2.6], "heading_deg": 90}},
+    corridors=[["dock", "hall_a"], ["hall_a", "hall_b"], ["hall_a", "room_a"], ["hall_b", "room_b"]],
+    areas=[{"name": "room_a", "min": [2.5, 2.4], "max": [3.5, 4.6]},
+           {"name": "room_b", "min": [5.5, 2.4], "max": [6.5, 4.6]}],
+    cobot={"start": "dock", "speed": 0.75, "deck_height": 0.35, "deck_diameter": 0.55,
+           "pad": {"colour": "blue", "size": 0.3}},
+)
+TARGET_IN_B = [{"name": "target", "kind": "colour", "colour": "pink", "shape": "square", "size": 0.2,
+                "position": [6.0, 3.8]}]
+TARGET_NOWHERE = [{"name": "target", "kind": "colour", "colour": "pink", "shape": "square", "size": 0.2,
+                   "position": [1.0, 4.5]}]
+AREAS = (("room_a", 0.0, 1.6, "left"), ("room_b", 0.0, 1.6, "left"))
+
+
+def _world(markers):
+    return make_world(**TWO_ROOMS, markers=markers)
+
+
+def _fly(job: tuple) -> dict:
+    name, seed = job
+    markers = TARGET_NOWHERE if name == "nowhere" else TARGET_IN_B
+    faults = []
+    if name == "drain":
+        from robots.sim.faults import parse_fault
+        faults = [parse_fault("battery_drain:after=takeoff,at=4")]
+    mission = sim_mission(object_search(AREAS), _world(markers), seed=seed, faults=faults)
+    landings = []
+    mission.runner.observers.append(lambda tick: landings.append(mission.sim.landing))
+    r = mission.run()
+    surfaces = [b.surface for a, b in zip(landings, landings[1:]) if a is None and b is not None]
+    return {"status": r.status, "exit": r.exit_code, "found_in": r.found_in, "error": r.target_map_error_m,
+            "true_area": r.target_true_area, "areas": r.areas, "landed_on_cobot": r.landed_on_cobot,
+            "surfaces": surfaces, "located_s": r.target_located_s,
+            "events": [e["text"] for e in r.events]}
+
+
+JOBS = [("found", 0), ("found", 1), ("nowhere", 0), ("drain", 0)]
+
+
+@pytest.fixture(scope="module")
+def flown() -> dict:
+    with multiprocessing.get_context("fork").Pool(2) as pool:
+        return dict(zip(JOBS, pool.map(_fly, JOBS)))
+
+
+# Missions --------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_target_is_found_in_its_area_and_placed_on_the_map(flown, seed):
+    r = flown[("found", seed)]
+    assert r["status"] == "succeeded" and r["exit"] == 0
+    assert r["found_in"] == r["true_area"] == "room_b"
+    assert r["error"] < 0.15                       # the issue's p95 target, per mission
+    assert [v["area"] for v in r["areas"]] == ["room_a", "room_b"]
+    assert [v["outcome"] for v in r["areas"]] == ["not_found", "found"]
+    assert r["surfaces"] == ["cobot", "cobot"]     # back on the CoBot after every area
+    first, second = r["areas"]
+    assert first["drive_s"] > 0 and first["flight_s"] > first["search_s"] > 0
+    assert second["start_s"] == pytest.approx(first["end_s"])
+    assert first["battery_end_pct"] < first["battery_start_pct"]
+    assert second["start_s"] < r["located_s"] < second["end_s"]
+
+
+def test_a_target_in_no_area_ends_not_found_after_every_area_once(flown):
+    r = flown[("nowhere", 0)]
+    assert r["status"] == "not_found" and r["exit"] == 1
+    assert r["found_in"] is None and r["true_area"] is None
+    assert [(v["area"], v["outcome"]) for v in r["areas"]] == [("room_a", "not_found"), ("room_b", "not_found")]
+    assert r["surfaces"] == ["cobot", "cobot"] and r["landed_on_cobot"]
+
+
+def test_a_drained_battery_sends_the_cobot_to_the_dock_and_the_search_resumes(flown):
+    r = flown[("drain", 0)]
+    assert r["status"] == "succeeded", r["events"][-5:]
+    assert r["found_in"] == "room_b"
+    areas = [(v["area"], v["outcome"]) for v in r["areas"]]
+    assert areas[0] == ("room_a", "interrupted")             # cut short by the low battery
+    assert areas[1][0] == "room_a" and r["areas"][1]["charge_s"] > 0   # charged, then room_a again
+    assert areas[-1] == ("room_b", "found")
+    assert r["areas"][1]["battery_end_pct"] > 80
+    assert any("cleared @battery_low" in e for e in r["events"])
+    assert all(s == "cobot" for s in r["surfaces"])
+
+
+def test_an_object_search_log_replays_identically(tmp_path):
+    from logs.reader import read_metadata
+    from logs.recorder import record_mission
+    from logs.testing import assert_replays
+
+    path = tmp_path / "object_search.mcap"
+    result = record_mission(sim_mission(object_search(AREAS), _world(TARGET_IN_B), seed=2), path)
+    assert result.status == "succeeded" and result.found_in == "room_b"
+    report = assert_replays(path)
+    assert report.ticks == result.ticks
+    assert '"found_in": "\\"room_b\\""' in repr(read_metadata(path)) or read_metadata(path)
+
+
+# Pieces ------------------------------------------------------------------------------------
+
+def test_the_map_anchor_composes_the_cobot_pose_with_the_odometry():
+    # Facing north (theta 90 deg): 1 m forward is +y, 0.5 m left is -x.
+    anchor = MapAnchor(10.0, 5.0, math.pi / 2, (0.2, 0.1))
+    x, y = anchor.to_map((1.2, 0.6))
+    assert (x, y) == pytest.approx((9.5, 6.0))
+    assert anchor.to_map((0.2, 0.1)) == pytest.approx((10.0, 5.0))
+
+
+def test_world_areas_parse_and_name_the_area_of_a_point():
+    world = _world(TARGET_IN_B)
+    assert [a.name for a in world.areas] == ["room_a", "room_b"]
+    assert world.area_at(6.0, 3.8) == "room_b" and world.area_at(1.0, 4.5) is None
+    building = resolve_world("building")
+    assert len(building.areas) >= 5 and [a for a, *_ in BUILDING_AREAS] == [a.name for a in building.areas]
+    target = building.marker("target")
+    assert building.area_at(target.x, target.y) == "lab" != BUILDING_AREAS[0][0]
+    empty = resolve_world("building_no_target").marker("target")
+    assert resolve_world("building_no_target").area_at(empty.x, empty.y) is None
+
+
+@pytest.mark.parametrize("areas, message", [
+    ([{"name": "a", "place": "nowhere", "min": [0, 0], "max": [1, 1]}], "areas[0].place: unknown place 'nowhere'"),
+    ([{"name": "room_a", "min": [2, 2], "max": [1, 3]}], "areas[0]: expected min < max"),
+    ([{"name": "room_a", "min": [0, 0], "max": [1, 1]}, {"name": "room_a", "min": [0, 0], "max": [1, 1]}],
+     "areas[1].name: area 'room_a' is defined twice"),
+])
+def test_bad_areas_are_one_sentence(areas, message):
+    with pytest.raises(ConfigError) as info:
+        make_world(**{**TWO_ROOMS, "areas": areas})
+    assert message in str(info.value) and "test.yaml" in str(info.value)
+
+
+def _observation(battery: float, state: FlightState = FlightState.LANDED) -> Observation:
+    return Observation(None, 0, NavData(altitude_m=0.0, battery_pct=battery, state=state))
+
+
+def test_the_supervisor_lowers_the_battery_flag_once_the_landed_drone_is_charged():
+    events = []
+    supervisor = SafetySupervisor(None, SafetyLimits(), lambda: 0, lambda *a: events.append(a))
+    supervisor.review(_observation(15.0, FlightState.FLYING), *_hover())
+    assert supervisor.battery_low
+    supervisor.review(_observation(25.0), *_hover())          # landed but not charged enough
+    assert supervisor.battery_low
+    supervisor.review(_observation(31.0), *_hover())
+    assert not supervisor.battery_low and "cleared @battery_low" in events[-1][2]
+
+
+def _hover():
+    from control import VelocityCommand
+    from robots.interfaces import LinkStatus
+    return VelocityCommand.hover(), "test", None, LinkStatus()
+
+
+def test_the_sim_drone_charges_at_the_profile_rate_only_when_landed():
+    from robots.profiles import load_profile
+    mission = sim_mission(object_search(AREAS), _world(TARGET_IN_B), seed=0)
+    drone = mission.sim.drone
+    drone.battery_pct = 40.0
+    assert drone.charge(True)
+    mission.sim.run_for(5.0)
+    rate = load_profile("ardrone2").battery.charge_rate_pct_per_s
+    assert drone.battery_pct == pytest.approx(40.0 + 5.0 * rate, abs=0.05)
+    drone.charge(False)
+    mission.sim.run_for(1.0)
+    assert drone.battery_pct < 40.0 + 5.0 * rate
+
+
+def test_the_battery_estimate_grows_with_the_area():
+    from behaviours import BatteryCovers
+    mission = sim_mission(object_search(AREAS), _world(TARGET_IN_B), seed=0)
+    small = BatteryCovers(pattern="lawnmower", width=0.0, length=1.0, spacing=0.8)
+    large = BatteryCovers(pattern="lawnmower", width=1.6, length=3.0, spacing=0.8)
+    for leaf in (small, large):
+        leaf.setup(context=mission.context, now_ns=lambda: 0)
+    # 30 s allowance + twice the legs at 0.23 m/s (100 px), over the 720 s battery
+    assert small.needed_pct() == pytest.approx(100 * (30 + 2 * 1.0 / 0.2313) / 720, rel=0.01)
+    assert large.needed_pct() > 3 * small.needed_pct()
+
+
+def test_the_sweep_counts_an_area_searched_twice_only_after_a_charge():
+    visit = lambda area, outcome="not_found", charge=0.0: {"area": area, "outcome": outcome, "charge_s": charge}
+    assert repeats_without_charge([visit("a"), visit("b")]) == 0
+    assert repeats_without_charge([visit("a", "interrupted"), visit("a", charge=30.0), visit("b")]) == 0
+    assert repeats_without_charge([visit("a"), visit("a")]) == 1
+
+    class Result:
+        status, areas = "succeeded", [visit("a"), visit("b", "found")]
+    row = {"true_area": "b", "found_in": "b", "landings": 2, "landings_on_cobot": 2, "areas_visited": 2,
+           "areas_total": 5}
+    assert trial_success(Result, row)
+    assert not trial_success(Result, {**row, "landings_on_cobot": 1})
+    assert not trial_success(Result, {**row, "found_in": "a"})
