@@ -7,10 +7,9 @@ from typing import Any
 
 from py_trees.common import Status
 
-from behaviours.base import Port, PortError, is_reference
+from behaviours.base import Port
 from behaviours.mission_leaf import MissionLeaf
-from behaviours.search import PATTERN_PARAMS
-from control import default_patterns
+from behaviours.search import PATTERN_PARAMS, check_pattern_ports
 from robots.interfaces import FlightState
 
 # Flight time an area costs beyond its pattern and the way back: take-off (2 s at the
@@ -33,14 +32,7 @@ class BatteryCovers(MissionLeaf):
 
     def __init__(self, name: str | None = None, **ports: Any) -> None:
         super().__init__(name, **ports)
-        params = {k: v for k, v in ports.items() if k != "pattern"}
-        pattern = ports.get("pattern")
-        if not is_reference(pattern) and pattern in default_patterns() and \
-                not any(is_reference(v) for v in params.values()):
-            try:
-                default_patterns().legs(pattern, **params)
-            except ValueError as exc:
-                raise PortError(f"{self._label()}: {exc}") from None
+        check_pattern_ports(self._label(), ports)
 
     def needed_pct(self) -> float:
         """Battery percent one more area costs (raises ValueError for bad pattern parameters)."""

@@ -118,6 +118,19 @@ PATTERN_PARAMS = (
 )
 
 
+def check_pattern_ports(label: str, ports: dict[str, Any]) -> None:
+    """Check a built-in pattern's literal parameters when the node is made, so a wrong
+    tree fails when it is loaded (PortError); references are checked when they are read."""
+    params = {k: v for k, v in ports.items() if k != "pattern"}
+    pattern = ports.get("pattern")
+    builtin = default_patterns()
+    if not is_reference(pattern) and pattern in builtin and not any(is_reference(v) for v in params.values()):
+        try:
+            builtin.legs(pattern, **params)
+        except ValueError as exc:
+            raise PortError(f"{label}: {exc}") from None
+
+
 class FollowPattern(_ImaginedFlight):
     """Fly a registered search pattern's legs one after another.
 
@@ -131,16 +144,7 @@ class FollowPattern(_ImaginedFlight):
 
     def __init__(self, name: str | None = None, **ports: Any) -> None:
         super().__init__(name, **ports)
-        params = {k: v for k, v in ports.items() if k != "pattern"}
-        pattern = ports.get("pattern")
-        builtin = default_patterns()
-        # Check built-in patterns now, so a wrong tree fails when it is loaded.
-        if (not is_reference(pattern) and pattern in builtin
-                and not any(is_reference(v) for v in params.values())):
-            try:
-                builtin.legs(pattern, **params)
-            except ValueError as exc:
-                raise PortError(f"{self._label()}: {exc}") from None
+        check_pattern_ports(self._label(), ports)
 
     def initialise(self) -> None:
         params = {k: self.port(k) for k in self.port_values() if k != "pattern"}

@@ -515,6 +515,9 @@ def build_tree(document: TreeDocument, registry: NodeRegistry, main_tree: str | 
                         remapping[port] = default
             node: Behaviour = SubTree(node_id, build(document.trees[node_id].root), name=name,
                                       autoremap=autoremap, remapping=remapping)
+            problem = _constant_problem(node)
+            if problem is not None:
+                raise checker.error(element, problem)
         else:
             ports = {k: v for k, v in element.attrs.items() if k not in ("name", "ID", "_description")}
             children = [build(child) for child in element.children]
@@ -529,6 +532,30 @@ def build_tree(document: TreeDocument, registry: NodeRegistry, main_tree: str | 
     root = build(document.trees[main].root)
     root.bt_tree_id = main  # type: ignore[attr-defined]  # export_tree keeps the tree's ID
     return root
+
+
+def _constant_problem(subtree: SubTree) -> str | None:
+    """A literal SubTree port that a leaf of the subtree reads through `{key}` is checked
+    against that leaf's typed port (type and bounds) when the tree loads, as a literal
+    written on the leaf itself would be: a bad value fails here, in one sentence, rather
+    than mid-mission. Nested SubTrees check their own."""
+    constants = {k: v for k, v in subtree.remapping.items() if not is_reference(v)}
+    stack = list(subtree.decorated.iterate()) if constants else []
+    for node in stack:
+        if isinstance(node, SubTree) or not isinstance(node, PortsMixin):
+            continue
+        for port in node.PORTS:
+            raw = node.port_values().get(port.name)
+            if not is_reference(raw) or raw == "{=}":
+                continue
+            key = reference_key(raw)
+            if key in constants:
+                try:
+                    check_value(port, constants[key])
+                except ValueError as exc:
+                    return (f"SubTree {subtree.tree_id!r} port {key!r} = {constants[key]!r}: {node.name}'s port "
+                            f"{port.name!r} {exc}")
+    return None
 
 
 def load_tree(path_or_text: str | Path | bytes, registry: NodeRegistry, main_tree: str | None = None,

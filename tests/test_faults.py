@@ -352,10 +352,12 @@ def test_every_bundled_tree_guards_its_search_with_the_battery_flag():
     from mission.builders import BUNDLED
     from mission.bt import ReactiveSequence
 
+    from mission.builders import BUILDING_AREAS
+
     for name, builder in BUNDLED.items():
         guards = [n for n in builder().iterate() if isinstance(n, ReactiveSequence)
                   and type(n.children[0]).__name__ == "BatteryOk"]
-        assert len(guards) == 1, name
+        assert len(guards) == (len(BUILDING_AREAS) if name == "object_search" else 1), name   # one per search
 
 
 # Recorded and replayed, with the schedule in the log ----------------------------------------

@@ -221,3 +221,18 @@ def test_the_sweep_counts_an_area_searched_twice_only_after_a_charge():
     assert trial_success(Result, row)
     assert not trial_success(Result, {**row, "landings_on_cobot": 1})
     assert not trial_success(Result, {**row, "found_in": "a"})
+
+
+@pytest.mark.parametrize("change, message", [
+    (('width="1.6" length="3.0"', 'width="-1" length="3.0"'),
+     "SubTree 'SearchArea' port 'width' = '-1': BatteryCovers's port 'width' expects a value of at least 0.0"),
+    (('length="3.0"', 'length="long"'), "port 'length' = 'long': BatteryCovers's port 'length' expects a number"),
+])
+def test_a_bad_area_value_through_a_subtree_port_is_refused_when_the_tree_loads(tmp_path, capsys, change, message):
+    from mission.cli import main
+    from mission.missions import tree_path
+    bad = tmp_path / "bad.xml"
+    bad.write_text(tree_path("object_search").read_text().replace(*change))
+    assert main(["run", str(bad), "--world", "building", "--no-log", "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and str(bad) in err and len(err.splitlines()) == 1
