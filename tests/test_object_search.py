@@ -115,7 +115,6 @@ def test_a_drained_battery_sends_the_cobot_to_the_dock_and_the_search_resumes(fl
 
 
 def test_an_object_search_log_replays_identically(tmp_path):
-    from logs.reader import read_metadata
     from logs.recorder import record_mission
     from logs.testing import assert_replays
 
@@ -124,7 +123,14 @@ def test_an_object_search_log_replays_identically(tmp_path):
     assert result.status == "succeeded" and result.found_in == "room_b"
     report = assert_replays(path)
     assert report.ticks == result.ticks
-    assert '"found_in": "\\"room_b\\""' in repr(read_metadata(path)) or read_metadata(path)
+    from mcap.reader import make_reader
+    with path.open("rb") as f:
+        reader = make_reader(f)
+        located = [(c.topic, m.log_time) for _, c, m in reader.iter_messages(topics=["/map/located"])]
+    with path.open("rb") as f:
+        frames = [m.data for _, c, m in make_reader(f).iter_messages(topics=["/tf"]) if b"located/target" in m.data]
+    assert len(located) == 1 and len(frames) == 1                 # written once, when it was located
+    assert located[0][1] == pytest.approx(result.target_located_s * 1e9, abs=1e6)
 
 
 # Pieces ------------------------------------------------------------------------------------
