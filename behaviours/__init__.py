@@ -12,7 +12,7 @@ from behaviours.flight import Hover, Land, TakeOff
 from behaviours.mapping import AnchorOnPad, LocateMarker
 from behaviours.markers import CentreOnMarker, MarkerVisible
 from behaviours.safety import BatteryOk
-from behaviours.search import FlyLeg, FollowPattern, GoToLastSighting, ReverseTrajectory
+from behaviours.search import LEG_DIRECTIONS, FlyLeg, FollowPattern, GoToLastSighting, ReverseTrajectory
 
 MISSION_LEAVES = (CoBotNavigate, TakeOff, FlyLeg, FollowPattern, MarkerVisible, CentreOnMarker, Hover,
                   ReverseTrajectory, GoToLastSighting, Land, BatteryOk, BeginArea, EndArea, MarkerCentred,
@@ -20,9 +20,11 @@ MISSION_LEAVES = (CoBotNavigate, TakeOff, FlyLeg, FollowPattern, MarkerVisible, 
 
 
 def register_mission_leaves(registry):
-    """Add the mission leaves to `registry` (a mission.registry.NodeRegistry); returns it."""
+    """Add the mission leaves and their scripting enums (the leg directions) to `registry`
+    (a mission.registry.NodeRegistry); returns it."""
     for cls in MISSION_LEAVES:
         registry.register(cls)
+    registry.register_enums(LEG_DIRECTIONS)
     return registry
 
 
