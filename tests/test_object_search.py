@@ -115,8 +115,8 @@ def test_a_drained_battery_sends_the_cobot_to_the_dock_and_the_search_resumes(fl
 
 
 def test_an_object_search_log_replays_identically(tmp_path):
-    from logs.recorder import record_mission
-    from logs.testing import assert_replays
+    from mission.recording import record_mission
+    from mission.testing import assert_replays
 
     path = tmp_path / "object_search.mcap"
     result = record_mission(sim_mission(object_search(AREAS), _world(TARGET_IN_B), seed=2), path)
