@@ -83,11 +83,10 @@ def _short(value: object) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
-def check_tree_markers(config: MissionConfig, root: Any) -> None:
-    """ConfigError when the tree names a marker the config does not define: better now, in
-    one sentence, than as an unknown-marker error in the middle of a flight. Literal
-    `marker` ports and SubTree literals passed to them are checked; keys set at run time
-    cannot be."""
+def tree_port_values(root: Any, port_name: str) -> Iterator[str]:
+    """The literal values the tree's leaves get on port `port_name`: set on the leaf, or
+    passed in as SubTree literals to a `{key}` the leaf reads; keys set at run time cannot
+    be known and are skipped."""
     from behaviours.base import PortsMixin, is_reference, reference_key
     from mission.bt import SubTree
 
@@ -102,8 +101,8 @@ def check_tree_markers(config: MissionConfig, root: Any) -> None:
                 else:
                     inner[key] = value
             known = inner
-        elif isinstance(node, PortsMixin) and any(port.name == "marker" for port in node.PORTS):
-            value = node.raw_port("marker")
+        elif isinstance(node, PortsMixin) and any(port.name == port_name for port in node.PORTS):
+            value = node.raw_port(port_name)
             if is_reference(value):
                 value = known.get(reference_key(value).lstrip("@"))
             if isinstance(value, str) and value:
@@ -111,10 +110,25 @@ def check_tree_markers(config: MissionConfig, root: Any) -> None:
         for child in node.children:
             yield from walk(child, known)
 
-    for name in walk(root, {}):
+    return walk(root, {})
+
+
+def check_tree_markers(config: MissionConfig, root: Any) -> None:
+    """ConfigError when the tree names a marker the config does not define: better now, in
+    one sentence, than as an unknown-marker error in the middle of a flight."""
+    for name in tree_port_values(root, "marker"):
         if name not in config.markers:
             raise ConfigError(f"{config.source}: markers: the tree uses marker {name!r}, which this config does not "
                               f"define (it defines {', '.join(map(repr, config.markers)) or 'none'})")
+
+
+def check_tree_places(world: Any, root: Any) -> None:
+    """ConfigError when the tree drives the CoBot (a `goal` port) to a place the world's
+    building map does not have: one sentence before the mission, not a failed drive in it."""
+    for name in tree_port_values(root, "goal"):
+        if name not in world.places:
+            raise ConfigError(f"{world.source}: places: the tree drives the CoBot to {name!r}, which world "
+                              f"{world.name!r} does not have (its places are {', '.join(world.places)})")
 
 
 def parse_safety(f: Fields) -> SafetyLimits:

@@ -13,7 +13,7 @@ from py_trees.behaviour import Behaviour
 from behaviours import MissionContext, register_mission_leaves
 from control import SpeedModel
 from mission.bundled import bundled_names, bundled_path
-from mission.config import MissionConfig, check_tree_markers, load_config
+from mission.config import MissionConfig, check_tree_markers, check_tree_places, load_config
 from mission.hardware import HardwareBackend, drone_profile, open_drone
 from mission.registry import NodeRegistry, default_registry
 from mission.runner import MissionResult, MissionRunner, SimBackend, Tick
@@ -99,8 +99,9 @@ def sim_mission(tree: str | Path | Behaviour = "cobot_search", world: str | Worl
         root = load_tree(tree_path(str(tree)), registry)
     check_tree_markers(config, root)
     tree_xml = export_tree(root, registry)
-    scene = world if isinstance(world, Scene) else Scene.build(world if isinstance(world, World)
-                                                               else resolve_world(world))
+    world = world if isinstance(world, (Scene, World)) else resolve_world(world)
+    check_tree_places(world.world if isinstance(world, Scene) else world, root)
+    scene = world if isinstance(world, Scene) else Scene.build(world)
     platform = load_profile(config.profile)
     sim = Simulation(scene, platform, seed=seed, noise=noise, faults=faults)
     context, odometry = build_context(config, platform, sim.drone, sim.cobot)

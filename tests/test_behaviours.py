@@ -64,9 +64,11 @@ def test_bad_ports_in_xml_name_file_and_line(tmp_path):
         load_tree(path, mission_registry())
 
 
-def test_cobot_navigate_fails_for_an_unknown_place():
-    mission, result = run(Sequence([CoBotNavigate(goal="kitchen")]), "office", noise="none")
-    assert result.status == "failed" and "could not reach 'kitchen'" in result.reason
+def test_a_tree_driving_to_an_unknown_place_is_refused_before_the_mission():
+    from robots.schema import ConfigError
+    with pytest.raises(ConfigError, match=r"office.yaml: places: the tree drives the CoBot to 'kitchen', which "
+                                          r"world 'office' does not have \(its places are dock, "):
+        sim_mission(Sequence([CoBotNavigate(goal="kitchen")]), "office", noise="none")
 
 
 def test_cobot_navigate_refuses_while_the_drone_flies():
