@@ -76,6 +76,8 @@ def summary_lines(summary: dict) -> list[str]:
         if paper is not None and metric.key == "paper_time_s":
             line += f"; paper {paper['mean_s']:.2f} s" + (f", sd {paper['sd_s']:.2f}" if paper["sd_s"] else "")
         out.append(line)
+    if "object_search" in summary:
+        out += object_sweep.summary_lines(summary["object_search"], summary["trials_done"])
     return out
 
 

@@ -21,8 +21,8 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
                     "1 when some failed, 2 for a bad argument, 130 when interrupted (finished rows kept).")
     sweep.add_argument("--task", default=None,
                        help="centre, forward, forward-return (cosearch's trees, default config), paper-centre, "
-                            "paper-forward, paper-forward-return (the paper's protocol, configs/paper.yaml), cobot "
-                            "or a tree .xml file (default forward-return)")
+                            "paper-forward, paper-forward-return (the paper's protocol, configs/paper.yaml), cobot, "
+                            "object-search or a tree .xml file (default forward-return)")
     sweep.add_argument("--paper", action="store_true",
                        help="the paper's three experiments, the paper's method and cosearch's, beside the paper's numbers")
     sweep.add_argument("--trials", type=positive_int, default=20, help="number of trials (default 20)")
