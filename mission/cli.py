@@ -389,7 +389,8 @@ def _world_camera(args: argparse.Namespace) -> int:
     level = profile.noise_level(args.noise)
     # A still frame: sensor noise and exposure, but never "dropped" or "frozen".
     still = type(level)(**{**level.__dict__, "drop_rate": 0.0, "freeze_rate": 0.0})
-    frame, _ = CameraNoise(still, np.random.default_rng(args.seed), frame.shape[0], frame.shape[1]).apply(frame)
+    cam = profile.camera
+    frame, _ = CameraNoise(still, np.random.default_rng(args.seed), cam.height, cam.width, cam.sensor_scale).apply(frame)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     cv2.imwrite(str(args.out), frame)
     print(f"wrote {args.out}: {world.name} from x={x:g} y={y:g} alt={alt:g} m yaw={yaw_deg:g} deg, "

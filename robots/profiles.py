@@ -28,6 +28,19 @@ class CameraIntrinsics:
     cy: float
     frame_rate: float
     exposure_s: float
+    sensor_scale: int = 1   # the stream is the sensor's image scaled up by this factor
+
+    @property
+    def sensor(self) -> "CameraIntrinsics":
+        """The same camera at its sensor's native resolution (the stream divided by
+        `sensor_scale`), with pixel centres kept where a linear upscale puts them:
+        stream pixel x sees sensor pixel (x + 0.5) / scale - 0.5."""
+        k = self.sensor_scale
+        if k == 1:
+            return self
+        return CameraIntrinsics(width=self.width // k, height=self.height // k, fx=self.fx / k, fy=self.fy / k,
+                                cx=(self.cx + 0.5) / k - 0.5, cy=(self.cy + 0.5) / k - 0.5,
+                                frame_rate=self.frame_rate, exposure_s=self.exposure_s)
 
     @property
     def fov_deg(self) -> tuple[float, float]:
@@ -157,8 +170,12 @@ def parse_profile(data: object, source: str) -> PlatformProfile:
         fx=cam.number("fx", positive=True, hi=1e5), fy=cam.number("fy", positive=True, hi=1e5),
         cx=cam.number("cx", lo=0, hi=8192), cy=cam.number("cy", lo=0, hi=8192),
         frame_rate=cam.number("frame_rate", lo=1, hi=240),
-        exposure_s=cam.number("exposure_s", lo=0, hi=0.1))
+        exposure_s=cam.number("exposure_s", lo=0, hi=0.1),
+        sensor_scale=cam.integer("sensor_scale", 1, lo=1, hi=8))
     cam.reject_unknown()
+    if camera.width % camera.sensor_scale or camera.height % camera.sensor_scale:
+        raise cam.error(f"expected a factor of the frame size {camera.width}x{camera.height}, "
+                        f"got {camera.sensor_scale}", "sensor_scale")
     dyn = top.sub("dynamics")
     # Upper bounds far above any quadcopter's, so only a slip (a NaN, 1e308, a unit mix-up
     # by a factor of 1000) is refused.

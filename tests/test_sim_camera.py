@@ -109,3 +109,41 @@ def test_floor_is_textured_not_flat(paper_scene, office_scene):
         assert patch.std() > 6.0      # real clutter for thresholds and odometry
         # and fine structure, not only a gradient: neighbouring texels differ
         assert np.abs(np.diff(patch, axis=1)).mean() > 2.0
+
+
+@pytest.mark.parametrize("dx,dy,alt,yaw_deg", [(0.0, 0.0, 1.0, 0), (0.15, 0.25, 1.3, 0), (-0.2, 0.1, 1.5, -120)])
+def test_stream_scaled_from_the_sensor_keeps_the_pinhole_geometry(marker_world, ardrone, dx, dy, alt, yaw_deg):
+    """The simulator renders the sensor's image (ardrone2: QVGA-class, sensor_scale 2) and
+    scales it to the 640x360 stream: the marker still lands within a pixel of the stream's
+    pinhole projection."""
+    from robots.sim.noise import CameraNoise
+
+    cam = ardrone.camera
+    assert cam.sensor_scale == 2 and (cam.sensor.width, cam.sensor.height) == (320, 180)
+    sensor = BottomCameraRenderer(cam.sensor, build_floor(marker_world))
+    clean = ardrone.noise_level("none")
+    pose = CameraPose(3.0 - dx, 2.5 - dy, alt, yaw=math.radians(yaw_deg))
+    frame, _ = CameraNoise(clean, np.random.default_rng(0), cam.height, cam.width, cam.sensor_scale
+                           ).apply(sensor.render(pose))
+    assert frame.shape == (360, 640, 3)
+    seen = pink_centroid(frame)
+    assert seen is not None
+    assert math.dist(seen, project(cam, pose, 3.0, 2.5)) <= 1.0
+
+
+def test_sensor_noise_keeps_its_stream_sigma(ardrone):
+    """Noise drawn at the sensor's resolution is scaled so that the upscaled stream frame is
+    as noisy per pixel as noise drawn at the stream's resolution."""
+    from robots.sim.noise import CameraNoise
+
+    cam = ardrone.camera
+    level = ardrone.noise_level("nominal")
+    still = type(level)(**{**level.__dict__, "drop_rate": 0.0, "freeze_rate": 0.0, "exposure_drift": 0.0})
+
+    def grey_std(scale: int) -> float:
+        noise = CameraNoise(still, np.random.default_rng(3), cam.height, cam.width, scale)
+        frame, _ = noise.apply(np.full((cam.height // scale, cam.width // scale, 3), 128, np.uint8))
+        assert frame.shape == (cam.height, cam.width, 3)
+        return float(np.std(frame[4:-4, 4:-4].astype(float)))
+
+    assert grey_std(cam.sensor_scale) == pytest.approx(grey_std(1), rel=0.05)

@@ -12,6 +12,10 @@ camera:
   cy: 180.0
   frame_rate: 30.0
   exposure_s: 0.010  # motion blur length = ground speed * exposure
+  # The vertical camera is a QVGA (320x240) sensor (Parrot AR.Drone 2.0 technical
+  # specifications); the firmware scales it by 2 into the 640x360 stream. The simulator
+  # renders at the sensor's resolution and scales the same way.
+  sensor_scale: 2
 dynamics:
   max_tilt_rad: 0.26         # euler_angle_max; normalised vx/vy are fractions of it
   tilt_tau_s: 0.1            # attitude loop

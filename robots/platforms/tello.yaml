@@ -18,6 +18,7 @@ camera:
   cy: 180.0
   frame_rate: 30.0
   exposure_s: 0.012
+  sensor_scale: 2    # the 320x240 downvision sensor, scaled by 2 (see the top of this file)
 dynamics:
   max_tilt_rad: 0.35
   tilt_tau_s: 0.08

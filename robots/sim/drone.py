@@ -63,7 +63,7 @@ class SimDrone(Drone):
         self._drift = DriftProcess(self.drift, drift_proc_rng)
         self._link = CommandLink(profile.latency, noise.latency_jitter, link_rng)
         cam = profile.camera
-        self._camera_noise = CameraNoise(noise, camera_rng, cam.height, cam.width)
+        self._camera_noise = CameraNoise(noise, camera_rng, cam.height, cam.width, cam.sensor_scale)
         self._nav_rng = nav_rng
         lo, hi = profile.latency.video_delay_s
         u = video_rng.random()

@@ -1,5 +1,12 @@
 """What a real ARDrone video does to a clean frame: motion blur with ground speed, slow
-exposure drift, sensor noise, compression artefacts, dropped and frozen frames.
+exposure drift, sensor noise, the firmware's scaling of the sensor image to the stream,
+compression artefacts, dropped and frozen frames.
+
+The blur, exposure and sensor noise act on the frame at the sensor's resolution (the stream
+divided by `scale`, robots.profiles.CameraIntrinsics.sensor_scale); the frame is then scaled
+up (bilinear) to the stream size, as the drone's firmware does, and compressed. A sensor
+image is a quarter of the stream's pixels, so this is also where the renderer's time goes
+down.
 
 Sensor noise is drawn once into a tile larger than the frame; each frame takes it at a fresh
 random offset (and flip), which costs two saturating adds instead of a fresh Gaussian draw
@@ -27,30 +34,48 @@ class FrameFate:
     frozen: bool
 
 
-class CameraNoise:
-    """Applies one noise level to clean frames, deterministically from its generator."""
+def upscale_noise_gain(scale: int) -> float:
+    """How much a bilinear upscale by `scale` shrinks independent per-pixel noise (the
+    ratio of standard deviations, averaged over the output pixels' sampling phases): 0.625
+    for 2. Sensor noise is drawn this much stronger, so the stream keeps `sensor_sigma`."""
+    phases = (np.arange(scale) + 0.5) / scale - 0.5
+    frac = phases - np.floor(phases)
+    variance_per_axis = float(np.mean((1.0 - frac) ** 2 + frac ** 2))
+    # Separable: the variance shrinks by variance_per_axis ** 2, the deviation by its root.
+    return variance_per_axis
 
-    def __init__(self, level: NoiseLevel, rng: np.random.Generator, height: int, width: int) -> None:
+
+class CameraNoise:
+    """Applies one noise level to clean sensor frames and scales them to the stream,
+    deterministically from its generator. height x width is the stream's size; frames given
+    to `apply` are (height / scale) x (width / scale)."""
+
+    def __init__(self, level: NoiseLevel, rng: np.random.Generator, height: int, width: int,
+                 scale: int = 1) -> None:
         self.level = level
         self._rng = rng
-        self._height = height
-        self._width = width
+        self._stream_size = (width, height)
+        self._scale = scale
+        self._height = height // scale
+        self._width = width // scale
         self._gain = 1.0
         self._last: np.ndarray | None = None
         self._tile_pos: np.ndarray | None = None
         self._tile_neg: np.ndarray | None = None
         if level.sensor_sigma > 0:
-            shape = (height + TILE_MARGIN, width + TILE_MARGIN, 3)
-            noise = np.rint(rng.normal(0.0, level.sensor_sigma, shape))
+            shape = (self._height + TILE_MARGIN, self._width + TILE_MARGIN, 3)
+            sigma = level.sensor_sigma / upscale_noise_gain(scale)
+            noise = np.rint(rng.normal(0.0, sigma, shape))
             noise = np.clip(noise, -127, 127).astype(np.int16)
             self._tile_pos = np.clip(noise, 0, 255).astype(np.uint8)
             self._tile_neg = np.clip(-noise, 0, 255).astype(np.uint8)
 
     def apply(self, frame: np.ndarray, blur_px: tuple[float, float] = (0.0, 0.0),
               dt_s: float = 1 / 30) -> tuple[np.ndarray | None, FrameFate]:
-        """Noise one clean frame in place; returns (frame or None if dropped, fate).
+        """Noise one clean sensor frame in place and scale it to the stream; returns
+        (stream frame or None if dropped, fate).
 
-        blur_px: image motion during the exposure (du, dv) in pixels.
+        blur_px: image motion during the exposure (du, dv) in stream pixels.
         """
         level = self.level
         draws = self._rng.random(6)
@@ -67,7 +92,8 @@ class CameraNoise:
             return self._last.copy(), FrameFate(False, True)
 
         if level.motion_blur:
-            kx, ky = int(round(abs(blur_px[0]))), int(round(abs(blur_px[1])))
+            kx = int(round(abs(blur_px[0]) / self._scale))
+            ky = int(round(abs(blur_px[1]) / self._scale))
             if kx > 1 or ky > 1:
                 cv2.blur(frame, (max(kx, 1), max(ky, 1)), dst=frame)
         if self._gain != 1.0:
@@ -80,6 +106,8 @@ class CameraNoise:
             cv2.add(frame, self._tile_pos[oy:oy + h, ox:ox + w], dst=frame)
             cv2.subtract(frame, self._tile_neg[TILE_MARGIN - oy:TILE_MARGIN - oy + h,
                                                TILE_MARGIN - ox:TILE_MARGIN - ox + w], dst=frame)
+        if self._scale != 1:
+            frame = cv2.resize(frame, self._stream_size, interpolation=cv2.INTER_LINEAR)
         if level.jpeg_quality > 0:
             ok, buf = cv2.imencode(".jpg", frame, [cv2.IMWRITE_JPEG_QUALITY, level.jpeg_quality])
             frame = cv2.imdecode(buf, cv2.IMREAD_COLOR)

@@ -82,7 +82,8 @@ class Simulation:
         self.faults: FaultSchedule = schedule_for(self.world, faults, children[FAULT_STREAM])
         self.clock = SimClock(profile.camera.frame_rate)
         self.cobot = SimCoBot(self.world, self.faults, lambda: self.clock.now_ns)
-        renderer = BottomCameraRenderer(profile.camera, scene.floor, scene.deck,
+        # The renderer draws the sensor's image; the drone's camera noise scales it to the stream.
+        renderer = BottomCameraRenderer(profile.camera.sensor, scene.floor, scene.deck,
                                         self.world.cobot.deck_height_m)
         self.renderer = renderer
         self.drone = SimDrone(profile, level, renderer, self.cobot, lambda: self.clock.now_ns, rngs,
