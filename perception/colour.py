@@ -10,10 +10,19 @@ and close (fills glints and seams), labels connected blobs and reports each blob
 the mean of its mask pixels (the image moments m10/m00, m01/m00), which is sub-pixel accurate
 for a disc. The HSV conversion is separate (:meth:`ColourDetector.detect_hsv`) so that
 ``Vision`` converts a frame once for all colour markers.
+
+Speed (:class:`ReducedFrame`): candidates are found on the frame reduced by 4 in each axis
+(cv2.INTER_LINEAR: each reduced pixel is the mean of the 2x2 block at the centre of its 4x4
+cell; 1/16 of the pixels to convert and threshold), and only the padded box around them is
+converted and detected at full resolution, so positions and areas are full-resolution
+measurements. A frame is skipped only when the reduced image shows less than a quarter of
+``min_area_px`` of the colour in all, i.e. when no blob could pass ``min_area_px`` at full
+resolution.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -197,11 +206,15 @@ def colour_spec(value: str | Mapping[str, Any] | ColourSpec) -> ColourSpec:
 
 def to_hsv(frame_bgr: np.ndarray) -> np.ndarray:
     """BGR uint8 frame -> HSV uint8 (OpenCV convention, H 0..179)."""
+    _check_bgr(frame_bgr)
+    return cv2.cvtColor(frame_bgr, cv2.COLOR_BGR2HSV)
+
+
+def _check_bgr(frame_bgr: np.ndarray) -> None:
     if frame_bgr.ndim != 3 or frame_bgr.shape[2] != 3 or frame_bgr.dtype != np.uint8:
         raise ValueError(
             f"Colour detection needs a BGR uint8 frame of shape (h, w, 3), got {frame_bgr.dtype} {frame_bgr.shape}."
         )
-    return cv2.cvtColor(frame_bgr, cv2.COLOR_BGR2HSV)
 
 
 def _kernel(size: int) -> np.ndarray | None:
@@ -260,8 +273,9 @@ class ColourDetector:
         return self.clean(self.raw_mask(hsv))
 
     def detect(self, frame_bgr: np.ndarray, all_blobs: bool = False) -> list[Detection]:
-        """Blobs of this colour in a BGR uint8 frame."""
-        return self.detect_hsv(to_hsv(frame_bgr), all_blobs=all_blobs)
+        """Blobs of this colour in a BGR uint8 frame (found on the reduced frame, measured
+        at full resolution; see :class:`ReducedFrame`)."""
+        return ReducedFrame(frame_bgr).detect(self, all_blobs=all_blobs)
 
     def detect_hsv(self, hsv: np.ndarray, all_blobs: bool = False) -> list[Detection]:
         """Blobs of this colour in an already converted HSV frame (see :func:`to_hsv`)."""
@@ -310,3 +324,47 @@ class ColourDetector:
                 )
             )
         return out
+
+
+REDUCTION = 4
+
+
+class ReducedFrame:
+    """One BGR frame prepared for several colour detectors: its HSV at 1/REDUCTION resolution
+    (converted once, shared) to find where each colour may be, then full-resolution HSV of
+    just those boxes for the measurement."""
+
+    def __init__(self, frame_bgr: np.ndarray) -> None:
+        _check_bgr(frame_bgr)
+        self.frame = frame_bgr
+        h, w = frame_bgr.shape[:2]
+        small = cv2.resize(frame_bgr, (max(1, w // REDUCTION), max(1, h // REDUCTION)),
+                           interpolation=cv2.INTER_LINEAR)
+        self.small_hsv = cv2.cvtColor(small, cv2.COLOR_BGR2HSV)
+
+    def candidates(self, detector: ColourDetector) -> tuple[int, int, int, int] | None:
+        """Full-resolution box (x0, y0, x1, y1) around every reduced pixel of the detector's
+        colour, padded for the mask cleaning; None when too few to make a blob."""
+        raw = detector.raw_mask(self.small_hsv)
+        if cv2.countNonZero(raw) * REDUCTION**2 * 4 < detector.spec.min_area_px:
+            return None     # not even a quarter of the smallest blob: nothing to measure
+        x0, y0, bw, bh = cv2.boundingRect(raw)
+        x1, y1 = x0 + bw, y0 + bh
+        # detect_hsv pads its own box by this much; pad by more, so that inside our box it
+        # cleans exactly what it would clean in the whole frame.
+        pad = 2 * (detector.spec.open_px + detector.spec.close_px) + 2 + 2 * REDUCTION
+        h, w = self.frame.shape[:2]
+        return (max(0, int(x0) * REDUCTION - pad), max(0, int(y0) * REDUCTION - pad),
+                min(w, int(x1) * REDUCTION + pad), min(h, int(y1) * REDUCTION + pad))
+
+    def detect(self, detector: ColourDetector, all_blobs: bool = False) -> list[Detection]:
+        """The detector's blobs, measured at full resolution inside its candidate box."""
+        box = self.candidates(detector)
+        if box is None:
+            return []
+        x0, y0, x1, y1 = box
+        found = detector.detect_hsv(cv2.cvtColor(self.frame[y0:y1, x0:x1], cv2.COLOR_BGR2HSV), all_blobs=all_blobs)
+        if not (x0 or y0):
+            return found
+        return [dataclasses.replace(d, u=d.u + x0, v=d.v + y0, bbox=(d.bbox[0] + x0, d.bbox[1] + y0, *d.bbox[2:]))
+                for d in found]

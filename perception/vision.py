@@ -12,8 +12,9 @@ A fiducial id may be ``None`` (any id of the dictionary). ``aruco`` takes any di
 A detection's ``kind`` names the tag family actually used (``apriltag`` for DICT_APRILTAG_*,
 ``aruco`` otherwise), not the config key. ``color`` is accepted for ``colour``.
 
-Work is shared: one HSV conversion for all colour markers, one gray conversion and one
-``detectMarkers`` pass per dictionary for all fiducial markers. Results are cached by frame
+Work is shared: one reduced-resolution HSV conversion for all colour markers (each refined
+at full resolution around its candidates), one gray conversion and one ``detectMarkers``
+pass per dictionary for all fiducial markers. Results are cached by frame
 stamp, so several behaviour-tree leaves asking in one tick cost one detection.
 """
 
@@ -27,7 +28,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from perception.colour import ColourDetector, colour_spec, to_hsv
+from perception.colour import ColourDetector, ReducedFrame, colour_spec
 from perception.detection import Detection
 from perception.fiducial import DEFAULT_DICTIONARY, FiducialDetector, dictionary_id, is_apriltag_dictionary
 
@@ -156,9 +157,9 @@ class Vision:
             raise ValueError(f"Vision needs a uint8 BGR (or gray, fiducials only) frame, got {frame.dtype} {frame.shape}.")
         found: dict[str, tuple[Detection, ...]] = {}
         if self._colour:
-            hsv = to_hsv(frame)
+            reduced = ReducedFrame(frame)
             for name, det in self._colour.items():
-                found[name] = tuple(det.detect_hsv(hsv))
+                found[name] = tuple(reduced.detect(det))
         if self._fiducial:
             gray = cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY) if frame.ndim == 3 else frame
             tags = {key: det.detect_gray(gray) for key, det in self._fiducial.items()}

@@ -340,3 +340,24 @@ def test_rejects_non_bgr_frames():
         ColourDetector("m", "pink").detect(np.zeros((360, 640), np.uint8))
     with pytest.raises(ValueError, match="BGR uint8"):
         ColourDetector("m", "pink").detect(np.zeros((360, 640, 3), np.float32))
+
+
+@pytest.mark.parametrize("kind", sy.FLOOR_KINDS)
+def test_reduced_search_measures_what_the_full_frame_does(kind):
+    """Candidates are found at half resolution but measured at full resolution: every blob
+    the full-frame detection reports (two markers and several distractor sizes, noisy
+    floors) comes out with the same centre, area and box."""
+    rng = np.random.default_rng(zlib.crc32(f"reduced-{kind}".encode()))
+    for colour in ("pink", "blue", "red"):
+        det = ColourDetector("m", colour)
+        for _ in range(6):
+            f = sy.floor(kind, rng)
+            for _ in range(int(rng.integers(1, 4))):
+                sy.draw_disc(f, (float(rng.uniform(20, 620)), float(rng.uniform(20, 340))),
+                             float(rng.uniform(5, 45)), NOMINAL[colour])
+            f = sy.add_noise(f, 4.0, rng)
+            full = det.detect_hsv(to_hsv(f), all_blobs=True)
+            reduced = det.detect(f, all_blobs=True)
+            assert [(d.area, d.bbox, d.confidence) for d in reduced] == [(d.area, d.bbox, d.confidence) for d in full]
+            # The centroid is summed in a smaller box, then offset: the same to rounding.
+            assert [d.centre for d in reduced] == [pytest.approx(d.centre, abs=1e-9) for d in full]
