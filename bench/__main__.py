@@ -1,5 +1,6 @@
 """`python -m bench` (`make bench`): run every bench/bench_*.py module's `run()` and print
-one table. Each row: name, median, target, frames, and whether the target is met."""
+one table. Each row: name, median, p95 (where the benchmark measures one), target, frames,
+and whether the target is met."""
 
 from __future__ import annotations
 
@@ -22,12 +23,13 @@ def main() -> int:
         print(f"running {info.name} ...", file=sys.stderr, flush=True)
         rows.extend(module.run())
     name_w = max(len(r["name"]) for r in rows)
-    print(f"{'benchmark':<{name_w}}  {'median':>10}  {'target':>10}  {'frames':>6}  ok")
+    print(f"{'benchmark':<{name_w}}  {'median':>10}  {'p95':>10}  {'target':>10}  {'frames':>6}  ok")
     for r in rows:
         unit = r.get("unit", "ms")
         target = f"{r['target_ms']:.2f} {unit}" if r.get("target_ms") is not None else "-"
         ok = "" if r.get("target_ms") is None else ("yes" if r["median_ms"] <= r["target_ms"] else "NO")
-        print(f"{r['name']:<{name_w}}  {r['median_ms']:>7.3f} {unit}  {target:>10}  {r['frames']:>6}  {ok}")
+        p95 = f"{r['p95_ms']:>7.3f} {unit}" if r.get("p95_ms") is not None else "-"
+        print(f"{r['name']:<{name_w}}  {r['median_ms']:>7.3f} {unit}  {p95:>10}  {target:>10}  {r['frames']:>6}  {ok}")
     return 0
 
 
