@@ -89,7 +89,7 @@ def run() -> list[dict]:
         clock.wrap(mission.context.vision, "_compute", "detection")
         if runner.odometry is not None:
             clock.wrap(runner.odometry, "update", "odometry")
-        clock.wrap(runner.tree, "tick", "tree")
+        clock.wrap(runner.root, "tick_once", "tree")
         clock.wrap(runner.backend, "advance", "physics")
         clock.wrap_tick(runner, "_tick")
         try:

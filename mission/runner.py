@@ -199,7 +199,9 @@ class MissionRunner:
             if step is not None and obs.navdata.state == FlightState.FLYING:
                 x, y = x + step.dx, y + step.dy
             self.context.odometry_position = (x, y)
-        self.tree.tick()
+        # The root's own tick: BehaviourTree.tick would also walk every node after the tick
+        # for its visitors, and the runner registers none.
+        self.root.tick_once()
         issued = storage.get(COMMAND_KEY.replace("@", "/"))
         command, source = issued if issued is not None else (VelocityCommand.hover(), "runner")
         link = backend.drone.link()

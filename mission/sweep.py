@@ -243,7 +243,37 @@ def _job(args: tuple) -> dict:
     # py_trees' blackboard is process-wide: a Dask worker with several threads must fly
     # its trials one at a time (start workers with --nthreads 1 to use every core).
     with _ONE_MISSION_PER_PROCESS:
-        return run_trial(*args)
+        row = run_trial(*args)
+    # Which worker flew it and its peak memory so far (not in the CSV): a worker flies many
+    # trials, so this shows whether its memory stays flat over a long sweep.
+    row["worker"] = f"{platform.node()}:{os.getpid()}"
+    row["worker_peak_rss_mb"] = _peak_rss_mb()
+    return row
+
+
+def _peak_rss_mb() -> float:
+    import resource
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return peak / 2**20 if sys.platform == "darwin" else peak / 2**10    # bytes on macOS, KiB elsewhere
+
+
+def worker_memory(rows: list[dict]) -> dict:
+    """Per worker, its peak RSS after its first trial and after its last (trials in the
+    order they finished): equal figures mean memory stayed flat over the sweep."""
+    first: dict[str, float] = {}
+    last: dict[str, float] = {}
+    trials: dict[str, int] = {}
+    for r in rows:
+        w = r.get("worker")
+        if w is None:
+            continue
+        first.setdefault(w, r["worker_peak_rss_mb"])
+        last[w] = r["worker_peak_rss_mb"]
+        trials[w] = trials.get(w, 0) + 1
+    return {"workers": len(first), "trials_per_worker": sorted(trials.values()),
+            "peak_rss_mb_after_first_trial": [round(first[w], 1) for w in first],
+            "peak_rss_mb_at_end": [round(last[w], 1) for w in first],
+            "growth_mb_max": round(max((last[w] - first[w] for w in first), default=0.0), 1)}
 
 
 _ONE_MISSION_PER_PROCESS = threading.Lock()
@@ -450,9 +480,11 @@ def run_sweep(spec: SweepSpec, out: Path, *, jobs: int | None = None,
                         done(f.result())
     except KeyboardInterrupt:
         interrupted = True
+    memory = worker_memory(rows)             # in finishing order, before the sort
     rows.sort(key=lambda r: r["trial"])
     write_rows(csv_path, rows)
     summary = summarise(spec, rows)
+    summary["worker_memory"] = memory
     summary["interrupted"] = interrupted
     summary["jobs"] = jobs
     summary["versions"] = versions()

@@ -50,6 +50,19 @@ def test_sweep_writes_rows_summary_and_plot(centre_sweep, capsys):
     assert (out / "summary.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_each_worker_process_flies_several_trials_and_reports_its_memory(centre_sweep):
+    """One process start per worker, not per trial: 4 trials on 2 jobs come from at most 2
+    processes, and summary.json says how each worker's peak memory moved."""
+    _, out = centre_sweep
+    memory = json.loads((out / "summary.json").read_text())["worker_memory"]
+    assert 1 <= memory["workers"] <= 2
+    assert sum(memory["trials_per_worker"]) == 4
+    for first, end in zip(memory["peak_rss_mb_after_first_trial"], memory["peak_rss_mb_at_end"]):
+        assert 50 < first <= end
+    assert memory["growth_mb_max"] == pytest.approx(
+        max(e - f for f, e in zip(memory["peak_rss_mb_after_first_trial"], memory["peak_rss_mb_at_end"])), abs=0.2)
+
+
 def test_same_seed_gives_identical_rows(centre_sweep, tmp_path):
     _, first = centre_sweep
     again = tmp_path / "again"

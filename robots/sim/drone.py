@@ -318,12 +318,12 @@ class SimDrone(Drone):
             self._history.popleft()
 
     def _sample_at(self, stamp_ns: int) -> PoseSample:
-        chosen = self._history[0]
-        for sample in self._history:
-            if sample.stamp_ns > stamp_ns:
-                break
-            chosen = sample
-        return chosen
+        """The newest pose at or before `stamp_ns` (the oldest kept when none is). Scanned
+        from the newest end: the video delay is a fraction of the second kept."""
+        for sample in reversed(self._history):
+            if sample.stamp_ns <= stamp_ns:
+                return sample
+        return self._history[0]
 
     def _navdata(self) -> NavData:
         nav = self.profile.navdata
