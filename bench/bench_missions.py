@@ -4,7 +4,8 @@ mission in the `paper` world with and without full logging, and sweep throughput
 Targets (one core): >= 15x real time without logging (<= 66.7 ms of wall time per
 simulated second) and >= 5x with full logging (<= 200 ms). Throughput: trials per minute
 of a `forward-return` sweep with logging off on every core of this machine (no target;
-it is what a user plans a Monte Carlo study with)."""
+it is what a user plans a Monte Carlo study with), on the process pool and on a Dask
+LocalCluster of as many workers, whose rows must be identical."""
 
 from __future__ import annotations
 
@@ -49,18 +50,22 @@ def run() -> list[dict]:
             (Path(tmp) / f"{seed}.mcap").unlink()
         jobs = os.cpu_count() or 1
         spec = SweepSpec("forward-return", trials=SWEEP_TRIALS, seed=0, keep_logs="none")
-        t0 = time.perf_counter()
-        run_sweep(spec, Path(tmp) / "sweep", jobs=jobs)
-        sweep_wall = time.perf_counter() - t0
+        sweep_wall = {}
+        for executor in ("process", "dask"):    # the same rows; the same speed is the claim
+            t0 = time.perf_counter()
+            run_sweep(spec, Path(tmp) / executor, jobs=jobs, executor=executor)
+            sweep_wall[executor] = time.perf_counter() - t0
+        same = (Path(tmp) / "process" / "trials.csv").read_text() == (Path(tmp) / "dask" / "trials.csv").read_text()
     plain_ms, logged_ms = float(np.median(plain)), float(np.median(logged))
-    per_trial = sweep_wall / SWEEP_TRIALS
+    per_trial = {k: wall / SWEEP_TRIALS for k, wall in sweep_wall.items()}
     return [
         {"name": f"missions: forward-return, no logging, per simulated s ({1e3 / plain_ms:.1f}x real time)",
          "median_ms": plain_ms, "target_ms": 1e3 / 15, "frames": ticks},
         {"name": f"missions: forward-return, full logging, per simulated s ({1e3 / logged_ms:.1f}x real time)",
          "median_ms": logged_ms, "target_ms": 200.0, "frames": ticks},
-        {"name": f"sweep: forward-return, logging off, {jobs} jobs ({60 / per_trial:.1f} trials/min)",
-         "median_ms": per_trial * 1e3, "target_ms": None, "frames": SWEEP_TRIALS},
+        *({"name": f"sweep: forward-return, logging off, {jobs} jobs, {k} ({60 / t:.1f} trials/min"
+                   + ("" if k == "process" else f", rows {'identical' if same else 'DIFFER'}") + ")",
+           "median_ms": t * 1e3, "target_ms": None, "frames": SWEEP_TRIALS} for k, t in per_trial.items()),
     ]
 
 

@@ -467,6 +467,11 @@ def run_sweep(spec: SweepSpec, out: Path, *, jobs: int | None = None,
         if on_trial:
             on_trial(row, len(rows), spec.trials)
 
+    if executor == "process":
+        # Paint the world and read the config before the pool forks: every worker starts
+        # with them instead of building its own (about a second each).
+        _scene(spec.world_name)
+        _config(spec.config_path)
     try:
         if jobs == 1 and executor == "process":
             for w in work:
