@@ -6,6 +6,7 @@ import dataclasses
 import hashlib
 import math
 
+import cv2
 import numpy as np
 import pytest
 
@@ -51,7 +52,10 @@ def test_noise_none_frame_is_the_clean_render(paper_scene, ardrone):
         sim.drone.send(VelocityCommand())
         sim.step()
     obs = sim.drone.read()
-    clean = sim.renderer.render(sim.drone.camera_pose(), sim.cobot.pose)
+    # The renderer draws the sensor's image; the stream is it scaled by sensor_scale.
+    sensor = sim.renderer.render(sim.drone.camera_pose(), sim.cobot.pose)
+    assert sensor.shape[:2] == (ardrone.camera.sensor.height, ardrone.camera.sensor.width)
+    clean = cv2.resize(sensor, (ardrone.camera.width, ardrone.camera.height), interpolation=cv2.INTER_LINEAR)
     assert np.array_equal(obs.frame, clean)
 
 
@@ -66,7 +70,9 @@ def test_nominal_noise_is_sensor_noise_of_the_profile_level(paper_scene, ardrone
         obs = sim.drone.read()
         if obs.frame is not None:
             pose = sim.drone._sample_at(obs.stamp_ns).pose
-            clean = sim.renderer.render(pose, sim.cobot.pose).astype(float)
+            sensor = sim.renderer.render(pose, sim.cobot.pose)
+            clean = cv2.resize(sensor, (ardrone.camera.width, ardrone.camera.height),
+                               interpolation=cv2.INTER_LINEAR).astype(float)
             diff = obs.frame.astype(float) - clean * (obs.frame.astype(float).mean() / clean.mean())
             frames.append(diff.std())
         sim.drone.send(VelocityCommand())
