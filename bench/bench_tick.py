@@ -9,6 +9,10 @@ resolution), camera (noise, the scaling to the stream and navdata: the rest of
 the leaves, less detection), physics (the simulation's sub-steps), log (the MCAP
 recorder), other (the runner's own work: supervisor, blackboard, ground truth).
 
+Times are CPU time of this process (`time.process_time`): everything measured runs on one
+thread (OpenCV and the H.264 encoder and decoder are held to one), and the machine is
+shared, so wall time would measure the neighbours.
+
 Target (issue 18): the whole tick with full logging <= 2.2 ms, i.e. >= 15x real time at
 30 Hz. Run alone with ``python -m bench.bench_tick``."""
 
@@ -22,7 +26,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from logs.recorder import mission_recorder
+from mission.recording import mission_recorder
 from mission.missions import sim_mission
 from mission.worlds import resolve_world
 from robots.sim.simulator import Scene
@@ -33,7 +37,7 @@ TARGET_TICK_MS = 1e3 / 30 / 15
 
 
 class StageClock:
-    """Exclusive wall time per named stage and tick, by wrapping bound methods of the
+    """Exclusive CPU time per named stage and tick, by wrapping bound methods of the
     objects under test (the instances only; the classes are never touched)."""
 
     def __init__(self) -> None:
@@ -47,11 +51,11 @@ class StageClock:
     def timed(self, inner: Callable, stage: str) -> Callable:
         def timed(*args, **kwargs):
             self._stack.append(0.0)
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             try:
                 return inner(*args, **kwargs)
             finally:
-                elapsed = time.perf_counter() - t0
+                elapsed = time.process_time() - t0
                 children = self._stack.pop()
                 self._current[stage] = self._current.get(stage, 0.0) + elapsed - children
                 if self._stack:
@@ -65,9 +69,9 @@ class StageClock:
 
         def tick(*args, **kwargs):
             self._current = {}
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             timed(*args, **kwargs)
-            self._current["total"] = time.perf_counter() - t0
+            self._current["total"] = time.process_time() - t0
             self.ticks.append(self._current)
         setattr(owner, method, tick)
 

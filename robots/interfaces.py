@@ -55,17 +55,40 @@ class NavData:
 
 
 @dataclass(frozen=True)
+class AccessUnit:
+    """One H.264 access unit (one encoded frame) as the camera sent it: Annex-B bytes;
+    keyframe when it is an IDR that carries its own SPS/PPS, so a decoder can start on it."""
+
+    data: bytes
+    keyframe: bool
+
+
+@dataclass(frozen=True)
+class FrameView:
+    """How a backend turns a decoded picture into the frame the tree sees: crop the box
+    (x0, y0, x1, y1) of the decoded buffer when one is given, then resize to size (w, h)
+    when one is given and differs. The identity by default (the simulator's camera). A log
+    records it, so a replay turns the logged access units into the same frames."""
+
+    crop: tuple[int, int, int, int] | None = None
+    size: tuple[int, int] | None = None
+
+
+@dataclass(frozen=True)
 class Observation:
     """One read of the drone: the bottom-camera frame and the navdata.
 
-    frame: 640x360 BGR uint8, or None when the video dropped this frame.
+    frame: 640x360 BGR uint8 (decoded H.264), or None when the video dropped this frame.
     stamp_ns: capture time of the frame on the mission clock (ns); for a dropped frame,
         the time of the read.
+    video: the access units the decoder got since the previous read, in order, as the
+        camera sent them; `frame` is the picture the last of them decoded to.
     """
 
     frame: np.ndarray | None
     stamp_ns: int
     navdata: NavData
+    video: tuple[AccessUnit, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -102,6 +125,10 @@ class Drone(abc.ABC):
     def link(self) -> LinkStatus:
         """Age of the latest navdata and video."""
         return LinkStatus()
+
+    def frame_view(self) -> FrameView:
+        """How this backend's decoded pictures become its frames (the identity by default)."""
+        return FrameView()
 
     @abc.abstractmethod
     def takeoff(self) -> None:

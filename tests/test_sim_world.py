@@ -45,18 +45,21 @@ def test_world_texture_is_deterministic_per_floor_seed():
     assert not np.array_equal(Scene.build(w).floor.image[:50, :50], Scene.build(other).floor.image[:50, :50])
 
 
-def test_noise_none_frame_is_the_clean_render(paper_scene, ardrone):
+def test_noise_none_frame_is_the_clean_render_through_the_codec(paper_scene, ardrone):
     sim = Simulation(paper_scene, ardrone, seed=1, noise="none")
     sim.drone.takeoff()
     for _ in range(90):
         sim.drone.send(VelocityCommand())
         sim.step()
     obs = sim.drone.read()
-    # The renderer draws the sensor's image; the stream is it scaled by sensor_scale.
+    # The renderer draws the sensor's image; the stream is it scaled by sensor_scale, and
+    # the tree sees that through the H.264 codec: close to it, not equal to it.
     sensor = sim.renderer.render(sim.drone.camera_pose(), sim.cobot.pose)
     assert sensor.shape[:2] == (ardrone.camera.sensor.height, ardrone.camera.sensor.width)
     clean = cv2.resize(sensor, (ardrone.camera.width, ardrone.camera.height), interpolation=cv2.INTER_LINEAR)
-    assert np.array_equal(obs.frame, clean)
+    assert len(obs.video) == 1 and obs.video[0].data.startswith(b"\x00\x00\x00\x01")
+    assert not np.array_equal(obs.frame, clean)
+    assert cv2.PSNR(obs.frame, clean) > 30.0
 
 
 def test_nominal_noise_is_sensor_noise_of_the_profile_level(paper_scene, ardrone):
