@@ -16,11 +16,25 @@ class _ImaginedFlight(MissionLeaf):
     """Flies a PatternExecutor's imagined targets with this mission's controller preset."""
 
     def _start(self, legs: list[Leg]) -> None:
-        self._executor = PatternExecutor(legs, self.context.speed, close_on=self.context.close_legs_on)
         self._controller = self.context.make_controller()
-        self._origin = self.context.odometry_position
-        self._leg_index = -1
-        self._leg_start: tuple[float, float] | None = None
+        # Imagined targets sit around the controller's centre, so a 100 px offset is 100 px of error.
+        self._executor = PatternExecutor(legs, self.context.speed, close_on=self.context.close_legs_on,
+                                         centre=self._controller.gains.centre)
+        self._origin = self._chained_origin()
+
+    def _chained_origin(self) -> tuple[float, float] | None:
+        """Where this flight's geometry starts on the odometry map: the planned end of the
+        imagined flight that finished on the previous tick (so hand-written FlyLeg
+        sequences fly the polygon they spell, not one that restarts wherever each leg
+        closed), else here."""
+        here = self.context.odometry_position
+        previous = self.context.planned_end
+        if here is None or previous is None:
+            return here
+        point, stamp_ns = previous
+        if self.now() - stamp_ns <= 1.5 * self.context.frame_period_s * 1e9:
+            return point
+        return here
 
     def _fly(self) -> Status:
         dt = self.context.frame_period_s
@@ -28,10 +42,14 @@ class _ImaginedFlight(MissionLeaf):
         target = self._executor.step(dt, self._measured())
         if target is None:
             self.feedback_message = f"{self._executor.state.leg_count} leg(s) flown"
+            if self._origin is not None and self._executor.legs:
+                end = self._executor.planned_end
+                self.context.planned_end = ((self._origin[0] + end[0], self._origin[1] + end[1]), self.now())
             return Status.SUCCESS
         target = self._hold_track(target, nav.altitude_m)
         command = self._controller.command(target, dt, nav.altitude_m, imagined=True)
         self.command(command)
+        self.context.leg_trajectory.record(command, dt)
         st = self._executor.state
         self.feedback_message = (f"leg {st.leg_index + 1}/{st.leg_count} {st.phase} "
                                  f"{st.elapsed_s:.1f}/{st.leg_duration_s:.1f} s")
@@ -39,18 +57,18 @@ class _ImaginedFlight(MissionLeaf):
 
     def _hold_track(self, target: tuple[float, float], altitude_m: float) -> tuple[float, float]:
         """With visual odometry, shift the imagined marker sideways by the cross-track
-        drift (in pixels at this altitude), so the P law steers back onto the leg's line."""
+        error from the leg's planned line (through its planned start point, in pixels at
+        this altitude), so the P law steers back onto the line the pattern names."""
         position = self.context.odometry_position
         leg = self._executor.current_leg
-        if self.context.close_legs_on != "odometry" or position is None or leg is None:
+        if (self.context.close_legs_on != "odometry" or position is None or leg is None or self._origin is None
+                or self._executor.state.phase != "flying"):
             return target
-        if self._executor.state.leg_index != self._leg_index:
-            self._leg_index = self._executor.state.leg_index
-            self._leg_start = position
+        start = self._executor.leg_start
         ux, uy = leg.unit
-        dx, dy = position[0] - self._leg_start[0], position[1] - self._leg_start[1]
+        dx, dy = position[0] - self._origin[0] - start[0], position[1] - self._origin[1] - start[1]
         cross = -uy * dx + ux * dy              # metres to the left of the leg's line
-        shift = cross * 700.0 / max(altitude_m, 0.2)
+        shift = cross * self.context.camera.fx / max(altitude_m, 0.2)
         # Steer right of here by `cross`: body (uy, -ux) * cross, i.e. image (+ux, -uy) * shift
         # (image u = -body left, v = -body forward).
         return (target[0] + shift * ux, target[1] - shift * uy)
@@ -163,25 +181,42 @@ class FollowPattern(_ImaginedFlight):
 class ReverseTrajectory(MissionLeaf):
     """Fly back to where the trajectory started: the paper's way home (section 4.3).
 
-    No ports. With the paper's open-loop legs (config close_legs_on: time) it plays the
-    mission trajectory (everything FlyLeg, FollowPattern and CentreOnMarker flew, hovers
-    left out) in reverse order with every command negated, corrected for the firmware's
-    hover braking (Trajectory.reversed_braking). With close_legs_on: odometry it flies
-    toward an imagined marker placed where visual odometry says the start is, so drift
-    is corrected on the way. RUNNING while flying back, SUCCESS at the start. When halted
-    (the home marker came into view) the trajectory keeps only the part not yet flown
-    back, so it still describes the way from home to here."""
+    Ports: include (all | legs, default all): the record to reverse, everything FlyLeg,
+    FollowPattern and CentreOnMarker flew, or only the imagined-target legs (the paper's
+    "reversing the trajectory of imagined target points"); offset_px (default 100, the
+    paper's speed): how far out the imagined marker toward the start may sit when flying
+    home on odometry. With the paper's open-loop legs (config close_legs_on: time) it plays
+    the record (hovers left out) in reverse order with every command negated, corrected
+    for the firmware's hover braking (Trajectory.reversed_braking). With close_legs_on:
+    odometry it flies toward an imagined marker placed where visual odometry says the
+    start is, so drift is corrected on the way. RUNNING while flying back, SUCCESS at the
+    start. When halted (the home marker came into view) the record keeps only the part not
+    yet flown back, so it still describes the way from home to here."""
 
     HOME_FRAMES = 5   # frames within the controller's threshold of the estimated start
+    INCLUDE = ("all", "legs")
+    PORTS = (
+        Port("include", str, "all", "all (legs and centring) or legs (imagined-target legs only, the paper's)"),
+        Port("offset_px", float, 100.0, "odometry: the imagined marker toward the start at most this far out",
+             minimum=1.0, maximum=1000.0),
+    )
+
+    def __init__(self, name: str | None = None, **ports: Any) -> None:
+        super().__init__(name, **ports)
+        if not is_reference(ports.get("include", "")) and self.port("include") not in self.INCLUDE:
+            raise PortError(f"{self._label()}: port 'include' expects all or legs, got {self.port('include')!r}")
 
     def initialise(self) -> None:
-        self._record = self.context.trajectory.without_hover()
+        self._legs_only = self.port("include") == "legs"
+        source = self.context.leg_trajectory if self._legs_only else self.context.trajectory
+        self._record = source.without_hover()
         self._player = SegmentPlayer(self._record.reversed_braking(self.context.speed))
         self._controller = self.context.make_controller()
         self._near = 0
         self._use_odometry = (self.context.close_legs_on == "odometry"
                               and self.context.odometry_position is not None)
         self.log(f"reversing {self._record.duration_s:.1f} s of trajectory"
+                 + (" (legs only)" if self._legs_only else "")
                  + (" on visual odometry" if self._use_odometry else ""))
 
     def update(self) -> Status:
@@ -191,12 +226,12 @@ class ReverseTrajectory(MissionLeaf):
 
     def _home_on_odometry(self) -> Status:
         fwd, left = self.context.odometry_position
-        if self.fly_toward((0.0, 0.0), self._controller):
+        if self.fly_toward((0.0, 0.0), self._controller, limit_px=self.port("offset_px")):
             self._near += 1
         else:
             self._near = 0
         if self._near >= self.HOME_FRAMES:
-            self.context.trajectory = Trajectory()
+            self._set_record(Trajectory())
             self.feedback_message = "over the start (visual odometry)"
             return Status.SUCCESS
         if self._near:
@@ -207,7 +242,7 @@ class ReverseTrajectory(MissionLeaf):
     def _replay(self) -> Status:
         command = self._player.step(self.context.frame_period_s)
         if command is None:
-            self.context.trajectory = Trajectory()
+            self._set_record(Trajectory())
             self.feedback_message = "back at the start of the trajectory"
             return Status.SUCCESS
         self.command(command, record=False)
@@ -215,9 +250,15 @@ class ReverseTrajectory(MissionLeaf):
                                  f"{self._player.played_s:.1f}/{self._record.duration_s:.1f} s")
         return Status.RUNNING
 
+    def _set_record(self, trajectory: Trajectory) -> None:
+        if self._legs_only:
+            self.context.leg_trajectory = trajectory
+        else:
+            self.context.trajectory = trajectory
+
     def halt(self) -> None:
         if not self._use_odometry:
-            self.context.trajectory = self._record.truncated(self._player.played_s)
+            self._set_record(self._record.truncated(self._player.played_s))
 
 
 class GoToLastSighting(MissionLeaf):
