@@ -280,22 +280,27 @@ def _job(args: tuple) -> dict:
     # its trials one at a time (start workers with --nthreads 1 to use every core).
     with _ONE_MISSION_PER_PROCESS:
         row = run_trial(*args)
-    # Which worker flew it and its peak memory so far (not in the CSV): a worker flies many
+    # Which worker flew it and its memory after it (not in the CSV): a worker flies many
     # trials, so this shows whether its memory stays flat over a long sweep.
     row["worker"] = f"{platform.node()}:{os.getpid()}"
-    row["worker_peak_rss_mb"] = _peak_rss_mb()
+    row["worker_rss_mb"] = _rss_mb()
     return row
 
 
-def _peak_rss_mb() -> float:
-    import resource
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    return peak / 2**20 if sys.platform == "darwin" else peak / 2**10    # bytes on macOS, KiB elsewhere
+def _rss_mb() -> float:
+    """Resident memory now (Linux /proc), else the peak so far (getrusage)."""
+    try:
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+    except (OSError, ValueError, IndexError):
+        import resource
+        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+        return peak / 2**20 if sys.platform == "darwin" else peak / 2**10    # bytes on macOS, KiB elsewhere
 
 
 def worker_memory(rows: list[dict]) -> dict:
-    """Per worker, its peak RSS after its first trial and after its last (trials in the
-    order they finished): equal figures mean memory stayed flat over the sweep."""
+    """Per worker, its resident memory after its first trial and after its last (trials in
+    the order they finished): equal figures mean memory stayed flat over the sweep."""
     first: dict[str, float] = {}
     last: dict[str, float] = {}
     trials: dict[str, int] = {}
@@ -303,12 +308,12 @@ def worker_memory(rows: list[dict]) -> dict:
         w = r.get("worker")
         if w is None:
             continue
-        first.setdefault(w, r["worker_peak_rss_mb"])
-        last[w] = r["worker_peak_rss_mb"]
+        first.setdefault(w, r["worker_rss_mb"])
+        last[w] = r["worker_rss_mb"]
         trials[w] = trials.get(w, 0) + 1
     return {"workers": len(first), "trials_per_worker": sorted(trials.values()),
-            "peak_rss_mb_after_first_trial": [round(first[w], 1) for w in first],
-            "peak_rss_mb_at_end": [round(last[w], 1) for w in first],
+            "rss_mb_after_first_trial": [round(first[w], 1) for w in first],
+            "rss_mb_at_end": [round(last[w], 1) for w in first],
             "growth_mb_max": round(max((last[w] - first[w] for w in first), default=0.0), 1)}
 
 

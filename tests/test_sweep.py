@@ -52,15 +52,15 @@ def test_sweep_writes_rows_summary_and_plot(centre_sweep, capsys):
 
 def test_each_worker_process_flies_several_trials_and_reports_its_memory(centre_sweep):
     """One process start per worker, not per trial: 4 trials on 2 jobs come from at most 2
-    processes, and summary.json says how each worker's peak memory moved."""
+    processes, and summary.json says how each worker's memory moved."""
     _, out = centre_sweep
     memory = json.loads((out / "summary.json").read_text())["worker_memory"]
     assert 1 <= memory["workers"] <= 2
     assert sum(memory["trials_per_worker"]) == 4
-    for first, end in zip(memory["peak_rss_mb_after_first_trial"], memory["peak_rss_mb_at_end"]):
-        assert 50 < first <= end
+    for first, end in zip(memory["rss_mb_after_first_trial"], memory["rss_mb_at_end"]):
+        assert first > 50 and end > 50      # a worker with the world painted and a mission flown
     assert memory["growth_mb_max"] == pytest.approx(
-        max(e - f for f, e in zip(memory["peak_rss_mb_after_first_trial"], memory["peak_rss_mb_at_end"])), abs=0.2)
+        max(e - f for f, e in zip(memory["rss_mb_after_first_trial"], memory["rss_mb_at_end"])), abs=0.2)
 
 
 def test_same_seed_gives_identical_rows(centre_sweep, tmp_path):
