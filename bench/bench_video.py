@@ -51,7 +51,8 @@ def _frames(scene: Scene) -> list[np.ndarray]:
 
     profile = load_profile("ardrone2")
     sim = Simulation(scene, profile, seed=SEED, noise="nominal")
-    noise = CameraNoise(profile.noise["nominal"], np.random.default_rng(SEED), 360, 640)
+    cam = profile.camera
+    noise = CameraNoise(profile.noise["nominal"], np.random.default_rng(SEED), cam.height, cam.width, cam.sensor_scale)
     sim.drone.takeoff()
     frames = []
     while len(frames) < FRAMES:

@@ -52,8 +52,11 @@ def test_noise_none_frame_is_the_clean_render_through_the_codec(paper_scene, ard
         sim.drone.send(VelocityCommand())
         sim.step()
     obs = sim.drone.read()
-    clean = sim.renderer.render(sim.drone.camera_pose(), sim.cobot.pose)
-    # The tree sees the decoded H.264 frame: close to the render, not equal to it.
+    # The renderer draws the sensor's image; the stream is it scaled by sensor_scale, and
+    # the tree sees that through the H.264 codec: close to it, not equal to it.
+    sensor = sim.renderer.render(sim.drone.camera_pose(), sim.cobot.pose)
+    assert sensor.shape[:2] == (ardrone.camera.sensor.height, ardrone.camera.sensor.width)
+    clean = cv2.resize(sensor, (ardrone.camera.width, ardrone.camera.height), interpolation=cv2.INTER_LINEAR)
     assert len(obs.video) == 1 and obs.video[0].data.startswith(b"\x00\x00\x00\x01")
     assert not np.array_equal(obs.frame, clean)
     assert cv2.PSNR(obs.frame, clean) > 30.0
@@ -70,7 +73,9 @@ def test_nominal_noise_is_sensor_noise_of_the_profile_level(paper_scene, ardrone
         obs = sim.drone.read()
         if obs.frame is not None:
             pose = sim.drone._sample_at(obs.stamp_ns).pose
-            clean = sim.renderer.render(pose, sim.cobot.pose).astype(float)
+            sensor = sim.renderer.render(pose, sim.cobot.pose)
+            clean = cv2.resize(sensor, (ardrone.camera.width, ardrone.camera.height),
+                               interpolation=cv2.INTER_LINEAR).astype(float)
             diff = obs.frame.astype(float) - clean * (obs.frame.astype(float).mean() / clean.mean())
             frames.append(diff.std())
         sim.drone.send(VelocityCommand())

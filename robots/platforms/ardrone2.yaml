@@ -14,6 +14,10 @@ camera:
   cy: 218.74
   frame_rate: 30.0
   exposure_s: 0.010  # motion blur length = ground speed * exposure
+  # The vertical camera is a QVGA (320x240) sensor (Parrot AR.Drone 2.0 technical
+  # specifications); the firmware scales it by 2 into the 640x360 stream. The simulator
+  # renders at the sensor's resolution and scales the same way.
+  sensor_scale: 2
   # The H.264 stream the firmware sends on TCP 5555 (developer guide SDK 2.0, ch. 7:
   # baseline profile, I and P frames, 360p at video:codec_fps = 30). The firmware's rate
   # control adapts between the guide's video:bitrate range of 250-4000 kbit/s; 1500 is an

@@ -18,6 +18,7 @@ camera:
   cy: 181.3          # (160 - 92) x 8/3: the 135-row band starts at row 92 of 320
   frame_rate: 30.0
   exposure_s: 0.012
+  sensor_scale: 2    # the 320x240 downvision sensor, scaled by 2 (see the top of this file)
   # The Tello streams H.264 (baseline-like, no B-frames) on UDP 11111 at 960x720; the SDK's
   # `setbitrate` picks 1-5 Mbit/s (0 = auto). The simulator encodes the 640x360 frame
   # contract: 1200 kbit/s is an auto-rate 960x720 stream of ~3.5 Mbit/s (an estimate, not

@@ -64,7 +64,7 @@ class SimDrone(Drone):
         self._drift = DriftProcess(self.drift, drift_proc_rng, estimator_rng)
         self._link = CommandLink(profile.latency, noise.latency_jitter, link_rng)
         cam = profile.camera
-        self._camera_noise = CameraNoise(noise, camera_rng, cam.height, cam.width)
+        self._camera_noise = CameraNoise(noise, camera_rng, cam.height, cam.width, cam.sensor_scale)
         # The camera ends in the drone's H.264 encoder; the tree sees the decoded frame.
         self._encoder = H264Encoder.for_camera(cam.width, cam.height, cam.frame_rate, profile.codec)
         self._decoder = H264Decoder()
@@ -354,12 +354,12 @@ class SimDrone(Drone):
             self._history.popleft()
 
     def _sample_at(self, stamp_ns: int) -> PoseSample:
-        chosen = self._history[0]
-        for sample in self._history:
-            if sample.stamp_ns > stamp_ns:
-                break
-            chosen = sample
-        return chosen
+        """The newest pose at or before `stamp_ns` (the oldest kept when none is). Scanned
+        from the newest end: the video delay is a fraction of the second kept."""
+        for sample in reversed(self._history):
+            if sample.stamp_ns <= stamp_ns:
+                return sample
+        return self._history[0]
 
     def _navdata(self) -> NavData:
         nav = self.profile.navdata
