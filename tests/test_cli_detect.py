@@ -8,6 +8,7 @@ import cv2
 import pytest
 
 from mission.cli import main
+from robots.profiles import load_profile
 
 
 @pytest.fixture()
@@ -25,9 +26,11 @@ def test_detect_prints_json_and_draws(frame_png, tmp_path, capsys):
                  "--json", "--out", str(out)]) == 0
     result = json.loads(capsys.readouterr().out)
     target = result["detections"]["target"][0]
-    # The target is 0.2 m ahead of a drone at 1.2 m facing north: 0.2 * 702 / 1.2 px up.
-    assert target["u"] == pytest.approx(319.5, abs=1.0)
-    assert target["v"] == pytest.approx(180 - 0.2 * 702 / 1.2, abs=1.0)
+    # The target is 0.2 m ahead of a drone at 1.2 m facing north: 0.2 fy / 1.2 px above the
+    # principal point of the AR.Drone profile (ardrone_autonomy's calibration).
+    cam = load_profile("ardrone2").camera
+    assert target["u"] == pytest.approx(cam.cx, abs=1.0)
+    assert target["v"] == pytest.approx(cam.cy - 0.2 * cam.fy / 1.2, abs=1.0)
     assert result["detections"]["home"] == []
     drawn = cv2.imread(str(out))
     assert drawn.shape == (360, 640, 3)

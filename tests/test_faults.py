@@ -204,9 +204,11 @@ SCENARIOS: dict[str, tuple[str, tuple[str, ...]]] = {
     "gust": ("cobot_search", ("gust:speed=0.5",)),
     "occluded_target": ("cobot_search", ("occluded_target",)),
     "occluded_for_good": ("cobot_search", ("occluded_target:after=start,at=0,duration=0",)),
-    "moved_target": ("cobot_search", ("moved_target",)),
+    # 0.3 s after first sighting: while centring (the calibrated drone centres within 1 s)
+    "moved_target": ("cobot_search", ("moved_target:at=0.3",)),
     "cobot_blocked": ("cobot_search", ("cobot_blocked",)),
-    "battery_drain": ("cobot_search", ("battery_drain",)),
+    # low (20 %) 4 s after take-off: before the target is first seen, so the search is halted
+    "battery_drain": ("cobot_search", ("battery_drain:at=0,rate=20",)),
     "battery_empty": ("cobot_search", ("battery_drain:rate=10,to=0",)),
 }
 
@@ -355,6 +357,8 @@ def test_every_bundled_tree_guards_its_search_with_the_battery_flag():
     from mission.builders import BUILDING_AREAS
 
     for name, builder in BUNDLED.items():
+        if name.startswith("paper_"):
+            continue    # the paper's protocol as published has no battery guard (the supervisor's critical landing holds)
         guards = [n for n in builder().iterate() if isinstance(n, ReactiveSequence)
                   and type(n.children[0]).__name__ == "BatteryOk"]
         assert len(guards) == (len(BUILDING_AREAS) if name == "object_search" else 1), name   # one per search

@@ -222,7 +222,9 @@ def test_live_server_streams_on_loopback_and_stops(tmp_path):
 @pytest.mark.parametrize("tree", ["centre_on_marker", "forward_search", "forward_return_land", "square_search",
                                   "lawnmower_search", "expanding_square_search", "cobot_search"])
 def test_every_bundled_mission_records_and_replays_identically(tmp_path, tree):
-    world = {"centre_on_marker": "centre", "cobot_search": "office"}.get(tree, "paper")
+    # the joint trees drive the CoBot to the office first
+    world = {"centre_on_marker": "centre", "cobot_search": "office", "square_search": "office",
+             "lawnmower_search": "office", "expanding_square_search": "office"}.get(tree, "paper")
     path = tmp_path / f"{tree}.mcap"
     record_mission(sim_mission(tree, world, seed=1, noise="nominal"), path)
     assert_replays(path)
