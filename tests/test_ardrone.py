@@ -10,8 +10,6 @@ import logging
 import math
 import socket
 import struct
-import subprocess
-import sys
 import threading
 import time
 
@@ -22,7 +20,8 @@ from control.command import VelocityCommand
 from robots.ardrone.at import (REF_LAND_VALUE, REF_TAKEOFF_VALUE, ATEncoder, ATParseError, Pcmd, at_comwdg,
                                at_config, at_ctrl, at_ftrim, at_pcmd, at_ref, bits_float, float_bits,
                                parse_command, parse_datagram)
-from robots.ardrone.drone import ARDroneDrone, from_url
+from robots.ardrone import ARDroneDrone, from_url
+from robots.ardrone.video_link import to_contract
 from robots.ardrone.navdata import (DEMO_OPTION_SIZE, NAVDATA_HEADER, ControlState, DroneStateBits,
                                     NavdataDemo, NavdataError, build_navdata, navdata_checksum,
                                     parse_navdata)
@@ -475,7 +474,7 @@ def test_the_bottom_picture_is_cropped_then_turned_by_the_profile(rotation, lit)
     image = np.zeros((368, 640, 3), np.uint8)       # macroblock-padded; 8 rows below the display
     image[:10, :10] = 255                            # the sent picture's top-left corner
     conventions = replace(load_profile("ardrone2").conventions, camera_rotation_deg=rotation)
-    frame = ARDroneDrone._to_contract(image, PaVEHeader(payload_size=0), conventions)
+    frame = to_contract(image, PaVEHeader(payload_size=0), conventions)
     assert frame.shape == (360, 640, 3)
     assert frame[lit].mean() == 255 and frame.mean() < 2
 

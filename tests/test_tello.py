@@ -11,8 +11,6 @@ import logging
 import math
 import re
 import socket
-import subprocess
-import sys
 import time
 
 import numpy as np

@@ -45,21 +45,18 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from urllib.parse import urlsplit
 
-import cv2
 import numpy as np
 
 from control.command import VelocityCommand
 from robots.ardrone.at import CTRL_ACK, CTRL_CFG_GET, VIDEO_CHANNEL_BOTTOM, ATEncoder, Pcmd
 from robots.ardrone.navdata import (NAVDATA_INIT, DroneStateBits, NavdataError, NavdataPacket,
                                     parse_navdata)
-from robots.ardrone.pave import PaVEHeader, PaVEReader
+from robots.ardrone.video_link import FRAME_SIZE, VideoLink
 from robots.clock import WallClock
-from robots.conventions import Conventions
 from robots.interfaces import AccessUnit, Drone, FlightState, FrameView, LinkReport, LinkStatus, NavData, Observation
 from robots.profiles import PlatformProfile, load_profile
-from robots.video import H264Decoder, is_self_contained_keyframe
+from robots.video import RateLimitedLog
 
 log = logging.getLogger(__name__)
 
@@ -67,7 +64,6 @@ AT_PORT = 5556
 NAVDATA_PORT = 5554
 VIDEO_PORT = 5555
 CONTROL_PORT = 5559
-FRAME_SIZE = (640, 360)          # the frame contract of every backend (DESIGN.md)
 URL_SCHEME = "ardrone2"
 
 COMMAND_PERIOD_S = 0.030         # SDK: "sending the AT commands every 30 ms"
@@ -82,25 +78,6 @@ STALE_RUN_RESTART = 3            # ... unless this many come in a row: the drone
 WARN_PERIOD_S = 2.0              # at most one warning of a kind per period
 FTRIM_REPEATS = 10               # node-ar-drone's Client.ftrim: 10 datagrams
 _NO_NAVDATA = NavData(altitude_m=0.0, battery_pct=0.0, state=FlightState.LANDED)
-
-
-class _Warnings:
-    """Warnings about bad input, at most one per kind and period, with a count held back,
-    so a stream of garbage shows in the log without flooding it."""
-
-    def __init__(self, period_s: float = WARN_PERIOD_S) -> None:
-        self.period_s = period_s
-        self._last: dict[str, float] = {}
-        self._held: dict[str, int] = {}
-
-    def warn(self, kind: str, message: str) -> None:
-        now = time.monotonic()
-        if now - self._last.get(kind, -math.inf) < self.period_s:
-            self._held[kind] = self._held.get(kind, 0) + 1
-            return
-        held = self._held.pop(kind, 0)
-        self._last[kind] = now
-        log.warning("%s%s", message, f" ({held} more like it suppressed)" if held else "")
 
 
 @dataclass(frozen=True)
@@ -144,8 +121,8 @@ class ARDroneDrone(Drone):
         self._threads: list[threading.Thread] = []
         self._at_sock: socket.socket | None = None
         self._nav_sock: socket.socket | None = None
-        self._video_sock: socket.socket | None = None
-        self._warnings = _Warnings()
+        self._video = VideoLink(host, video_port, lambda: self.profile.conventions, self._store_frame, self._warn)
+        self._warnings: dict[str, RateLimitedLog] = {}   # one rate limit per kind of trouble
         # What we ask of the drone.
         self._takeoff = False
         self._ftrim_left = 0                         # flat-trim datagrams still to send
@@ -161,7 +138,6 @@ class ARDroneDrone(Drone):
         self._navdata_ns: int | None = None
         self._stale_run = 0
         self._first_sequence: int | None = None      # of this connection, for the loss rate
-        self._decode_errors = 0
         self._frame: np.ndarray | None = None
         self._frame_ns: int | None = None
         self._frame_count = 0
@@ -171,8 +147,6 @@ class ARDroneDrone(Drone):
         self._at_datagrams = 0
         self._navdata_packets = 0
         self._navdata_rejected = 0
-        self._video_skipped = 0
-        self._video_reconnects = 0
         self._closed = False
 
     @property
@@ -201,7 +175,7 @@ class ARDroneDrone(Drone):
             self._configure("general:navdata_demo", "TRUE", deadline)
             self._wait(lambda: self._navdata is not None, deadline, "navdata did not switch to demo mode")
             self._configure("video:video_channel", str(self.video_channel), deadline)
-            self._start(self._video_loop, "ardrone-video")
+            self._start(lambda: self._video.run(self._stop), "ardrone-video")
             self._wait(lambda: self._frame_count > 0, deadline,
                        f"no video from {self.host}:{self.video_port}")
         except BaseException as error:
@@ -233,20 +207,15 @@ class ARDroneDrone(Drone):
             for _ in range(3):
                 self._transmit()
         self._stop.set()
-        video = self._video_sock
-        if video is not None:
-            try:
-                video.shutdown(socket.SHUT_RDWR)   # wake a blocked recv at once
-            except OSError:
-                pass
+        self._video.interrupt()
         for thread in self._threads:
             if thread is not threading.current_thread():
                 thread.join(timeout=2.0)
         self._threads.clear()
-        for sock in (self._at_sock, self._nav_sock, self._video_sock):
+        for sock in (self._at_sock, self._nav_sock):
             if sock is not None:
                 sock.close()
-        self._at_sock = self._nav_sock = self._video_sock = None
+        self._at_sock = self._nav_sock = None
         self._stop = threading.Event()      # a failed connect may be retried
 
     def __enter__(self) -> "ARDroneDrone":
@@ -336,8 +305,8 @@ class ARDroneDrone(Drone):
         with self._lock:
             packet, first = self._packet, self._first_sequence
             counters = LinkCounters(self._at_datagrams, self._navdata_packets, self._navdata_rejected,
-                                    self._frame_count, self._video_skipped, self._video_reconnects)
-            errors = self._decode_errors
+                                    self._frame_count, self._video.skipped_bytes, self._video.reconnects)
+            errors = self._video.decode_errors
         quality = None
         if packet is not None and first is not None and packet.sequence >= first:
             sent = packet.sequence - first + 1
@@ -353,7 +322,7 @@ class ARDroneDrone(Drone):
         try:
             sock = socket.create_connection((self.host, self.control_port), timeout=timeout_s)
         except OSError as error:
-            self._warnings.warn("control", f"no configuration from {self.host}:{self.control_port}: {error}")
+            self._warn("control", f"no configuration from {self.host}:{self.control_port}: {error}")
             return {}
         data = b""
         deadline = time.monotonic() + timeout_s
@@ -381,7 +350,7 @@ class ARDroneDrone(Drone):
     def counters(self) -> LinkCounters:
         with self._lock:
             return LinkCounters(self._at_datagrams, self._navdata_packets, self._navdata_rejected,
-                                self._frame_count, self._video_skipped, self._video_reconnects)
+                                self._frame_count, self._video.skipped_bytes, self._video.reconnects)
 
     # AT commands -----------------------------------------------------------------------
     def _transmit(self, extra: list[Callable[[], str]] | None = None, *, repeat: bool = False) -> None:
@@ -420,7 +389,7 @@ class ARDroneDrone(Drone):
             try:
                 sock.send("".join(parts).encode("ascii"))
             except OSError as error:        # e.g. ICMP port unreachable from a previous send
-                self._warnings.warn("at-send", f"AT command datagram not sent: {error}")
+                self._warn("at-send", f"AT command datagram not sent: {error}")
                 return
             wait = self.command_period_s if repeat else max(self.command_period_s, REPEAT_AFTER_SEND_S)
             self._next_send = time.monotonic() + wait
@@ -473,7 +442,7 @@ class ARDroneDrone(Drone):
                 try:
                     sock.send(NAVDATA_INIT)
                 except OSError as error:
-                    self._warnings.warn("nav-send", f"navdata wake-up not sent: {error}")
+                    self._warn("nav-send", f"navdata wake-up not sent: {error}")
             try:
                 data = sock.recv(65536)
             except socket.timeout:
@@ -481,7 +450,7 @@ class ARDroneDrone(Drone):
             except OSError as error:     # ICMP unreachable while the drone's port is closed
                 if self._stop.is_set():
                     return
-                self._warnings.warn("nav-recv", f"navdata receive failed: {error}")
+                self._warn("nav-recv", f"navdata receive failed: {error}")
                 self._stop.wait(0.05)
                 continue
             if self._accept_navdata(data):
@@ -493,7 +462,7 @@ class ARDroneDrone(Drone):
         except NavdataError as error:
             with self._lock:
                 self._navdata_rejected += 1
-            self._warnings.warn("navdata", f"rejected a {len(data)}-byte navdata packet: {error}")
+            self._warn("navdata", f"rejected a {len(data)}-byte navdata packet: {error}")
             return False
         with self._changed:
             last = self._packet
@@ -519,72 +488,6 @@ class ARDroneDrone(Drone):
             self._transmit()        # answer with AT*COMWDG now, not at the next period
         return True
 
-    # Video -----------------------------------------------------------------------------
-    def _video_loop(self) -> None:
-        first = True
-        while not self._stop.is_set():
-            try:
-                sock = socket.create_connection((self.host, self.video_port), timeout=1.0)
-            except OSError as error:
-                self._warnings.warn("video-connect", f"video connection to {self.host}:{self.video_port} "
-                                                     f"failed: {error}; retrying")
-                self._stop.wait(0.5)
-                continue
-            if not first:
-                with self._lock:
-                    self._video_reconnects += 1
-            first = False
-            sock.settimeout(0.2)
-            self._video_sock = sock
-            try:
-                self._receive_video(sock, PaVEReader(), H264Decoder())
-            finally:
-                self._video_sock = None
-                sock.close()
-
-    def _receive_video(self, sock: socket.socket, reader: PaVEReader, decoder: H264Decoder) -> None:
-        skipped = 0
-        while not self._stop.is_set():
-            try:
-                data = sock.recv(65536)
-            except socket.timeout:
-                continue
-            except OSError as error:
-                if not self._stop.is_set():
-                    self._warnings.warn("video-recv", f"video stream broke: {error}; reconnecting")
-                return
-            if not data:
-                if not self._stop.is_set():
-                    self._warnings.warn("video-eof", "the drone closed the video stream; reconnecting")
-                return
-            conventions = self.profile.conventions
-            errors = decoder.errors
-            for frame in reader.feed(data):
-                unit = AccessUnit(bytes(frame.payload), is_self_contained_keyframe(frame.payload))
-                images = [self._to_contract(image, frame.header, conventions)
-                          for image in decoder.decode_access_unit(unit.data)]
-                self._store_frame(unit, images[-1] if images else None)
-            if decoder.errors != errors:
-                with self._lock:
-                    self._decode_errors += decoder.errors - errors
-            if reader.skipped_bytes != skipped:
-                with self._lock:
-                    self._video_skipped += reader.skipped_bytes - skipped
-                skipped = reader.skipped_bytes
-
-    @staticmethod
-    def _to_contract(image: np.ndarray, header: PaVEHeader, conventions: Conventions) -> np.ndarray:
-        """Crop the macroblock padding to the display size, then turn, crop and scale to
-        640x360 as the profile's conventions say."""
-        h, w = image.shape[:2]
-        dw, dh = header.display_width, header.display_height
-        if 0 < dw <= w and 0 < dh <= h and (dw, dh) != (w, h):
-            image = image[:dh, :dw]
-        frame = conventions.frame(image, *FRAME_SIZE)
-        if frame is None:        # a crop larger than the picture: scale the whole picture
-            frame = np.ascontiguousarray(cv2.resize(image, FRAME_SIZE, interpolation=cv2.INTER_LINEAR))
-        return frame
-
     def _store_frame(self, unit: AccessUnit, image: np.ndarray | None) -> None:
         """The access unit as received and, when it decoded, its frame: together, so a read
         never sees one without the other."""
@@ -599,6 +502,10 @@ class ARDroneDrone(Drone):
             self._changed.notify_all()
 
     # Helpers ---------------------------------------------------------------------------
+    def _warn(self, kind: str, message: str) -> None:
+        """A warning about bad input or a broken link, at most one per kind and period."""
+        self._warnings.setdefault(kind, RateLimitedLog(log, WARN_PERIOD_S)).warning("%s", message)
+
     def _udp(self, port: int) -> socket.socket:
         """A UDP socket on an ephemeral local port, connected to the drone's `port` so the
         kernel drops datagrams from anyone else (the drone answers to our source port)."""
@@ -623,35 +530,3 @@ class ARDroneDrone(Drone):
                 if remaining <= 0:
                     raise ConnectionError(f"{failure} in time.")
                 self._changed.wait(min(remaining, 0.1))
-
-
-def from_url(url: str, clock: WallClock, *, profile: PlatformProfile | None = None) -> ARDroneDrone:
-    """`ardrone2://HOST[?at_port=N&navdata_port=N&video_port=N&control_port=N]` -> an unconnected drone."""
-    parts = urlsplit(url)
-    if parts.scheme != URL_SCHEME:
-        raise ValueError(f"an AR.Drone URL starts with {URL_SCHEME}://, got {url!r}.")
-    try:
-        port_in_netloc = parts.port
-    except ValueError:
-        raise ValueError(f"the address in {url!r} is not a host name or an IP address.") from None
-    if port_in_netloc is not None:
-        raise ValueError(f"give ports as ?at_port=, ?navdata_port= or ?video_port=, not HOST:PORT, in {url!r}.")
-    if not parts.hostname:
-        raise ValueError(f"the AR.Drone URL {url!r} has no host; the drone's address is required.")
-    if parts.path not in ("", "/") or parts.fragment or parts.username or parts.password:
-        raise ValueError(f"an AR.Drone URL is ardrone2://HOST[?at_port=..&navdata_port=..&video_port=..&control_port=..], "
-                         f"got {url!r}.")
-    ports: dict[str, int] = {}
-    for item in parts.query.split("&") if parts.query else []:
-        key, equals, value = item.partition("=")
-        if not equals:
-            raise ValueError(f"the AR.Drone URL parameter {item!r} has no value (expected NAME=PORT).")
-        if key not in ("at_port", "navdata_port", "video_port", "control_port"):
-            raise ValueError(f"unknown AR.Drone URL parameter {key!r} (expected at_port, navdata_port, "
-                             f"video_port or control_port).")
-        if key in ports:
-            raise ValueError(f"the AR.Drone URL parameter {key} is given twice.")
-        if not value.isdigit() or not 1 <= int(value) <= 65535:
-            raise ValueError(f"{key} must be a port number from 1 to 65535, got {value!r}.")
-        ports[key] = int(value)
-    return ARDroneDrone(parts.hostname, clock=clock, profile=profile, **ports)

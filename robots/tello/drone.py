@@ -29,9 +29,7 @@ Frames and units on the way in (what the SDK leaves unsaid is stated as an assum
 
 Link rules from djitellopy (the reference client): the command socket is bound to local
 port 8889, because the EDU answers only that port after power-on (DJITelloPy #163, #168);
-answered commands go one at a time at least 0.1 s apart (its TIME_BTW_COMMANDS); an
-answer nobody waits for is dropped, and so are the extra answers a re-sent or timed-out
-command may still earn (a late `ok` is never taken as the next command's answer).
+answered commands are robots/tello/commands.py's; the state string is robots/tello/state.py's.
 """
 
 from __future__ import annotations
@@ -41,180 +39,28 @@ import math
 import socket
 import threading
 import time
-from collections import deque
-from collections.abc import Callable
-from dataclasses import dataclass, fields
-from urllib.parse import parse_qsl, urlsplit
 
 import numpy as np
 
 from control.command import VelocityCommand
 from robots.clock import WallClock
-from robots.conventions import Conventions
 from robots.interfaces import AccessUnit, Drone, FlightState, FrameView, LinkReport, LinkStatus, NavData, Observation
 from robots.profiles import PlatformProfile, load_profile
+from robots.tello.commands import CommandLink
+from robots.tello.state import TelloState, TelloStateError, navdata_from_state, parse_state, rc_command
 from robots.video import H264Decoder, RateLimitedLog, is_self_contained_keyframe
 
-log = logging.getLogger(__name__)
+log = logging.getLogger("robots.tello")
 
 DEFAULT_COMMAND_PORT = 8889
 DEFAULT_STATE_PORT = 8890
 DEFAULT_VIDEO_PORT = 11111
 LOCAL_COMMAND_PORT = 8889         # djitellopy binds its command socket here (DJITelloPy #163, #168)
-COMMAND_GAP_S = 0.1               # djitellopy's TIME_BTW_COMMANDS: the drone drops commands sent closer
 DOWNVISION_BUFFER = (720, 320)    # (height, width) of a decoded downvision buffer (DJITelloPy #140, #213)
 VIDEO_DATAGRAM_BYTES = 1460       # the Tello's video datagram size; a shorter one ends a frame
-MAX_TOF_CM = 1000                 # SDK: `tof?` reads 30..1000 cm; larger values are out of range
-RC_LIMIT = 100
 
 
-# The state string ------------------------------------------------------------------------
-class TelloStateError(ValueError):
-    """A state datagram that is not a well-formed SDK 3.0 state string."""
-
-
-@dataclass(frozen=True)
-class TelloState:
-    """Every field of the SDK 3.0 state string, in the SDK's own units.
-
-    mid: mission pad id (-2 detection off, -1 none seen); x, y, z: cm from the pad
-    (-200 off, -100 none seen); mpry: the pad's (pitch, roll, yaw) in degrees; all five
-    None when the string has no mission-pad fields (the SDK's form with pads disabled);
-    pitch, roll, yaw: attitude in degrees; vgx, vgy, vgz: speed (unit per the profile's
-    conventions); templ, temph:
-    lowest and highest board temperature in deg C; tof: time-of-flight distance to the
-    surface below in cm; h: height above the take-off point in cm; bat: battery %;
-    baro: barometric altitude (m); time: motor-on time in s; agx, agy, agz: acceleration
-    in 0.001 g."""
-
-    pitch: int
-    roll: int
-    yaw: int
-    vgx: int
-    vgy: int
-    vgz: int
-    templ: int
-    temph: int
-    tof: int
-    h: int
-    bat: int
-    baro: float
-    time: int
-    agx: float
-    agy: float
-    agz: float
-    mid: int | None = None
-    x: int | None = None
-    y: int | None = None
-    z: int | None = None
-    mpry: tuple[int, int, int] | None = None
-
-
-_PAD_FIELDS = ("mid", "x", "y", "z", "mpry")
-_STATE_FIELDS = tuple(f.name for f in fields(TelloState) if f.name not in _PAD_FIELDS)
-_FLOAT_FIELDS = {"baro", "agx", "agy", "agz"}
-
-
-def _number(key: str, text: str, kind: type) -> int | float:
-    try:
-        value = kind(text)
-    except ValueError:
-        noun = "a number" if kind is float else "an integer"
-        raise TelloStateError(f"state field {key!r} is not {noun}: {text!r}") from None
-    if kind is float and not math.isfinite(value):
-        raise TelloStateError(f"state field {key!r} is not finite: {text!r}")
-    return value
-
-
-def parse_state(data: bytes) -> TelloState:
-    """Parse one state datagram (`mid:-2;x:-200;...;agz:-1001.00;\\r\\n`).
-
-    Fields may come in any order and unknown keys are ignored (newer firmware may add some);
-    the mission-pad fields may be absent all together (pads disabled: djitellopy parses
-    whatever keys come); a missing, repeated or non-numeric field raises TelloStateError
-    naming it."""
-    try:
-        text = bytes(data).decode("ascii")
-    except UnicodeDecodeError:
-        raise TelloStateError("state datagram is not ASCII text") from None
-    text = text.strip()
-    if not text:
-        raise TelloStateError("state datagram is empty")
-    values: dict[str, str] = {}
-    for item in text.split(";"):
-        item = item.strip()
-        if not item:
-            continue   # the trailing ';'
-        key, sep, value = item.partition(":")
-        if not sep or not key:
-            raise TelloStateError(f"state item {item[:40]!r} is not key:value")
-        if key in values:
-            raise TelloStateError(f"state field {key!r} appears twice")
-        values[key] = value.strip()
-    pads = [key for key in _PAD_FIELDS if key in values]
-    missing = [key for key in _STATE_FIELDS if key not in values]
-    if pads:
-        missing += [key for key in _PAD_FIELDS if key not in values]
-    if missing:
-        raise TelloStateError(f"state string lacks field{'s' if len(missing) > 1 else ''} "
-                              f"{', '.join(missing)}")
-    parsed: dict[str, object] = {}
-    for key in _STATE_FIELDS + (_PAD_FIELDS if pads else ()):
-        if key == "mpry":
-            parts = values[key].split(",")
-            if len(parts) != 3:
-                raise TelloStateError(f"state field 'mpry' needs three integers, got {values[key]!r}")
-            parsed[key] = tuple(int(_number("mpry", part.strip(), int)) for part in parts)
-        else:
-            parsed[key] = _number(key, values[key], float if key in _FLOAT_FIELDS else int)
-    return TelloState(**parsed)
-
-
-# Units and frames ------------------------------------------------------------------------
-def body_velocity(state: TelloState, conventions: Conventions) -> tuple[float, float]:
-    """(forward, left) in m/s from vgx/vgy and yaw under the profile's conventions."""
-    sign = conventions.attitude_sign[2]    # the yaw the heading0 frame is rotated by, clockwise
-    return conventions.body_velocity(state.vgx, state.vgy, math.radians(state.yaw * sign))
-
-
-def altitude_m(state: TelloState) -> float:
-    """Height above the surface below: the ToF reading, or `h` when it is out of range."""
-    if 0 < state.tof <= MAX_TOF_CM:
-        return state.tof * 0.01
-    return max(0.0, state.h * 0.01)
-
-
-def navdata_from_state(state: TelloState, flight_state: FlightState, conventions: Conventions) -> NavData:
-    """NavData (SI units, FLU attitude) from one state string."""
-    attitude = conventions.flu_attitude(math.radians(state.roll), math.radians(state.pitch),
-                                        math.radians(state.yaw))
-    return NavData(altitude_m=altitude_m(state), battery_pct=float(state.bat), state=flight_state,
-                   velocity=body_velocity(state, conventions), attitude=attitude)
-
-
-def rc_command(command: VelocityCommand) -> str:
-    """`rc a b c d` for a normalised command: a right, b forward, c up, d clockwise."""
-    def stick(value: float) -> int:
-        return max(-RC_LIMIT, min(RC_LIMIT, int(round(value * RC_LIMIT))))
-    # VelocityCommand is FLU: vy left-positive and yaw_rate counter-clockwise-positive,
-    # the opposite of the Tello's a (right) and d (clockwise).
-    return (f"rc {stick(-command.vy)} {stick(command.vx)} {stick(command.vz)} "
-            f"{stick(-command.yaw_rate)}")
-
-
-# The command link ----------------------------------------------------------------------------
-@dataclass
-class _Pending:
-    """A command waiting for its answer (the SDK answers in order and without ids)."""
-
-    text: str
-    deadline: float                                   # time.monotonic()
-    callback: Callable[[str | None], None] | None = None
-    event: threading.Event | None = None
-    response: str | None = None
-    sent_at: float = -math.inf                        # time.monotonic() of its (last) datagram
-
-
+# The flight state ---------------------------------------------------------------------------
 class _FlightTracker:
     """The flight state the SDK does not report, inferred from what we asked and heard:
     takeoff/land answers move it; a landing we did not ask for (low battery, the 15 s
@@ -287,11 +133,7 @@ class TelloDrone(Drone):
         self._command_sock: socket.socket | None = None
         self._state_sock: socket.socket | None = None
         self._video_sock: socket.socket | None = None
-        self._pending: deque[_Pending] = deque()
-        self._late: deque[float] = deque()          # expiry of each answer still owed to a timed-out send
-        self._eaten_late = 0                         # late answers dropped so far
-        self._last_exchange = -math.inf              # time.monotonic() of the last answered-command send or answer
-        self._gap_lock = threading.Lock()
+        self._commands = CommandLink(self._transmit, response_timeout_s)
         self._flight = _FlightTracker()
         self._state: TelloState | None = None
         self._state_ns: int | None = None
@@ -305,7 +147,6 @@ class TelloDrone(Drone):
         self._rc_sent_at = -math.inf              # time.monotonic() of the last rc datagram
         self._land_attempts = 0
         self._bad_state = RateLimitedLog(log)
-        self._bad_response = RateLimitedLog(log)
         self._bad_video = RateLimitedLog(log)
         self.last_buffer_shape: tuple[int, ...] | None = None
         self._decoder: H264Decoder | None = None
@@ -347,14 +188,14 @@ class TelloDrone(Drone):
         try:
             self._open_sockets()
             self._start_threads(decoder)
-            if self._request("command", deadline, retry=True) != "ok":
+            if self._commands.request("command", deadline, retry=True) != "ok":
                 raise ConnectionError(f"Tello at {self.host}:{self.command_port} did not enter SDK "
                                       f"mode (`command` was not answered ok within {timeout_s:g} s)")
-            answer = self._request("downvision 1", deadline, retry=True)
+            answer = self._commands.request("downvision 1", deadline, retry=True)
             if answer != "ok":
                 raise ConnectionError(f"Tello at {self.host} refused `downvision 1` ({answer or 'no answer'}): "
                                       f"the bottom camera needs a Tello EDU or TT with SDK 3.0")
-            answer = self._request("streamon", deadline, retry=True)
+            answer = self._commands.request("streamon", deadline, retry=True)
             if answer != "ok":
                 raise ConnectionError(f"Tello at {self.host} refused `streamon` ({answer or 'no answer'})")
             while self.state is None:
@@ -388,11 +229,7 @@ class TelloDrone(Drone):
             if sock is not None:
                 sock.close()
                 setattr(self, name, None)
-        with self._lock:
-            for pending in self._pending:
-                self._resolve(pending, None)
-            self._pending.clear()
-            self._late.clear()
+        self._commands.close()
 
     def link(self) -> LinkStatus:
         now = self.clock.now_ns()
@@ -406,8 +243,8 @@ class TelloDrone(Drone):
         drone answers them, and the counters."""
         self._require_connection()
         deadline = time.monotonic() + timeout_s
-        sdk = self._request("sdk?", deadline, retry=True)
-        wifi = self._request("wifi?", deadline, retry=True)
+        sdk = self._commands.request("sdk?", deadline, retry=True)
+        wifi = self._commands.request("wifi?", deadline, retry=True)
         decoder = self._decoder
         return LinkReport(firmware=f"SDK {sdk}" if sdk and sdk[:1].isdigit() else sdk,
                           link_quality=f"Wi-Fi SNR {wifi}" if wifi and wifi[:1].isdigit() else wifi,
@@ -422,7 +259,7 @@ class TelloDrone(Drone):
                 return
             self._flight.state = FlightState.TAKING_OFF
             self._command = VelocityCommand.hover()
-        self._request_async("takeoff", self.takeoff_timeout_s, self._takeoff_answered)
+        self._commands.request_async("takeoff", self.takeoff_timeout_s, self._takeoff_answered)
 
     def land(self) -> None:
         self._require_connection()
@@ -431,7 +268,7 @@ class TelloDrone(Drone):
                 return
             self._flight.state = FlightState.LANDING
             self._land_attempts = 1
-        self._request_async("land", self.land_timeout_s, self._land_answered)
+        self._commands.request_async("land", self.land_timeout_s, self._land_answered)
 
     def send(self, command: VelocityCommand) -> None:
         """Hold `command`; as `rc` at once while flying, and again by the keep-alive."""
@@ -529,62 +366,7 @@ class TelloDrone(Drone):
         self._rc_sent_at = time.monotonic()
         self.rc_sent += 1
 
-    # Requests and answers ----------------------------------------------------------------
-    def _request(self, text: str, deadline: float, *, retry: bool) -> str | None:
-        """Send `text` and wait for its answer, resending every response_timeout_s until
-        `deadline` (if `retry`); None when nothing came."""
-        owed = False
-        while True:
-            pending = _Pending(text, min(deadline, time.monotonic() + self.response_timeout_s),
-                               event=threading.Event())
-            self._send_answered(pending)
-            pending.event.wait(max(0.0, pending.deadline - time.monotonic()))
-            with self._lock:
-                if pending in self._pending:
-                    self._pending.remove(pending)
-                if pending.response is None and not owed:
-                    # The answer may still come: it is not the next command's. Owed once per
-                    # request, so a drone that merely lost our datagram costs one retry.
-                    self._late.append(time.monotonic() + 2 * self.response_timeout_s)
-                    owed = True
-            if pending.response is not None:
-                return pending.response
-            if not retry or time.monotonic() >= deadline:
-                return None
-            log.info("Tello: no answer to %r, sending it again", text)
-
-    def _request_async(self, text: str, timeout_s: float, callback: Callable[[str | None], None]) -> None:
-        self._send_answered(_Pending(text, time.monotonic() + timeout_s, callback=callback))
-
-    def _send_answered(self, pending: _Pending) -> None:
-        """Send a command that gets an answer, at least COMMAND_GAP_S after the previous one
-        or its answer (djitellopy waits the same; a duplicate answer arrives in the gap,
-        finds no command waiting and is dropped)."""
-        with self._gap_lock:
-            wait = self._last_exchange + COMMAND_GAP_S - time.monotonic()
-            if wait > 0:
-                time.sleep(wait)
-            with self._lock:
-                pending.sent_at = self._last_exchange = time.monotonic()
-                pending.deadline = max(pending.deadline, pending.sent_at)
-                self._pending.append(pending)
-            self._transmit(pending.text)
-
-    @staticmethod
-    def _resolve(pending: _Pending, response: str | None) -> None:
-        pending.response = response
-        if pending.event is not None:
-            pending.event.set()
-
-    def _answer(self, pending: _Pending, response: str | None) -> None:
-        # Called without self._lock held: the callbacks take it themselves.
-        self._resolve(pending, response)
-        if pending.callback is not None:
-            try:
-                pending.callback(response)
-            except Exception:
-                log.exception("Tello: handling the answer to %r failed", pending.text)
-
+    # Answers to take-off and landing ---------------------------------------------------------
     def _takeoff_answered(self, response: str | None) -> None:
         with self._lock:
             if self._flight.state != FlightState.TAKING_OFF:
@@ -612,7 +394,7 @@ class TelloDrone(Drone):
         # Landing is the command that must get through: try again while the motors run.
         log.warning("Tello: land answered %r; sending land again (attempt %d)", response, attempts + 1)
         if attempts < 5:
-            self._request_async("land", self.land_timeout_s, self._land_answered)
+            self._commands.request_async("land", self.land_timeout_s, self._land_answered)
 
     def _command_loop(self) -> None:
         while not self._stop.is_set():
@@ -628,39 +410,9 @@ class TelloDrone(Drone):
                     return
                 data = None
             if data is not None:
-                self._on_response(data)
-            self._expire_pending()
+                self._commands.on_response(data)
+            self._commands.expire()
             self._keepalive()
-
-    def _on_response(self, data: bytes) -> None:
-        text = data.decode("utf-8", errors="replace").strip()
-        now = time.monotonic()
-        with self._lock:
-            self._last_exchange = now
-            while self._late and self._late[0] <= now:
-                self._late.popleft()
-            if self._late:
-                # A command that timed out is owed its answer first (it was sent first).
-                self._late.popleft()
-                self._eaten_late += 1
-                log.info("Tello: dropping %r, the late answer to an earlier command", text[:60])
-                return
-            pending = self._pending.popleft() if self._pending else None
-        if pending is None:
-            self._bad_response.warning("Tello: unexpected answer %r (no command waiting)", text[:60])
-            return
-        self._answer(pending, text)
-
-    def _expire_pending(self) -> None:
-        now = time.monotonic()
-        with self._lock:
-            expired = [p for p in self._pending if p.callback is not None and p.deadline <= now]
-            for pending in expired:
-                self._pending.remove(pending)
-                self._late.append(now + 2 * self.response_timeout_s)
-        for pending in expired:
-            log.warning("Tello: no answer to %r", pending.text)
-            self._answer(pending, None)
 
     def _keepalive(self) -> None:
         now = time.monotonic()
@@ -725,46 +477,3 @@ class TelloDrone(Drone):
                     self._frame, self._frame_ns = frames[-1], now_ns
                     self._frame_seq += 1
                     self.frames_decoded += len(frames)
-
-
-# URLs ----------------------------------------------------------------------------------------
-_URL_PORTS = ("command_port", "state_port", "video_port", "local_command_port")
-
-
-def from_url(url: str, clock: WallClock, *, profile: PlatformProfile | None = None) -> TelloDrone:
-    """A TelloDrone from `tello://HOST[?command_port=N&state_port=N&video_port=N&local_command_port=N]`."""
-    parts = urlsplit(url)
-    if parts.scheme != "tello":
-        raise ValueError(f"expected a tello://HOST URL, got scheme {parts.scheme or 'none'!r} in {url!r}")
-    netloc = parts.netloc
-    if "@" in netloc:
-        raise ValueError(f"tello URL {url!r} has a user part; give only tello://HOST")
-    if netloc.startswith("["):
-        raise ValueError(f"tello URL {url!r} has an IPv6 host; the Tello speaks IPv4 only")
-    if ":" in netloc:
-        raise ValueError(f"tello URL {url!r} puts a port in the host part; give ports as query "
-                         f"parameters, e.g. tello://HOST?command_port=8889")
-    host = parts.hostname
-    if not host:
-        raise ValueError(f"tello URL {url!r} names no host; write tello://HOST with the drone's address")
-    if parts.path not in ("", "/"):
-        raise ValueError(f"tello URL {url!r} has a path {parts.path!r}; the form is "
-                         f"tello://HOST[?command_port=N&state_port=N&video_port=N&local_command_port=N]")
-    if parts.fragment:
-        raise ValueError(f"tello URL {url!r} has a fragment #{parts.fragment}; remove it")
-    ports: dict[str, int] = {}
-    try:
-        query = parse_qsl(parts.query, keep_blank_values=True, strict_parsing=bool(parts.query))
-    except ValueError:
-        raise ValueError(f"tello URL {url!r} has a malformed query {parts.query!r}; "
-                         f"use key=value pairs joined by &") from None
-    for key, value in query:
-        if key not in _URL_PORTS:
-            raise ValueError(f"tello URL parameter {key!r} is unknown (expected "
-                             f"{', '.join(_URL_PORTS)})")
-        if key in ports:
-            raise ValueError(f"tello URL parameter {key!r} is given twice")
-        if not value.isdigit() or not (0 if key == "local_command_port" else 1) <= int(value) < 65536:
-            raise ValueError(f"tello URL parameter {key} must be a port number 1..65535, got {value!r}")
-        ports[key] = int(value)
-    return TelloDrone(host, clock=clock, profile=profile, **ports)
