@@ -18,7 +18,7 @@ demo: $(STAMP)
 	$(VENV)/bin/cosearch run --out runs/demo
 
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n 2 --dist loadgroup
 
 bench: $(STAMP)
 	$(PY) -m bench

@@ -1,5 +1,10 @@
 """Shared fixtures: bundled worlds are built once per test session (a floor takes a
-fraction of a second to paint)."""
+fraction of a second to paint).
+
+`make test` runs the suite on both cores with pytest-xdist (`-n 2 --dist loadgroup`). A
+module-scoped fixture is made once per worker, and some fly whole missions (the fault
+scenarios, the object searches, a recorded mission, a sweep), so a module's tests that use one
+are put in one xdist group and run on the same worker."""
 
 from __future__ import annotations
 
@@ -35,3 +40,13 @@ def tello_emulator(paper_scene):
                                   video_port=free_udp_port())
     with emu:
         yield emu
+
+
+@pytest.hookimpl(tryfirst=True)     # before xdist reads the marks
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        info = getattr(item, "_fixtureinfo", None)
+        if info is None:
+            continue
+        if any(defs and defs[-1].scope == "module" for defs in info.name2fixturedefs.values()):
+            item.add_marker(pytest.mark.xdist_group(item.module.__name__))

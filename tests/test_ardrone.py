@@ -430,10 +430,16 @@ def wait_for(predicate, timeout_s: float, what: str, period_s: float = 0.02):
     raise AssertionError(f"timed out waiting for {what}")
 
 
-def fly(drone: ARDroneDrone, command: VelocityCommand, seconds: float) -> None:
-    """Send `command` at the camera rate, as the runner does."""
-    end = time.monotonic() + seconds
+def fly(drone: ARDroneDrone, command: VelocityCommand, seconds: float, physics=None) -> None:
+    """Send `command` at the camera rate, as the runner does, for `seconds` of the emulator's
+    simulated time when `physics` is given (a loaded machine steps it slower than the wall
+    clock, which would shorten the manoeuvre), else of wall time."""
+    held_ns = int(seconds * 1e9)
+    start = physics.latest().sim_ns if physics is not None else None
+    end = time.monotonic() + (seconds if physics is None else 20 * seconds)
     while time.monotonic() < end:
+        if physics is not None and physics.latest().sim_ns - start >= held_ns:
+            return
         drone.send(command)
         time.sleep(1 / 30)
 
@@ -518,7 +524,7 @@ def test_flight_signs_units_and_navdata_through_the_network(emulator, drone):
 
     def body_step(command: VelocityCommand, seconds: float):
         before = physics.latest().truth.drone
-        fly(drone, command, seconds)
+        fly(drone, command, seconds, physics)
         after = physics.latest().truth.drone
         c, s = math.cos(before.yaw), math.sin(before.yaw)
         dx, dy = after.x - before.x, after.y - before.y
@@ -530,17 +536,17 @@ def test_flight_signs_units_and_navdata_through_the_network(emulator, drone):
     assert nav.velocity[0] > 0.1 and nav.attitude[1] > 0.02      # moving forward, nose down (FLU)
     truth_pitch = physics.latest().truth.drone.pitch
     assert nav.attitude[1] == pytest.approx(truth_pitch, abs=0.05)
-    fly(drone, VelocityCommand(), 1.5)                            # hover mode brakes
+    fly(drone, VelocityCommand(), 1.5, physics)                   # hover mode brakes
     forward, left, _, _ = body_step(VelocityCommand(vy=0.3), 1.0)
     nav = drone.read().navdata
     assert left > 0.1 and abs(forward) < 0.1
     assert nav.velocity[1] > 0.1 and nav.attitude[0] < -0.02      # moving left: left side down
-    fly(drone, VelocityCommand(), 1.0)
+    fly(drone, VelocityCommand(), 1.0, physics)
     _, _, up, _ = body_step(VelocityCommand(vz=0.5), 0.8)
     assert up > 0.1
     _, _, _, turned = body_step(VelocityCommand(yaw_rate=0.5), 0.8)
     assert turned > 0.2                                           # counter-clockwise
-    fly(drone, VelocityCommand(), 0.5)
+    fly(drone, VelocityCommand(), 0.5, physics)
     yaw = physics.latest().truth.drone.yaw
     assert drone.read().navdata.attitude[2] == pytest.approx(yaw, abs=0.05)
     assert drone.last_packet.demo.psi_mdeg == pytest.approx(-math.degrees(yaw) * 1000, abs=3000)  # clockwise

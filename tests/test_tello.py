@@ -425,12 +425,14 @@ def test_flight_signs_units_and_state_over_the_wire(emulator):
         assert drone.read().navdata.altitude_m == pytest.approx(1.0, abs=0.05)
 
         def fly(command: VelocityCommand, seconds: float):
-            start = physics.latest().truth
-            end = time.monotonic() + seconds
-            while time.monotonic() < end:
+            # `seconds` of the emulator's simulated time: a loaded machine steps it slower
+            # than the wall clock, which would shorten the manoeuvre.
+            first = physics.latest()
+            end = time.monotonic() + 20 * seconds
+            while physics.latest().sim_ns - first.sim_ns < seconds * 1e9 and time.monotonic() < end:
                 drone.send(command)
                 time.sleep(1 / 30)
-            return start, physics.latest().truth, drone.read().navdata
+            return first.truth, physics.latest().truth, drone.read().navdata
 
         before, after, nav = fly(VelocityCommand(vy=0.2), 1.0)             # left = north here
         assert "rc -20 0 0 0" in [c.raw for c in physics.commands_of("move")]
