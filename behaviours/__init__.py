@@ -4,10 +4,10 @@ talks to the robots only through the `robots` interfaces (via the MissionContext
 `register_mission_leaves(registry)` adds them to a mission.registry.NodeRegistry under
 the node IDs of the XML contract."""
 
-from behaviours.areas import BeginArea, EndArea, MarkerCentred
+from behaviours.areas import BeginArea, EndArea, LawnmowerForArea, MarkerCentred
 from behaviours.charging import BatteryCovers, ChargeBattery
 from behaviours.cobot import CoBotNavigate
-from behaviours.context import BLACKBOARD_KEYS, AreaVisit, Location, MapAnchor, MissionContext, MissionEvent, Sighting
+from behaviours.context import BLACKBOARD_KEYS, AreaVisit, Location, MapAnchor, MapArea, MissionContext, MissionEvent, Sighting
 from behaviours.flight import Hover, Land, TakeOff
 from behaviours.mapping import AnchorOnPad, LocateMarker
 from behaviours.markers import CentreOnMarker, MarkerVisible
@@ -17,7 +17,7 @@ from behaviours.search import LEG_DIRECTIONS, FlyLeg, FollowPattern, GoToLastSig
 
 MISSION_LEAVES = (CoBotNavigate, TakeOff, FlyLeg, FollowPattern, MarkerVisible, CentreOnMarker, Hover,
                   ReverseTrajectory, GoToLastSighting, Land, BatteryOk, BeginArea, EndArea, MarkerCentred,
-                  AnchorOnPad, LocateMarker, BatteryCovers, ChargeBattery)
+                  AnchorOnPad, LocateMarker, BatteryCovers, ChargeBattery, LawnmowerForArea)
 
 
 def register_mission_leaves(registry):
@@ -31,6 +31,6 @@ def register_mission_leaves(registry):
 
 
 __all__ = ["MISSION_LEAVES", "AnchorOnPad", "AreaVisit", "BatteryCovers", "BeginArea", "ChargeBattery", "EndArea",
-           "Location", "LocateMarker", "MapAnchor", "MarkerCentred", "BatteryOk", "MissionLeaf", "CentreOnMarker", "CoBotNavigate", "FlyLeg", "FollowPattern", "GoToLastSighting", "Hover", "Land",
+           "LawnmowerForArea", "Location", "LocateMarker", "MapAnchor", "MapArea", "MarkerCentred", "BatteryOk", "MissionLeaf", "CentreOnMarker", "CoBotNavigate", "FlyLeg", "FollowPattern", "GoToLastSighting", "Hover", "Land",
            "MarkerVisible", "MissionContext", "MissionEvent", "ReverseTrajectory", "Sighting", "TakeOff",
            "register_mission_leaves"]

@@ -1,13 +1,81 @@
-"""Leaves of a search that goes from area to area: opening and closing the record of
-one area visit, and asking whether the target has been centred over."""
+"""Leaves of a search that goes from area to area: the lawnmower that covers an area of
+the building map, opening and closing the record of one area visit, and asking whether
+the target has been centred over."""
 
 from __future__ import annotations
+
+import math
 
 from py_trees.common import Status
 
 from behaviours.base import Port
-from behaviours.context import BATTERY_LOW_KEY, AreaVisit
+from behaviours.context import BATTERY_LOW_KEY, AreaVisit, MapArea
 from behaviours.mission_leaf import MissionLeaf
+
+
+class LawnmowerForArea(MissionLeaf):
+    """Size the lawnmower that covers a search area of the building map.
+
+    Ports: area (a search area of the map, searched from the CoBot's place of that name);
+    spacing (m between rows); margin (m the rows stop short of the far wall); outputs
+    width, length, turn (FollowPattern's lawnmower parameters). Reads the mission's map
+    areas. The area's rectangle is taken in the frame of the CoBot's stop (forward into
+    the room, left): the rows run forward `length` = the room's depth minus `margin`, and
+    step to the side with more floor (`turn`), as many `spacing`s as fit (`width`; 0 is a
+    single row, for a narrow room). SUCCESS once written; FAILURE when the map has no such
+    area, the place gives no heading, or the area lies behind the stop."""
+
+    PORTS = (Port("area", str, description="search area of the building map"),
+             Port("spacing", float, 0.8, "distance between the rows (m)"),
+             Port("margin", float, 0.5, "the rows stop this far short of the far wall (m)"),
+             Port("width", float, direction="output", description="lawnmower: width across the rows (m)"),
+             Port("length", float, direction="output", description="lawnmower: row length (m)"),
+             Port("turn", str, direction="output", description="lawnmower: the side the rows step to"))
+
+    def update(self) -> Status:
+        name = self.port("area")
+        area = self.context.map_areas.get(name)
+        if area is None:
+            known = ", ".join(self.context.map_areas) or "none"
+            return self._fail(f"the building map has no search area {name!r} (its areas: {known})")
+        spacing, margin = self.port("spacing"), self.port("margin")
+        if spacing <= 0 or margin < 0:
+            return self._fail(f"spacing must be > 0 and margin >= 0, got {spacing:g} and {margin:g}")
+        sized = lawnmower_for(area, spacing, margin)
+        if sized is None:
+            return self._fail(f"area {name!r} lies behind the CoBot's stop or the stop has no heading")
+        width, length, turn = sized
+        self.set_output("width", width)
+        self.set_output("length", length)
+        self.set_output("turn", turn)
+        self.feedback_message = f"{name}: lawnmower {width:.1f} x {length:.1f} m, turning {turn}"
+        return Status.SUCCESS
+
+    def _fail(self, message: str) -> Status:
+        self.feedback_message = message
+        self.log(message, "error")
+        return Status.FAILURE
+
+
+def lawnmower_for(area: MapArea, spacing: float, margin: float) -> tuple[float, float, str] | None:
+    """(width, length, turn) of the lawnmower covering `area` from its stop, or None when
+    the stop has no heading or the area has no depth ahead of it."""
+    if area.stop_heading is None:
+        return None
+    c, s = math.cos(area.stop_heading), math.sin(area.stop_heading)
+    ahead, lefts = [], []
+    for x in (area.min_xy[0], area.max_xy[0]):
+        for y in (area.min_xy[1], area.max_xy[1]):
+            dx, dy = x - area.stop_xy[0], y - area.stop_xy[1]
+            ahead.append(c * dx + s * dy)
+            lefts.append(-s * dx + c * dy)
+    length = max(ahead) - margin
+    if length <= 0:
+        return None
+    left, right = max(max(lefts), 0.0), max(-min(lefts), 0.0)
+    turn, side = ("left", left) if left >= right else ("right", right)
+    rows = math.floor(side / spacing + 1e-9)     # rows past the first that stay on the floor
+    return round(rows * spacing, 6), round(length, 6), turn
 
 
 class BeginArea(MissionLeaf):

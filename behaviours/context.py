@@ -78,6 +78,18 @@ class Location:
     stamp_ns: int
 
 
+@dataclass(frozen=True)
+class MapArea:
+    """A search area of the CoBot's building map: the floor rectangle (map metres) and the
+    pose the CoBot stops at to search it (its place; heading None when the map gives none)."""
+
+    name: str
+    stop_xy: tuple[float, float]
+    stop_heading: float | None      # rad, counter-clockwise from east
+    min_xy: tuple[float, float]
+    max_xy: tuple[float, float]
+
+
 @dataclass
 class AreaVisit:
     """One visit of a search area: seconds spent driving (including to the dock and back),
@@ -129,6 +141,7 @@ class MissionContext:
     map_anchor: MapAnchor | None = None         # this flight's odometry on the building map
     located: dict[str, Location] = field(default_factory=dict)
     area_visits: list[AreaVisit] = field(default_factory=list)
+    map_areas: dict[str, MapArea] = field(default_factory=dict)   # the building map's search areas
 
     @property
     def visit(self) -> AreaVisit | None:

@@ -20,10 +20,11 @@ from collections.abc import Callable
 from py_trees.behaviour import Behaviour
 
 from behaviours import (AnchorOnPad, BatteryCovers, BatteryOk, BeginArea, CentreOnMarker, ChargeBattery,
-                        CoBotNavigate, EndArea, FlyLeg, FollowPattern, GoToLastSighting, Hover, Land, LocateMarker,
-                        MarkerCentred, MarkerVisible, ReverseTrajectory, TakeOff)
-from mission.bt import (Fallback, ForceFailure, ForceSuccess, LoopString, ReactiveFallback, ReactiveSequence,
-                        RetryUntilSuccessful, ScriptNode, Sequence, SubTree, Switch3, attach_conditions)
+                        CoBotNavigate, EndArea, FlyLeg, FollowPattern, GoToLastSighting, Hover, Land, LawnmowerForArea,
+                        LocateMarker, MarkerCentred, MarkerVisible, ReverseTrajectory, TakeOff)
+from mission.bt import (Fallback, ForceFailure, ForceSuccess, Inverter, LoopString, ReactiveFallback,
+                        ReactiveSequence, RetryUntilSuccessful, ScriptNode, Sequence, SubTree, Switch3,
+                        attach_conditions)
 
 HOVER_OVER_TARGET_S = 2.0
 LANDING_HOLD_FRAMES = 15     # half a second within the threshold over the pad
@@ -248,25 +249,23 @@ def scripted_search(pattern: str = "legs", place: str = "office") -> Behaviour:
                      return_home_and_land()], name="ScriptedSearch")
 
 
-# The building's search areas in the order the CoBot visits them (mission/worlds/building.yaml):
-# (place, lawnmower width across the rows, row length, side the rows step to). Width 0 is a
-# single forward row, for a narrow room; the rows are 0.8 m apart (the camera sees 0.9 m
-# across at 1 m) and flown at a 150 px imagined offset (0.35 m/s).
-BUILDING_AREAS: tuple[tuple[str, float, float, str], ...] = (
-    ("copy_room", 0.0, 2.5, "left"), ("kitchen", 1.6, 2.5, "right"), ("lab", 1.6, 3.0, "right"),
-    ("office", 1.6, 2.5, "left"), ("storage", 0.8, 2.0, "left"))
+# The building's search areas in the order the CoBot visits them (mission/worlds/building.yaml).
+BUILDING_AREAS: tuple[str, ...] = ("copy_room", "kitchen", "lab", "office", "storage")
+# Lawnmower rows 0.8 m apart (the camera sees 0.9 m across at 1 m), flown at a 150 px
+# imagined offset (0.35 m/s); width, length and turn come from the area (LawnmowerForArea).
 AREA_PATTERN = {"pattern": "lawnmower", "width": "{width}", "length": "{length}", "spacing": 0.8,
                 "turn": "{turn}", "offset_px": 150.0}
 CHARGE_TO_PCT = 95.0
 
 
 def search_area(dock: str = "dock") -> Behaviour:
-    """One area of the object search (the SearchArea subtree; ports area, width, length,
-    turn): drive there, charging on the dock first when the battery cannot cover the area;
-    take off, anchor the odometry on the pad, fly the area's lawnmower until the target is
-    centred and located; fly home and land. A search cut short by a low battery is flown
-    again after a charge. SUCCESS when the target was centred, FAILURE when the area was
-    searched without it."""
+    """One area of the object search (the SearchArea subtree; port area): size the
+    lawnmower from the area's record on the building map; drive there, charging on the
+    dock first when the battery cannot cover the area; take off, anchor the odometry on
+    the pad, fly the lawnmower until the target is centred and located; fly home and land.
+    A search cut short by a low battery is flown again after a charge. SUCCESS when the
+    area was searched (found or not) and the drone is back on the CoBot; FAILURE when
+    that could not be done."""
     recharge = Sequence([CoBotNavigate(name="DriveToDock", goal=dock),
                          ChargeBattery(name="ChargeBattery", to_pct=CHARGE_TO_PCT)], name="Recharge")
     search = find_and_hover(FollowPattern(name="SearchPattern", **AREA_PATTERN), area="{area}")
@@ -280,18 +279,22 @@ def search_area(dock: str = "dock") -> Behaviour:
                       EndArea(name="EndArea", marker="target"),
                       Fallback([MarkerCentred(name="TargetCentred", marker="target"),
                                 BatteryOk(name="SearchNotCutShort")], name="AreaDone")], name="VisitArea")
-    return Sequence([RetryUntilSuccessful(visit, name="ResumeAfterCharge", num_attempts=3),
-                     MarkerCentred(name="TargetFoundHere", marker="target")], name="SearchOneArea")
+    return Sequence([LawnmowerForArea(name="SizeUpArea", area="{area}", spacing=AREA_PATTERN["spacing"],
+                                      width="{width}", length="{length}", turn="{turn}"),
+                     RetryUntilSuccessful(visit, name="ResumeAfterCharge", num_attempts=3)], name="SearchOneArea")
 
 
-def object_search(areas: tuple[tuple[str, float, float, str], ...] = BUILDING_AREAS) -> Behaviour:
-    """The object-search service: the CoBot carries the drone to each area in turn
-    (SearchArea subtrees under a Fallback), and the first area where the target is centred
-    ends the mission; when every area was searched without it the Fallback fails and the
-    mission ends not found."""
-    return Fallback([SubTree("SearchArea", search_area(), name=f"Search_{place}", area=place, width=width,
-                             length=length, turn=turn) for place, width, length, turn in areas],
-                    name="SearchAreasInOrder")
+def object_search(areas: tuple[str, ...] = BUILDING_AREAS) -> Behaviour:
+    """The object-search service: a LoopString pops the areas in order into {area} and
+    runs the SearchArea subtree for each; after an area the loop goes on while the target
+    is not centred (Inverter) and stops, failing, once it is, so the Fallback's
+    TargetFound decides: SUCCESS found, FAILURE when every area was searched without it
+    (if_empty FAILURE: `not found`) or an area's search could not be completed."""
+    per_area = Sequence([SubTree("SearchArea", search_area(), name="SearchThisArea", area="{area}"),
+                         Inverter(MarkerCentred(name="TargetCentredHere", marker="target"), name="NotFoundYet")],
+                        name="SearchNextArea")
+    loop = LoopString(per_area, name="EachArea", queue=";".join(areas), value="{area}", if_empty="FAILURE")
+    return Fallback([loop, MarkerCentred(name="TargetFound", marker="target")], name="ObjectSearch")
 
 
 # The bundled trees: file name -> builder (mission/trees/NAME.xml == export of the builder).

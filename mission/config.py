@@ -83,30 +83,32 @@ def _short(value: object) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
-def tree_port_values(root: Any, port_name: str) -> Iterator[str]:
-    """The literal values the tree's leaves get on port `port_name`: set on the leaf, or
-    passed in as SubTree literals to a `{key}` the leaf reads; keys set at run time cannot
-    be known and are skipped."""
+def tree_port_values(root: Any, port_name: str, node_id: str | None = None) -> Iterator[str]:
+    """The literal values the tree's leaves (of `node_id` only, if given) get on port
+    `port_name`: set on the leaf,
+    passed in as SubTree literals to a `{key}` the leaf reads, or popped into `{key}` by a
+    LoopString over a literal queue; keys set at run time cannot be known and are skipped."""
     from behaviours.base import PortsMixin, is_reference, reference_key
-    from mission.bt import SubTree
+    from mission.bt import LoopString, SubTree
 
-    def walk(node: Any, known: dict[str, Any]) -> Iterator[str]:
+    def lookup(known: dict[str, tuple[Any, ...]], value: Any) -> tuple[Any, ...]:
+        return known.get(reference_key(value).lstrip("@"), ()) if is_reference(value) else (value,)
+
+    def walk(node: Any, known: dict[str, tuple[Any, ...]]) -> Iterator[str]:
         if isinstance(node, SubTree):
             inner = dict(known) if node.autoremap else {}
             for key, value in node.remapping.items():
-                if value == "{=}":
-                    inner[key] = known.get(key)
-                elif is_reference(value):
-                    inner[key] = known.get(reference_key(value).lstrip("@"))
-                else:
-                    inner[key] = value
+                inner[key] = known.get(key, ()) if value == "{=}" else lookup(known, value)
             known = inner
-        elif isinstance(node, PortsMixin) and any(port.name == port_name for port in node.PORTS):
-            value = node.raw_port(port_name)
-            if is_reference(value):
-                value = known.get(reference_key(value).lstrip("@"))
-            if isinstance(value, str) and value:
-                yield value
+        elif isinstance(node, LoopString):
+            queue, target = node.raw_port("queue"), node.raw_port("value")
+            if not is_reference(queue) and is_reference(target):
+                known = {**known, reference_key(target).lstrip("@"): tuple(queue.split(";") if queue else ())}
+        elif (isinstance(node, PortsMixin) and any(port.name == port_name for port in node.PORTS)
+              and node_id in (None, getattr(type(node), "BT_ID", None) or type(node).__name__)):
+            for value in lookup(known, node.raw_port(port_name)):
+                if isinstance(value, str) and value:
+                    yield value
         for child in node.children:
             yield from walk(child, known)
 
@@ -123,12 +125,18 @@ def check_tree_markers(config: MissionConfig, root: Any) -> None:
 
 
 def check_tree_places(world: Any, root: Any) -> None:
-    """ConfigError when the tree drives the CoBot (a `goal` port) to a place the world's
-    building map does not have: one sentence before the mission, not a failed drive in it."""
+    """ConfigError when the tree drives the CoBot (a `goal` port) to a place, or sizes a
+    search for an area (LawnmowerForArea), the world's building map does not have: one
+    sentence before the mission, not a failed drive in it."""
     for name in tree_port_values(root, "goal"):
         if name not in world.places:
             raise ConfigError(f"{world.source}: places: the tree drives the CoBot to {name!r}, which world "
                               f"{world.name!r} does not have (its places are {', '.join(world.places)})")
+    areas = [a.name for a in world.areas]
+    for name in tree_port_values(root, "area", "LawnmowerForArea"):
+        if name not in areas:
+            raise ConfigError(f"{world.source}: areas: the tree searches area {name!r}, which world {world.name!r} "
+                              f"does not have (its areas are {', '.join(areas) or 'none'})")
 
 
 def parse_safety(f: Fields) -> SafetyLimits:

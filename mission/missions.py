@@ -4,13 +4,15 @@ This is what `cosearch run` does, and what tests and sweeps call."""
 
 from __future__ import annotations
 
+import dataclasses
+import json
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 from py_trees.behaviour import Behaviour
 
-from behaviours import MissionContext, register_mission_leaves
+from behaviours import MapArea, MissionContext, register_mission_leaves
 from control import SpeedModel
 from mission.bundled import bundled_names, bundled_path
 from mission.config import MissionConfig, check_tree_markers, check_tree_places, load_config
@@ -23,6 +25,7 @@ from perception import Vision, VisualOdometry
 from robots.clock import WallClock
 from robots.interfaces import CoBot
 from robots.profiles import PlatformProfile, load_profile
+from robots.schema import ConfigError
 from robots.sim.faults import Fault
 from robots.sim.simulator import Scene, Simulation
 from robots.sim.world import World
@@ -49,12 +52,41 @@ def speed_model(profile: PlatformProfile) -> SpeedModel:
                       hover_tau=d.hover_tau_s)
 
 
-def build_context(config: MissionConfig, profile: PlatformProfile, drone, cobot
-                  ) -> tuple[MissionContext, VisualOdometry | None]:
-    """The MissionContext (and visual odometry, when legs close on it) for a config and a
-    platform: one construction for simulated, replayed and real missions, so a replay flies
-    the tree exactly as it was flown."""
-    context = MissionContext(drone=drone, cobot=cobot, vision=Vision(config.markers),
+def map_areas(world: World | None) -> dict[str, MapArea]:
+    """The search areas of a world's building map as the leaves see them (none without a world)."""
+    if world is None:
+        return {}
+    return {a.name: MapArea(a.name, (world.places[a.place].x, world.places[a.place].y),
+                            world.places[a.place].heading, a.min_xy, a.max_xy) for a in world.areas}
+
+
+MAP_AREAS_ATTACHMENT = "map_areas.json"
+
+
+def map_areas_json(areas: dict[str, MapArea]) -> str:
+    """The map areas as the JSON a log attaches (a replay reads them back with
+    map_areas_from_json; floats round-trip exactly)."""
+    return json.dumps([dataclasses.asdict(a) for a in areas.values()], indent=1)
+
+
+def map_areas_from_json(text: str | bytes, where: str) -> dict[str, MapArea]:
+    """The map areas of a log's attachment; ConfigError naming `where` when malformed."""
+    try:
+        rows = json.loads(text)
+        areas = [MapArea(r["name"], tuple(r["stop_xy"]), r["stop_heading"], tuple(r["min_xy"]), tuple(r["max_xy"]))
+                 for r in rows]
+    except (ValueError, TypeError, KeyError) as exc:
+        raise ConfigError(f"{where}: expected a list of search areas (name, stop_xy, stop_heading, min_xy, "
+                          f"max_xy), got a malformed one ({exc})") from None
+    return {a.name: a for a in areas}
+
+
+def build_context(config: MissionConfig, profile: PlatformProfile, drone, cobot,
+                  areas: dict[str, MapArea] | None = None) -> tuple[MissionContext, VisualOdometry | None]:
+    """The MissionContext (and visual odometry, when legs close on it) for a config, a
+    platform and the building map's search areas (map_areas(world)): one construction for
+    simulated, replayed and real missions, so a replay flies the tree exactly as it was flown."""
+    context = MissionContext(map_areas=dict(areas or {}), drone=drone, cobot=cobot, vision=Vision(config.markers),
                              controller=config.controller, speed=speed_model(profile),
                              frame_period_s=1.0 / profile.camera.frame_rate,
                              close_legs_on=config.close_legs_on, camera=profile.camera,
@@ -106,7 +138,7 @@ def sim_mission(tree: str | Path | Behaviour = "cobot_search", world: str | Worl
     scene = world if isinstance(world, Scene) else Scene.build(world)
     platform = load_profile(config.profile)
     sim = Simulation(scene, platform, seed=seed, noise=noise, faults=faults)
-    context, odometry = build_context(config, platform, sim.drone, sim.cobot)
+    context, odometry = build_context(config, platform, sim.drone, sim.cobot, map_areas(scene.world))
     runner = MissionRunner(root, context, SimBackend(sim), time_limit_s=config.mission_time_s, safety=config.safety,
                            odometry=odometry, observers=observers)
     return SimMission(root, tree_xml, scene.world, config, platform, sim, context, runner, registry)

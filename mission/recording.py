@@ -15,7 +15,7 @@ import yaml
 from logs import messages as m
 from logs.recorder import McapRecorder
 from mission.config import MissionConfig, parse_config
-from mission.missions import HardwareMission, SimMission
+from mission.missions import MAP_AREAS_ATTACHMENT, HardwareMission, SimMission, map_areas_json
 from mission.runner import MissionResult
 from perception import Vision
 from robots.profiles import profile_names
@@ -58,9 +58,12 @@ def _profile_yaml(name_or_path: str) -> str | None:
 
 
 def mission_attachments(mission: Mission) -> dict[str, str]:
-    """mission.xml, config.yaml, profile.yaml (so the replay needs no bundled file) and
-    world.yaml when the world came from a file."""
+    """mission.xml, config.yaml, profile.yaml (so the replay needs no bundled file),
+    world.yaml when the world came from a file, and map_areas.json, the building map's
+    search areas the leaves read (mission.missions.map_areas_json), when it has any."""
     out = {"mission.xml": mission.tree_xml, "config.yaml": _config_yaml(mission.config)}
+    if mission.context.map_areas:
+        out[MAP_AREAS_ATTACHMENT] = map_areas_json(mission.context.map_areas)
     profile = _profile_yaml(mission.config.profile)
     if profile is not None:
         out["profile.yaml"] = profile

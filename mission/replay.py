@@ -19,7 +19,8 @@ from logs import messages as m
 from logs.reader import REPLAY_TOPICS, LogError, McapLog
 from logs.replay import Divergence, EndOfLog, ReplayBackend, ReplayReport
 from mission.config import MissionConfig, check_tree_markers, parse_config
-from mission.missions import build_context, mission_registry
+from behaviours import MapArea
+from mission.missions import MAP_AREAS_ATTACHMENT, build_context, map_areas_from_json, mission_registry
 from mission.registry import NodeRegistry
 from mission.runner import MissionRunner, Tick
 from mission.xml import load_tree
@@ -36,6 +37,15 @@ class _Diverged(Exception):
 def _yaml(text: bytes, where: str) -> Any:
     """An attachment's YAML, safe-loaded and bounded like a file (ConfigError naming `where`)."""
     return parse_yaml(text, where)
+
+
+def logged_map_areas(log: McapLog) -> dict[str, MapArea]:
+    """The building map's search areas the mission's leaves read (the map_areas.json
+    attachment; none in a log without one)."""
+    files = log.attachments()
+    if MAP_AREAS_ATTACHMENT not in files:
+        return {}
+    return map_areas_from_json(files[MAP_AREAS_ATTACHMENT], f"{log.path}:{MAP_AREAS_ATTACHMENT}")
 
 
 def load_logged_mission(log: McapLog, tree: str | Path | None = None, registry: NodeRegistry | None = None
@@ -152,7 +162,7 @@ def check(path: str | Path, tree: str | Path | None = None, registry: NodeRegist
                            "so it cannot be replayed")
         root, config, profile, described = load_logged_mission(log, tree, registry)
         backend = ReplayBackend(log.ticks(REPLAY_TOPICS), str(path))
-        context, odometry = build_context(config, profile, backend.drone, backend.cobot)
+        context, odometry = build_context(config, profile, backend.drone, backend.cobot, logged_map_areas(log))
         comparer = _Comparer(backend)
         runner = MissionRunner(root, context, backend, time_limit_s=config.mission_time_s, safety=config.safety,
                                odometry=odometry, observers=[comparer])

@@ -354,14 +354,12 @@ def test_every_bundled_tree_guards_its_search_with_the_battery_flag():
     from mission.builders import BUNDLED
     from mission.bt import ReactiveSequence
 
-    from mission.builders import BUILDING_AREAS
-
     for name, builder in BUNDLED.items():
         if name.startswith("paper_"):
             continue    # the paper's protocol as published has no battery guard (the supervisor's critical landing holds)
         guards = [n for n in builder().iterate() if isinstance(n, ReactiveSequence)
                   and type(n.children[0]).__name__ == "BatteryOk"]
-        assert len(guards) == (len(BUILDING_AREAS) if name == "object_search" else 1), name   # one per search
+        assert len(guards) == 1, name   # one per search (object_search: one SubTree body for every area)
 
 
 # Recorded and replayed, with the schedule in the log ----------------------------------------

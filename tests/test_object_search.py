@@ -8,6 +8,7 @@ fixture on both cores and return plain data."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import multiprocessing
 from functools import lru_cache
@@ -41,7 +42,7 @@ TARGET_IN_B = [{"name": "target", "kind": "colour", "colour": "pink", "shape": "
                 "position": [6.0, 3.8]}]
 TARGET_NOWHERE = [{"name": "target", "kind": "colour", "colour": "pink", "shape": "square", "size": 0.2,
                    "position": [1.0, 4.5]}]
-AREAS = (("room_a", 0.0, 1.6, "left"), ("room_b", 0.0, 1.6, "left"))
+AREAS = ("room_a", "room_b")
 
 
 def _world(markers):
@@ -88,7 +89,8 @@ def test_the_target_is_found_in_its_area_and_placed_on_the_map(flown, seed):
     assert r["surfaces"] == ["cobot", "cobot"]     # back on the CoBot after every area
     first, second = r["areas"]
     assert first["drive_s"] > 0 and first["flight_s"] > first["search_s"] > 0
-    assert second["start_s"] == pytest.approx(first["end_s"])
+    # LoopString returns RUNNING after a child's SUCCESS: the next area starts on the next tick.
+    assert second["start_s"] - first["end_s"] == pytest.approx(1 / 30, abs=1e-6)
     assert first["battery_end_pct"] < first["battery_start_pct"]
     assert second["start_s"] < r["located_s"] < second["end_s"]
 
@@ -148,9 +150,9 @@ def test_world_areas_parse_and_name_the_area_of_a_point():
     assert [a.name for a in world.areas] == ["room_a", "room_b"]
     assert world.area_at(6.0, 3.8) == "room_b" and world.area_at(1.0, 4.5) is None
     building = resolve_world("building")
-    assert len(building.areas) >= 5 and [a for a, *_ in BUILDING_AREAS] == [a.name for a in building.areas]
+    assert len(building.areas) >= 5 and list(BUILDING_AREAS) == [a.name for a in building.areas]
     target = building.marker("target")
-    assert building.area_at(target.x, target.y) == "lab" != BUILDING_AREAS[0][0]
+    assert building.area_at(target.x, target.y) == "lab" != BUILDING_AREAS[0]
     empty = resolve_world("building_no_target").marker("target")
     assert resolve_world("building_no_target").area_at(empty.x, empty.y) is None
 
@@ -230,16 +232,44 @@ def test_the_sweep_counts_an_area_searched_twice_only_after_a_charge():
 
 
 @pytest.mark.parametrize("change, message", [
-    (('width="1.6" length="3.0"', 'width="-1" length="3.0"'),
-     "SubTree 'SearchArea' sets width='-1', which reaches BatteryCovers port 'width' (line 18) and expects a "
-     "value of at least 0.0, got '-1'"),
-    (('length="3.0"', 'length="long"'), "sets length='long', which reaches BatteryCovers port 'length'"),
+    (("queue=\"copy_room;kitchen;", "queue=\"copy_room;attic;"),
+     "places: the tree drives the CoBot to 'attic', which world 'building' does not have"),
+    (('spacing="0.8" width="{width}"', 'spacing="wide" width="{width}"'),
+     "LawnmowerForArea 'SizeUpArea': port 'spacing' expects a number, got 'wide'"),
+    (("queue=\"copy_room;kitchen;", "queue=\"copy_room;hall_lab;"),
+     "areas: the tree searches area 'hall_lab', which world 'building' does not have"),
 ])
-def test_a_bad_area_value_through_a_subtree_port_is_refused_when_the_tree_loads(tmp_path, capsys, change, message):
+def test_a_bad_area_in_the_loop_or_its_pattern_is_refused_when_the_tree_loads(tmp_path, capsys, change, message):
     from mission.cli import main
     from mission.missions import tree_path
     bad = tmp_path / "bad.xml"
-    bad.write_text(tree_path("object_search").read_text().replace(*change))
+    text = tree_path("object_search").read_text()
+    assert change[0] in text
+    bad.write_text(text.replace(*change))
     assert main(["run", str(bad), "--world", "building", "--no-log", "--out", str(tmp_path / "run")]) == 2
     err = capsys.readouterr().err.strip()
-    assert message in err and str(bad) in err and len(err.splitlines()) == 1
+    assert message in err and len(err.splitlines()) == 1, err
+
+
+def test_the_lawnmower_is_sized_from_the_area_on_the_building_map():
+    from behaviours.areas import lawnmower_for
+    from mission.missions import map_areas
+    areas = map_areas(resolve_world("building"))
+    # The lab: 3.5 m deep ahead of the CoBot's stop (facing north), 2.1 m of floor to the east (right).
+    assert lawnmower_for(areas["lab"], 0.8, 0.5) == (1.6, 3.0, "right")
+    # The copy room is 1.2 m wide: one row down its middle.
+    width, length, _ = lawnmower_for(areas["copy_room"], 0.8, 0.5)
+    assert width == 0.0 and length == pytest.approx(2.7)
+    # The office faces south: east is its left.
+    assert lawnmower_for(areas["office"], 0.8, 0.5)[2] == "left"
+    behind = dataclasses.replace(areas["lab"], stop_heading=-math.pi / 2)
+    assert lawnmower_for(behind, 0.8, 0.5) is None
+    assert lawnmower_for(dataclasses.replace(areas["lab"], stop_heading=None), 0.8, 0.5) is None
+
+
+def test_the_area_loop_is_one_subtree_over_a_loopstring():
+    from mission.bt import LoopString, SubTree
+    root = object_search(AREAS)
+    loops = [n for n in root.iterate() if isinstance(n, LoopString)]
+    assert len(loops) == 1 and loops[0].raw_port("queue") == "room_a;room_b"
+    assert len([n for n in root.iterate() if isinstance(n, SubTree)]) == 1

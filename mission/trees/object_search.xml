@@ -1,16 +1,21 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <root BTCPP_format="4" main_tree_to_execute="MainTree">
     <BehaviorTree ID="MainTree">
-        <Fallback name="SearchAreasInOrder">
-            <SubTree ID="SearchArea" name="Search_copy_room" area="copy_room" width="0.0" length="2.5" turn="left"/>
-            <SubTree ID="SearchArea" name="Search_kitchen" area="kitchen" width="1.6" length="2.5" turn="right"/>
-            <SubTree ID="SearchArea" name="Search_lab" area="lab" width="1.6" length="3.0" turn="right"/>
-            <SubTree ID="SearchArea" name="Search_office" area="office" width="1.6" length="2.5" turn="left"/>
-            <SubTree ID="SearchArea" name="Search_storage" area="storage" width="0.8" length="2.0" turn="left"/>
+        <Fallback name="ObjectSearch">
+            <LoopString name="EachArea" queue="copy_room;kitchen;lab;office;storage" if_empty="FAILURE" value="{area}">
+                <Sequence name="SearchNextArea">
+                    <SubTree ID="SearchArea" name="SearchThisArea" area="{area}"/>
+                    <Inverter name="NotFoundYet">
+                        <MarkerCentred name="TargetCentredHere" marker="target"/>
+                    </Inverter>
+                </Sequence>
+            </LoopString>
+            <MarkerCentred name="TargetFound" marker="target"/>
         </Fallback>
     </BehaviorTree>
     <BehaviorTree ID="SearchArea">
         <Sequence name="SearchOneArea">
+            <LawnmowerForArea name="SizeUpArea" area="{area}" spacing="0.8" width="{width}" length="{length}" turn="{turn}"/>
             <RetryUntilSuccessful name="ResumeAfterCharge" num_attempts="3">
                 <Sequence name="VisitArea">
                     <BeginArea area="{area}"/>
@@ -109,7 +114,6 @@
                     </Fallback>
                 </Sequence>
             </RetryUntilSuccessful>
-            <MarkerCentred name="TargetFoundHere" marker="target"/>
         </Sequence>
     </BehaviorTree>
     <TreeNodesModel>
@@ -186,6 +190,15 @@
         <Action ID="Land">
             <description>Land on whatever is below.</description>
         </Action>
+        <Action ID="LawnmowerForArea">
+            <input_port name="area" type="std::string">search area of the building map</input_port>
+            <input_port name="spacing" type="double" default="0.8">distance between the rows (m)</input_port>
+            <input_port name="margin" type="double" default="0.5">the rows stop this far short of the far wall (m)</input_port>
+            <output_port name="width" type="double">lawnmower: width across the rows (m)</output_port>
+            <output_port name="length" type="double">lawnmower: row length (m)</output_port>
+            <output_port name="turn" type="std::string">lawnmower: the side the rows step to</output_port>
+            <description>Size the lawnmower that covers a search area of the building map.</description>
+        </Action>
         <Action ID="LocateMarker">
             <input_port name="marker" type="std::string">marker name from the mission config</input_port>
             <input_port name="area" type="std::string" default="">the search area, for the report</input_port>
@@ -210,9 +223,6 @@
         </Action>
         <SubTree ID="SearchArea">
             <input_port name="area"/>
-            <input_port name="width"/>
-            <input_port name="length"/>
-            <input_port name="turn"/>
         </SubTree>
     </TreeNodesModel>
 </root>
