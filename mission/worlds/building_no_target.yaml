@@ -53,7 +53,7 @@ markers:
 distractors:
   - {shape: rect, colour: white, size: [0.297, 0.21], position: [4.1, 2.6], yaw_deg: 15}     # copy paper
   - {shape: rect, colour: grey, size: [0.6, 0.5], position: [3.7, 1.6]}
-  - {shape: disc, colour: navy, size: 0.8, position: [8.7, 7.2]}                            # chair mat
+  - {shape: disc, colour: black, size: 0.8, position: [8.7, 7.2]}                           # chair mat (a navy one passed for the blue pad)
   - {shape: rect, colour: brown, size: [0.5, 0.4], position: [9.4, 8.6], yaw_deg: 10}
   - {shape: rect, colour: red, size: [0.18, 0.18], position: [8.1, 8.0], yaw_deg: 30}       # a red coaster, not pink
   - {shape: rect, colour: beige, size: [0.6, 0.3], position: [12.9, 7.0], yaw_deg: 90}
