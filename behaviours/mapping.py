@@ -5,26 +5,40 @@ centred marker's map position is that anchor composed with the odometry since.""
 from __future__ import annotations
 
 import math
+from typing import Any
 
 from py_trees.common import Status
 
-from behaviours.base import Port
+from behaviours.base import Port, PortError, is_reference
 from behaviours.context import Location, MapAnchor
 from behaviours.mission_leaf import MissionLeaf
 
 class AnchorOnPad(MissionLeaf):
     """Anchor this flight's visual odometry on the building map.
 
-    Ports: marker (the CoBot's pad, default `home`). Reads @observation, @cobot_status and
-    the mission's visual odometry. Run right after TakeOff: the drone's map position is the
-    CoBot's pose composed with the drone's offset from the pad seen in the frame (the
-    take-off drift is measured, not assumed away), heading the CoBot's. SUCCESS once
-    anchored; if the pad is not in view within 1 s the anchor is the CoBot's pose itself
-    (logged as a warning) and it still SUCCEEDs; FAILURE when the mission has no visual
-    odometry (config close_legs_on: odometry)."""
+    Ports: marker (the CoBot's pad, default `home`); unseen (what to do when the pad is not
+    in view within 1 s: `fail`, or `cobot_pose`, the default: anchor on the CoBot's pose
+    itself, logged as a warning). Reads @observation, @cobot_status and the mission's
+    visual odometry. Run right after TakeOff: the drone's map position is the CoBot's pose
+    composed with the drone's offset from the pad seen in the frame (the take-off drift,
+    which the odometry does not see during the climb, is measured, not assumed away),
+    heading the CoBot's. SUCCESS once anchored; RUNNING while looking for the pad; FAILURE
+    with `unseen=fail` after that second, or when the mission has no visual odometry
+    (config close_legs_on: odometry). A tree that would rather find the pad than anchor
+    on the CoBot's pose (half a metre off after a drifting climb) looks for it after a
+    FAILURE and anchors again."""
 
-    PORTS = (Port("marker", str, "home", "the pad on the CoBot (a marker name)"),)
+    PORTS = (Port("marker", str, "home", "the pad on the CoBot (a marker name)"),
+             Port("unseen", str, "cobot_pose", "pad not in view within 1 s: fail, or cobot_pose (anchor on the "
+                                               "CoBot's pose)"))
     WAIT_S = 1.0
+    UNSEEN = ("fail", "cobot_pose")
+
+    def __init__(self, name: str | None = None, **ports: Any) -> None:
+        super().__init__(name, **ports)
+        unseen = self.raw_port("unseen")
+        if not is_reference(unseen) and unseen not in self.UNSEEN:
+            raise PortError(f"{self._label()}: port 'unseen' expects fail or cobot_pose, got {unseen!r}")
 
     def initialise(self) -> None:
         self._start = self.now()
@@ -33,6 +47,10 @@ class AnchorOnPad(MissionLeaf):
         odometry = self.context.odometry_position
         if odometry is None:
             self.feedback_message = "needs visual odometry (config close_legs_on: odometry)"
+            return Status.FAILURE
+        unseen = self.port("unseen")
+        if unseen not in self.UNSEEN:
+            self.feedback_message = f"port 'unseen' expects fail or cobot_pose, got {unseen!r}"
             return Status.FAILURE
         pose = self.cobot_status.pose
         found = self.detect(self.port("marker")) if self.observation.frame is not None else None
@@ -43,6 +61,10 @@ class AnchorOnPad(MissionLeaf):
         if found is not None:
             to_pad = self.context.metres_from_pixel(found.u, found.v, self.observation.navdata.altitude_m)
             fwd, left = -to_pad[0], -to_pad[1]
+        elif unseen == "fail":
+            self.feedback_message = "pad not in view"
+            self.log("pad not in view after take-off", "warning")
+            return Status.FAILURE
         else:
             self.log("pad not in view after take-off: anchored on the CoBot's pose", "warning")
         c, s = math.cos(pose.theta), math.sin(pose.theta)

@@ -258,6 +258,17 @@ AREA_PATTERN = {"pattern": "lawnmower", "width": "{width}", "length": "{length}"
 CHARGE_TO_PCT = 95.0
 
 
+def anchor_on_pad(home: str = "home") -> Behaviour:
+    """Anchor the flight on the map through the pad; when a drifting climb took the pad out
+    of view, look for it (the home search's expanding square, on odometry) and anchor on
+    it then, or, not found, on the CoBot's pose."""
+    look = ForceSuccess(until_found(home, FollowPattern(name="LookForPad", **HOME_SEARCH), name="SearchForPad"),
+                        name="LookForPadOnce")
+    return Fallback([AnchorOnPad(name="AnchorOnPad", marker=home, unseen="fail"),
+                     Sequence([look, AnchorOnPad(name="AnchorOnPadOrCoBot", marker=home)], name="FindPadThenAnchor")],
+                    name="AnchorOnMap")
+
+
 def search_area(dock: str = "dock") -> Behaviour:
     """One area of the object search (the SearchArea subtree; port area): size the
     lawnmower from the area's record on the building map; drive there, charging on the
@@ -273,7 +284,7 @@ def search_area(dock: str = "dock") -> Behaviour:
                       Fallback([BatteryCovers(name="BatteryCovers", **AREA_PATTERN), recharge], name="EnoughBattery"),
                       CoBotNavigate(name="DriveToArea", goal="{area}"),
                       TakeOff(name="TakeOff", altitude=1.0),
-                      AnchorOnPad(name="AnchorOnPad", marker="home"),
+                      anchor_on_pad(),
                       ForceSuccess(while_battery_ok(search), name="SearchOnce"),
                       return_home_and_land(),
                       EndArea(name="EndArea", marker="target"),

@@ -273,3 +273,23 @@ def test_the_area_loop_is_one_subtree_over_a_loopstring():
     loops = [n for n in root.iterate() if isinstance(n, LoopString)]
     assert len(loops) == 1 and loops[0].raw_port("queue") == "room_a;room_b"
     assert len([n for n in root.iterate() if isinstance(n, SubTree)]) == 1
+
+
+def test_a_pad_out_of_view_after_take_off_is_looked_for_before_the_flight_is_anchored():
+    # A drifting climb is what takes the pad out of view; a 0.8 m leg to the right stands
+    # in for it. Anchoring on the CoBot's pose would put the flight 0.8 m off the map.
+    from behaviours import FlyLeg, Land, TakeOff
+    from mission.bt import Sequence
+    from mission.builders import anchor_on_pad
+    tree = Sequence([TakeOff(altitude=1.0), FlyLeg(direction="right", distance=0.8), anchor_on_pad(), Land()])
+    mission = sim_mission(tree, _world(TARGET_IN_B), seed=0)
+    at_anchor = []
+    mission.runner.observers.append(
+        lambda tick: at_anchor.append((tick.truth.drone.x, tick.truth.drone.y, tick.context.odometry_position))
+        if tick.context.map_anchor is not None and not at_anchor else None)
+    result = mission.run()
+    texts = [e["text"] for e in result.events]
+    assert "pad not in view after take-off" in texts
+    assert not any("anchored on the CoBot's pose" in t for t in texts)
+    x, y, odometry = at_anchor[0]
+    assert math.dist(mission.context.map_anchor.to_map(odometry), (x, y)) < 0.10

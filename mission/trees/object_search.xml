@@ -28,7 +28,20 @@
                     </Fallback>
                     <CoBotNavigate name="DriveToArea" goal="{area}"/>
                     <TakeOff altitude="1.0"/>
-                    <AnchorOnPad marker="home"/>
+                    <Fallback name="AnchorOnMap">
+                        <AnchorOnPad marker="home" unseen="fail"/>
+                        <Sequence name="FindPadThenAnchor">
+                            <ForceSuccess name="LookForPadOnce">
+                                <ReactiveFallback name="SearchForPad">
+                                    <MarkerVisible name="HomeVisible" marker="home"/>
+                                    <ForceFailure name="LookForPadUnfound">
+                                        <FollowPattern name="LookForPad" pattern="expanding_square" step="0.3" legs="8"/>
+                                    </ForceFailure>
+                                </ReactiveFallback>
+                            </ForceSuccess>
+                            <AnchorOnPad name="AnchorOnPadOrCoBot" marker="home"/>
+                        </Sequence>
+                    </Fallback>
                     <ForceSuccess name="SearchOnce">
                         <ReactiveSequence name="SearchWhileBatteryOk">
                             <BatteryOk/>
@@ -119,6 +132,7 @@
     <TreeNodesModel>
         <Action ID="AnchorOnPad">
             <input_port name="marker" type="std::string" default="home">the pad on the CoBot (a marker name)</input_port>
+            <input_port name="unseen" type="std::string" default="cobot_pose">pad not in view within 1 s: fail, or cobot_pose (anchor on the CoBot's pose)</input_port>
             <description>Anchor this flight's visual odometry on the building map.</description>
         </Action>
         <Condition ID="BatteryCovers">
