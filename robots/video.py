@@ -3,9 +3,9 @@
 Both drones we fly stream H.264: the Tello EDU as raw Annex-B over UDP 11111, the
 ARDrone 2.0 as PaVE-framed access units over TCP 5555, and the simulated camera ends in
 the same kind of encoder. `H264Decoder` turns those bytes into BGR frames (simulation,
-hardware and replay decode through it); `H264Encoder` turns BGR frames into Annex-B access
-units (the simulated camera and the test emulators use it). Pure classes: no sockets, no
-threads.
+hardware and replay decode through it); `H264Encoder` turns frames (BGR, or planar I420 as
+the simulated camera makes them) into Annex-B access units (the simulated camera and the test
+emulators use it). Pure classes: no sockets, no threads.
 
 Same bytes, same pixels: H.264 decoding is bit-exact by its standard, and the colour
 conversion is `i420_to_bgr` (OpenCV's fixed-point BT.601 limited-range routine), never
@@ -32,6 +32,46 @@ log = logging.getLogger(__name__)
 def bgr_to_i420(frame: np.ndarray) -> np.ndarray:
     """BGR uint8 (h x w x 3) -> planar YUV 4:2:0 (3h/2 x w), BT.601 limited range."""
     return cv2.cvtColor(frame, cv2.COLOR_BGR2YUV_I420)
+
+
+# Rec. ITU-R BT.601, 8-bit limited range (Y 16..235, Cb/Cr 16..240), for BGR channel order:
+# Y = 16 + (65.481 R + 128.553 G + 24.966 B) / 255, Cb = 128 + (-37.797 R - 74.203 G + 112 B) / 255,
+# Cr = 128 + (112 R - 93.786 G - 18.214 B) / 255.
+BT601_BGR_TO_YCBCR = np.array([[24.966, 128.553, 65.481, 16 * 255],
+                               [112.0, -74.203, -37.797, 128 * 255],
+                               [-18.214, -93.786, 112.0, 128 * 255]], np.float32) / 255
+
+
+def bgr_to_i420_upscaled(frame: np.ndarray, scale: int) -> np.ndarray:
+    """A BGR uint8 frame (h x w x 3) -> planar YUV 4:2:0 of the frame scaled up by `scale`
+    (`i420_shape(h * scale, w * scale)`), BT.601 limited range as `bgr_to_i420`.
+
+    What a camera whose sensor is `scale` times smaller than its stream sends: the colour
+    conversion runs at the sensor's resolution (a quarter of the pixels for 2), the luma is
+    scaled up bilinearly (the same pixel centres as `cv2.resize` of the BGR frame), and the
+    chroma planes are the sensor's own chroma scaled to half the stream (for 2: the sensor's
+    chroma as it is, where a BGR upscale followed by 2x2 chroma averaging would blur it)."""
+    h, w = frame.shape[:2]
+    height, width = h * scale, w * scale
+    out = np.empty(i420_shape(height, width), np.uint8)
+    ycbcr = cv2.transform(frame, BT601_BGR_TO_YCBCR)
+    cv2.resize(cv2.extractChannel(ycbcr, 0), (width, height), dst=out[:height], interpolation=cv2.INTER_LINEAR)
+    chroma = out[height:].reshape(2, height // 2, width // 2)
+    for plane, channel in enumerate((1, 2)):
+        c = cv2.extractChannel(ycbcr, channel)
+        if c.shape == chroma.shape[1:]:
+            chroma[plane] = c
+        else:
+            # Chroma smaller than the sensor (scale 1) averages; larger (scale > 2) interpolates.
+            cv2.resize(c, (width // 2, height // 2), dst=chroma[plane],
+                       interpolation=cv2.INTER_AREA if scale < 2 else cv2.INTER_LINEAR)
+    return out
+
+
+def i420_shape(height: int, width: int) -> tuple[int, int]:
+    """The shape of one planar YUV 4:2:0 frame as OpenCV lays it out: Y (h x w), then U and
+    V (each h/2 x w/2) packed row after row into h/2 more rows of width w."""
+    return (height * 3 // 2, width)
 
 
 def i420_to_bgr(planes: np.ndarray) -> np.ndarray:
@@ -173,7 +213,8 @@ def _to_bgr(frame: av.VideoFrame) -> np.ndarray:
 
 
 class H264Encoder:
-    """BGR uint8 frames in, Annex-B H.264 access units out (one per frame).
+    """Frames in (BGR uint8 h x w x 3, or planar I420 uint8 of `i420_shape(h, w)`), Annex-B
+    H.264 access units out (one per frame).
 
     Low latency as a drone streams: libx264 with `zerolatency` (no B-frames, no look-ahead,
     so every frame comes out as soon as it goes in), SPS/PPS repeated before every keyframe
@@ -181,7 +222,12 @@ class H264Encoder:
     datagram) shows a picture again within `gop` frames. Rate control: constant quality
     (`crf`) unless `bitrate_kbps` is given, then average bitrate with a one-second VBV
     buffer, as a drone's firmware holds its link rate. One thread, always: the bytes are a
-    deterministic function of the frames."""
+    deterministic function of the frames.
+
+    One `av.VideoFrame` is reused for every frame: its planes are overwritten in place, which
+    saves the allocation and the copy of `VideoFrame.from_ndarray`. This is safe because
+    libx264 copies the picture into its own buffers before `encode` returns (no look-ahead,
+    no frame threads), so the bytes equal those of a fresh frame each time (tests/test_video.py)."""
 
     def __init__(self, width: int, height: int, frame_rate: float = 30.0, *, gop: int = 15,
                  crf: int = 23, bitrate_kbps: float | None = None, profile: str = "baseline",
@@ -211,6 +257,8 @@ class H264Encoder:
         codec.options = options
         self._codec = codec
         self._pts = 0
+        self._picture: av.VideoFrame | None = None
+        self._planes: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     @classmethod
     def for_camera(cls, width: int, height: int, frame_rate: float, codec: CameraCodec) -> "H264Encoder":
@@ -223,16 +271,34 @@ class H264Encoder:
         return self.encode_access_unit(frame).data
 
     def encode_access_unit(self, frame: np.ndarray) -> AccessUnit:
-        """One BGR frame -> its access unit, with whether it is a keyframe."""
-        if frame.shape != (self.height, self.width, 3) or frame.dtype != np.uint8:
-            raise ValueError(f"expected a {self.height}x{self.width}x3 uint8 BGR frame, "
-                             f"got {frame.shape} {frame.dtype}")
-        picture = av.VideoFrame.from_ndarray(bgr_to_i420(frame), format="yuv420p")
+        """One frame (BGR or planar I420) -> its access unit, with whether it is a keyframe."""
+        h, w = self.height, self.width
+        if frame.dtype != np.uint8 or frame.shape not in ((h, w, 3), i420_shape(h, w)):
+            raise ValueError(f"expected a {h}x{w}x3 uint8 BGR frame or a {h * 3 // 2}x{w} uint8 I420 "
+                             f"frame, got {frame.shape} {frame.dtype}")
+        planes = bgr_to_i420(frame) if frame.ndim == 3 else frame
+        picture = self._reused_picture()
+        y, u, v = self._planes  # type: ignore[misc]
+        y[...] = planes[:h]
+        u[...] = planes[h:h + h // 4].reshape(u.shape)
+        v[...] = planes[h + h // 4:].reshape(v.shape)
         picture.pts = self._pts
         self._pts += 1
         packets = self._codec.encode(picture)
         return AccessUnit(b"".join(bytes(packet) for packet in packets),
                           any(packet.is_keyframe for packet in packets))
+
+    def _reused_picture(self) -> av.VideoFrame:
+        if self._picture is None:
+            self._picture = av.VideoFrame(self.width, self.height, "yuv420p")
+            views = []
+            for plane, (rows, cols) in zip(self._picture.planes, ((self.height, self.width),
+                                                                  (self.height // 2, self.width // 2),
+                                                                  (self.height // 2, self.width // 2))):
+                # A plane's rows may be padded past its width (line_size >= width).
+                views.append(np.frombuffer(plane, np.uint8).reshape(rows, plane.line_size)[:, :cols])
+            self._planes = (views[0], views[1], views[2])
+        return self._picture
 
     def flush(self) -> bytes:
         """Whatever the encoder still holds (nothing, with zerolatency)."""

@@ -111,12 +111,14 @@ def test_floor_is_textured_not_flat(paper_scene, office_scene):
         assert np.abs(np.diff(patch, axis=1)).mean() > 2.0
 
 
+@pytest.mark.parametrize("i420", [False, True])
 @pytest.mark.parametrize("dx,dy,alt,yaw_deg", [(0.0, 0.0, 1.0, 0), (0.15, 0.25, 1.3, 0), (-0.2, 0.1, 1.5, -120)])
-def test_stream_scaled_from_the_sensor_keeps_the_pinhole_geometry(marker_world, ardrone, dx, dy, alt, yaw_deg):
+def test_stream_scaled_from_the_sensor_keeps_the_pinhole_geometry(marker_world, ardrone, dx, dy, alt, yaw_deg, i420):
     """The simulator renders the sensor's image (ardrone2: QVGA-class, sensor_scale 2) and
-    scales it to the 640x360 stream: the marker still lands within a pixel of the stream's
-    pinhole projection."""
+    scales it to the 640x360 stream, as BGR or as the I420 planes the simulated camera hands
+    its encoder: the marker still lands within a pixel of the stream's pinhole projection."""
     from robots.sim.noise import CameraNoise
+    from robots.video import i420_to_bgr
 
     cam = ardrone.camera
     assert cam.sensor_scale == 2 and (cam.sensor.width, cam.sensor.height) == (320, 180)
@@ -124,7 +126,10 @@ def test_stream_scaled_from_the_sensor_keeps_the_pinhole_geometry(marker_world, 
     clean = ardrone.noise_level("none")
     pose = CameraPose(3.0 - dx, 2.5 - dy, alt, yaw=math.radians(yaw_deg))
     frame, _ = CameraNoise(clean, np.random.default_rng(0), cam.height, cam.width, cam.sensor_scale
-                           ).apply(sensor.render(pose))
+                           ).apply(sensor.render(pose), i420=i420)
+    if i420:
+        assert frame.shape == (540, 640)
+        frame = i420_to_bgr(frame)
     assert frame.shape == (360, 640, 3)
     seen = pink_centroid(frame)
     assert seen is not None

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import hashlib
 
+import cv2
 import numpy as np
 import pytest
 
@@ -16,6 +17,8 @@ from robots.video import (
     H264Decoder,
     H264Encoder,
     bgr_to_i420,
+    bgr_to_i420_upscaled,
+    i420_shape,
     i420_to_bgr,
     is_self_contained_keyframe,
     nal_unit_types,
@@ -48,6 +51,44 @@ def test_colour_conversion_is_bt601_limited_range_and_pinned():
     for level in (0, 128, 255):
         flat = np.full((4, 4, 3), level, np.uint8)
         assert np.abs(i420_to_bgr(bgr_to_i420(flat)).astype(int) - level).max() <= 1
+
+
+def test_sensor_frames_convert_at_the_sensor_resolution_as_the_stream_would():
+    """The simulated camera converts to YUV at the sensor's resolution and scales the planes
+    up: flat colours give the codes of converting the scaled-up BGR frame, and luma follows
+    the BGR upscale to within a code."""
+    for bgr in ((0, 0, 0), (255, 255, 255), (128, 128, 128), (30, 200, 90), (255, 0, 255), (40, 40, 220)):
+        flat = np.full((18, 32, 3), bgr, np.uint8)
+        planes = bgr_to_i420_upscaled(flat, 2)
+        assert planes.shape == i420_shape(36, 64)
+        assert np.abs(planes.astype(int) - bgr_to_i420(np.full((36, 64, 3), bgr, np.uint8))).max() <= 1
+        assert np.abs(i420_to_bgr(planes).astype(int) - np.array(bgr)).max() <= 1
+    rng = np.random.default_rng(4)
+    sensor = cv2.GaussianBlur(rng.integers(0, 256, (90, 160, 3), dtype=np.uint8), (5, 5), 1.5)
+    through_bgr = bgr_to_i420(cv2.resize(sensor, (320, 180), interpolation=cv2.INTER_LINEAR))
+    assert np.abs(bgr_to_i420_upscaled(sensor, 2)[:180].astype(int) - through_bgr[:180]).max() <= 1
+    for scale in (1, 3):
+        assert bgr_to_i420_upscaled(sensor[:30, :40], scale).shape == i420_shape(30 * scale, 40 * scale)
+
+
+def test_the_reused_encoder_picture_gives_the_bytes_of_a_fresh_one():
+    """The encoder overwrites one VideoFrame's planes for every frame; libx264 has copied the
+    previous picture by then, so the stream equals one encoded from a fresh frame each time,
+    and BGR or I420 input of the same frame give the same access unit."""
+
+    class FreshPicture(H264Encoder):
+        def _reused_picture(self):
+            self._picture = None
+            return super()._reused_picture()
+
+    rng = np.random.default_rng(9)
+    frames = [cv2.GaussianBlur(rng.integers(0, 256, (72, 128, 3), dtype=np.uint8), (7, 7), 2) for _ in range(20)]
+    reused, fresh, planar = (H264Encoder(128, 72, gop=8), FreshPicture(128, 72, gop=8), H264Encoder(128, 72, gop=8))
+    a = [reused.encode(f) for f in frames]
+    assert a == [fresh.encode(f) for f in frames]
+    assert a == [planar.encode(bgr_to_i420(f)) for f in frames]
+    with pytest.raises(ValueError, match="I420"):
+        reused.encode(np.zeros((72, 128), np.uint8))
 
 
 def _stream(sim: Simulation, ticks: int) -> list:

@@ -152,7 +152,8 @@ class SimDrone(Drone):
         blur = (sample.body_velocity[1] * cam.exposure_s * cam.fx / height,
                 sample.body_velocity[0] * cam.exposure_s * cam.fy / height)
         # The noise runs on every frame, faulted or not, so its draws never shift.
-        frame, fate = self._camera_noise.apply(frame, blur, 1.0 / cam.frame_rate)
+        # The stream frame comes as I420, the encoder's input (no BGR upscale and conversion).
+        frame, fate = self._camera_noise.apply(frame, blur, 1.0 / cam.frame_rate, i420=True)
         self.last_fate = fate
         held = False
         if self.faults and frame is not None:

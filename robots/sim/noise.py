@@ -22,6 +22,7 @@ import cv2
 import numpy as np
 
 from robots.profiles import NoiseLevel
+from robots.video import bgr_to_i420, bgr_to_i420_upscaled
 
 TILE_MARGIN = 96
 
@@ -71,11 +72,16 @@ class CameraNoise:
             self._tile_neg = np.clip(-noise, 0, 255).astype(np.uint8)
 
     def apply(self, frame: np.ndarray, blur_px: tuple[float, float] = (0.0, 0.0),
-              dt_s: float = 1 / 30) -> tuple[np.ndarray | None, FrameFate]:
+              dt_s: float = 1 / 30, *, i420: bool = False) -> tuple[np.ndarray | None, FrameFate]:
         """Noise one clean sensor frame in place and scale it to the stream; returns
         (stream frame or None if dropped, fate).
 
         blur_px: image motion during the exposure (du, dv) in stream pixels.
+        i420: return the stream frame as planar YUV 4:2:0 (what the H.264 encoder takes,
+            robots.video.i420_shape) instead of BGR; the colour conversion then runs at the
+            sensor's resolution (robots.video.bgr_to_i420_upscaled), which is where the
+            simulated camera saves a BGR upscale and a full-size conversion. A frozen frame
+            repeats the last frame this instance delivered, so one instance keeps to one format.
         """
         level = self.level
         draws = self._rng.random(6)
@@ -106,11 +112,16 @@ class CameraNoise:
             cv2.add(frame, self._tile_pos[oy:oy + h, ox:ox + w], dst=frame)
             cv2.subtract(frame, self._tile_neg[TILE_MARGIN - oy:TILE_MARGIN - oy + h,
                                                TILE_MARGIN - ox:TILE_MARGIN - ox + w], dst=frame)
-        if self._scale != 1:
-            frame = cv2.resize(frame, self._stream_size, interpolation=cv2.INTER_LINEAR)
-        if level.jpeg_quality > 0:
-            ok, buf = cv2.imencode(".jpg", frame, [cv2.IMWRITE_JPEG_QUALITY, level.jpeg_quality])
-            frame = cv2.imdecode(buf, cv2.IMREAD_COLOR)
+        if i420 and level.jpeg_quality == 0:
+            frame = bgr_to_i420_upscaled(frame, self._scale)
+        else:
+            if self._scale != 1:
+                frame = cv2.resize(frame, self._stream_size, interpolation=cv2.INTER_LINEAR)
+            if level.jpeg_quality > 0:
+                ok, buf = cv2.imencode(".jpg", frame, [cv2.IMWRITE_JPEG_QUALITY, level.jpeg_quality])
+                frame = cv2.imdecode(buf, cv2.IMREAD_COLOR)
+            if i420:
+                frame = bgr_to_i420(frame)
         self._last = frame
         return frame, FrameFate(False, False)
 
