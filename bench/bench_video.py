@@ -1,7 +1,8 @@
 """The camera's H.264 stream and what it does to logs (issue 12), measured in one run.
 
 - Codec cost: encode + decode of one 640x360 frame at nominal noise through the ARDrone 2.0
-  profile's encoder, as a ratio to what logging the same raw frame cost in format 1.x (a
+  profile's encoder, as the simulated camera does it (the stream frame handed over as I420,
+  decoded to BGR), as a ratio to what logging the same frame (BGR) cost in format 1.x (a
   foxglove.RawImage into a zstd level-1 MCAP, 2 MB chunks, as logs.recorder did), and to
   bare zstd level 1 of its bytes. Target <= 1.5x (of the format 1.x frame path).
 - Log size of a full-rate `cobot_search` (office, seed 0, nominal noise): the file in MB
@@ -46,7 +47,7 @@ WINDOW = 30
 
 
 def _frames(scene: Scene) -> list[np.ndarray]:
-    """Clean renders plus nominal noise, as the camera hands them to its encoder."""
+    """Clean renders plus nominal noise, as the camera hands them to its encoder (I420)."""
     from robots.sim.noise import CameraNoise
 
     profile = load_profile("ardrone2")
@@ -58,7 +59,7 @@ def _frames(scene: Scene) -> list[np.ndarray]:
     while len(frames) < FRAMES:
         sim.drone.send(VelocityCommand(vx=0.2))
         sim.step()
-        frame, _ = noise.apply(sim.renderer.render(sim.drone.camera_pose(), sim.cobot.pose))
+        frame, _ = noise.apply(sim.renderer.render(sim.drone.camera_pose(), sim.cobot.pose), i420=True)
         if frame is not None:
             frames.append(frame.copy())
     return frames
@@ -77,9 +78,9 @@ def _codec_rows(scene: Scene) -> list[dict]:
                                    chunk_size=2 * 1024 * 1024)
         writer = foxglove.open_mcap(Path(tmp) / "raw.mcap", context=context, writer_options=options)
         channel = RawImageChannel(m.IMAGE, context=context)
-        for i, frame in enumerate(frames):
+        for i, planes in enumerate(frames):
             t0 = time.process_time()
-            decoder.decode_access_unit(encoder.encode(frame))
+            frame = decoder.decode_access_unit(encoder.encode(planes))[0]
             t1 = time.process_time()
             compressor.compress(frame.tobytes())
             t2 = time.process_time()
