@@ -6,7 +6,8 @@ The blur, exposure and sensor noise act on the frame at the sensor's resolution 
 divided by `scale`, robots.profiles.CameraIntrinsics.sensor_scale); the frame is then scaled
 up (bilinear) to the stream size, as the drone's firmware does, and compressed. A sensor
 image is a quarter of the stream's pixels, so this is also where the renderer's time goes
-down.
+down. For the H.264 encoder the stream frame comes out as I420, converted to YUV at the
+sensor's resolution with only the luma scaled up (robots.video.bgr_to_i420_upscaled).
 
 Sensor noise is drawn once into a tile larger than the frame; each frame takes it at a fresh
 random offset (and flip), which costs two saturating adds instead of a fresh Gaussian draw
