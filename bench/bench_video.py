@@ -5,6 +5,10 @@
   decoded to BGR), as a ratio to what logging the same frame (BGR) cost in format 1.x (a
   foxglove.RawImage into a zstd level-1 MCAP, 2 MB chunks, as logs.recorder did), and to
   bare zstd level 1 of its bytes. Target <= 1.5x (of the format 1.x frame path).
+- The simulated camera's stream path (issue 18): noise, scaling to the stream and encode of
+  one frame, with the stream frame made as I420 at the sensor's resolution (what the
+  simulated drone does) and as a 640x360 BGR frame converted by the encoder, interleaved
+  frame by frame on the same renders (a paired comparison, so the machine's load hits both).
 - Log size of a full-rate `cobot_search` (office, seed 0, nominal noise): the file in MB
   (target <= 30), its average per tick in kB (<= 17) and /bt/status's average JSON per
   tick in bytes (<= 1000).
@@ -106,6 +110,45 @@ def _codec_rows(scene: Scene) -> list[dict]:
     ]
 
 
+def _stream_path_rows(scene: Scene) -> list[dict]:
+    from robots.sim.noise import CameraNoise
+
+    profile = load_profile("ardrone2")
+    cam = profile.camera
+    sim = Simulation(scene, profile, seed=SEED, noise="nominal")
+    sim.drone.takeoff()
+    renders = []
+    for _ in range(FRAMES):
+        sim.drone.send(VelocityCommand(vx=0.2))
+        sim.step()
+        renders.append(sim.renderer.render(sim.drone.camera_pose(), sim.cobot.pose).copy())
+    paths = {}
+    for name, i420 in (("bgr", False), ("i420", True)):
+        # The same seed for both: the same noise draws, so the same frames are dropped.
+        paths[name] = (CameraNoise(profile.noise["nominal"], np.random.default_rng(SEED), cam.height, cam.width,
+                                   cam.sensor_scale), H264Encoder.for_camera(cam.width, cam.height, 30.0, profile.codec),
+                       i420)
+    times: dict[str, list[float]] = {"bgr": [], "i420": []}
+    for _ in range(3):
+        for render in renders:
+            for name, (noise, encoder, i420) in paths.items():
+                frame = render.copy()
+                t0 = time.process_time()
+                stream, _ = noise.apply(frame, i420=i420)
+                if stream is not None:
+                    encoder.encode(stream)
+                times[name].append(time.process_time() - t0)
+    bgr, i420 = (float(np.median(times[k])) * 1e3 for k in ("bgr", "i420"))
+    frames = len(times["bgr"])
+    return [
+        {"name": "video: camera noise + stream frame + encode, I420 at sensor resolution", "median_ms": i420,
+         "target_ms": None, "frames": frames},
+        {"name": "video: the same through a 640x360 BGR frame", "median_ms": bgr, "target_ms": None, "frames": frames},
+        {"name": "video: I420 path / BGR path", "median_ms": i420 / bgr, "target_ms": None, "frames": frames,
+         "unit": "x"},
+    ]
+
+
 def _log_rows(scene: Scene) -> list[dict]:
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "bench.mcap"
@@ -139,7 +182,7 @@ def _log_rows(scene: Scene) -> list[dict]:
 def run() -> list[dict]:
     cv2.setNumThreads(1)
     scene = Scene.build(resolve_world(WORLD))
-    return _codec_rows(scene) + _log_rows(scene)
+    return _codec_rows(scene) + _stream_path_rows(scene) + _log_rows(scene)
 
 
 if __name__ == "__main__":
