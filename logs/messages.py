@@ -175,9 +175,33 @@ def tree_nodes(root: Any) -> list[tuple[str, Any]]:
     return out
 
 
-def _node_records(root: Any) -> list[dict[str, str]]:
+class TreeIndex:
+    """`tree_nodes` of one tree, walked once and reused every tick: a built tree keeps its
+    shape (BT.CPP trees are fixed when loaded, and nothing of ours adds or removes children
+    while a mission runs), so the recorder and the replay check walk it again only when
+    handed another root."""
+
+    def __init__(self) -> None:
+        self._root: Any = None
+        self._nodes: list[tuple[str, Any]] = []
+        self._by_path: dict[str, Any] = {}
+
+    def nodes(self, root: Any) -> list[tuple[str, Any]]:
+        """(path, node) in pre-order, as `tree_nodes(root)`."""
+        if root is not self._root:
+            self._root, self._nodes = root, tree_nodes(root)
+            self._by_path = dict(self._nodes)
+        return self._nodes
+
+    def by_path(self, root: Any) -> dict[str, Any]:
+        """path -> node (read-only: shared between calls)."""
+        self.nodes(root)
+        return self._by_path
+
+
+def _node_records(nodes: list[tuple[str, Any]]) -> list[dict[str, str]]:
     return [{"path": path, "name": node.name, "type": type(node).__name__, "status": node.status.name,
-             "feedback": str(node.feedback_message or "")} for path, node in tree_nodes(root)]
+             "feedback": str(node.feedback_message or "")} for path, node in nodes]
 
 
 def _running(root: Any) -> list[str]:
@@ -195,9 +219,10 @@ class TreeStatusLog:
 
     def __init__(self) -> None:
         self._last: dict[str, dict[str, str]] = {}
+        self._index = TreeIndex()
 
     def message(self, tick: int, root: Any, snapshot: bool) -> dict[str, Any]:
-        nodes = _node_records(root)
+        nodes = _node_records(self._index.nodes(root))
         if snapshot or not self._last:
             changes, snapshot = nodes, True
         else:

@@ -104,11 +104,12 @@ class _Comparer:
         self.ticks = 0
         self.divergence: Divergence | None = None
         self.unmatched: set[str] = set()
+        self._index = m.TreeIndex()
 
     def __call__(self, tick: Tick) -> None:
         logged = self.backend.current
         self.ticks += 1
-        replayed = {path: node for path, node in m.tree_nodes(tick.root)}
+        replayed = self._index.by_path(tick.root)
         wrong = []
         for node in logged.tree_status.nodes:
             mine = replayed.get(node.path)

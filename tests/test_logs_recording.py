@@ -228,3 +228,26 @@ def test_every_bundled_mission_records_and_replays_identically(tmp_path, tree):
     path = tmp_path / f"{tree}.mcap"
     record_mission(sim_mission(tree, world, seed=1, noise="nominal"), path)
     assert_replays(path)
+
+
+def test_tree_index_walks_a_tree_once_and_a_new_root_again():
+    """The recorder and the replay check reuse one walk of the tree per root: the paths equal
+    `tree_nodes`, statuses are read live from the nodes, and another root is walked anew."""
+    import py_trees
+
+    def tree(name: str):
+        root = py_trees.composites.Sequence(name, memory=False)
+        root.add_children([py_trees.behaviours.Success("a"), py_trees.behaviours.Success("a"),
+                           py_trees.behaviours.Running("b")])
+        return root
+
+    index, first, second = m.TreeIndex(), tree("one"), tree("two")
+    assert index.nodes(first) == m.tree_nodes(first)
+    assert list(index.by_path(first)) == ["one", "one/a", "one/a#2", "one/b"]
+    assert index.nodes(first) is index.nodes(first)            # not walked again
+    log = m.TreeStatusLog()
+    first.tick_once()
+    changes = log.message(0, first, snapshot=False)["changes"]
+    assert [(n["path"], n["status"]) for n in changes] == [
+        ("one", "RUNNING"), ("one/a", "SUCCESS"), ("one/a#2", "SUCCESS"), ("one/b", "RUNNING")]
+    assert list(index.by_path(second)) == ["two", "two/a", "two/a#2", "two/b"]
