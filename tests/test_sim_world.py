@@ -14,6 +14,7 @@ from control.command import VelocityCommand
 from robots.interfaces import CoBotState, FlightState
 from robots.sim.cobot import SimCoBot, shortest_path
 from robots.sim.noise import CameraNoise
+from robots.video import bgr_to_i420
 from robots.sim.simulator import Scene, Simulation
 from tests.simworld import make_world
 
@@ -108,6 +109,9 @@ def test_jpeg_artefacts_when_the_level_asks(ardrone):
     frame = np.random.default_rng(0).integers(0, 255, (72, 128, 3), dtype=np.uint8)
     out, _ = CameraNoise(level, np.random.default_rng(1), 72, 128).apply(frame.copy())
     assert out.shape == frame.shape and not np.array_equal(out, frame)
+    # The encoder's I420 comes after the JPEG artefacts, from the same frame.
+    planes, _ = CameraNoise(level, np.random.default_rng(1), 72, 128).apply(frame.copy(), i420=True)
+    assert np.array_equal(planes, bgr_to_i420(out))
 
 
 def test_frames_are_read_only_and_one_per_tick(paper_scene, ardrone):
