@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from control import (ImageFrameController, PaperController, PatternRegistry, SpeedModel, Trajectory, default_patterns,
+from control import (AttitudeHistory, ImageFrameController, PaperController, PatternRegistry, SpeedModel, Trajectory, default_patterns,
                      make_controller, rotate)
 from perception import Vision
 from robots.interfaces import CoBot, Drone
@@ -124,6 +124,7 @@ class MissionContext:
     # (counter-clockwise, rad; the runner updates it every tick).
     takeoff_yaw_rad: float | None = None
     heading_rad: float = 0.0
+    attitudes: AttitudeHistory = field(default_factory=AttitudeHistory)  # navdata (roll, pitch) by stamp; the runner records it
     battery_flight_time_s: float | None = None  # the profile's full-battery flight time
     battery_reserve_pct: float = 20.0           # what must be left on landing (the supervisor's low level)
     map_anchor: MapAnchor | None = None         # this flight's odometry on the building map

@@ -108,7 +108,7 @@ class Hover(MissionLeaf):
         if found is not None:
             nav = self.observation.navdata
             command = self._controller.command((found.u, found.v), self.context.frame_period_s, nav.altitude_m,
-                                               attitude=nav.attitude[:2] if nav.attitude else None)
+                                               attitude=self.frame_attitude())
             self.command(command)
         else:
             self.command(VelocityCommand.hover())

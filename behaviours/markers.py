@@ -108,8 +108,9 @@ class CentreOnMarker(MissionLeaf):
             return Status.SUCCESS      # no command: the next node (or the runner's hover) flies
         aim = (found.u, found.v)
         gains = self._controller.gains
-        if gains.level_with_attitude and nav.attitude is not None:
-            aim = level_pixel(aim, nav.attitude[:2], gains.focal_px)   # before the altitude scaling
+        attitude = self.frame_attitude()
+        if gains.level_with_attitude and attitude is not None:
+            aim = level_pixel(aim, attitude, gains.focal_px)   # before the altitude scaling
         if descend_to > 0 and nav.altitude_m < REFERENCE_ALTITUDE_M and not gains.metric:
             # A pixel-gain law (the paper's) needs the descent's gain scaling; metric gains
             # already turn pixels into metres at this altitude.

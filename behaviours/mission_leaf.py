@@ -63,6 +63,15 @@ class MissionLeaf(Leaf):
             self.context.last_seen[marker] = (position[0] + fwd, position[1] + left)
         return found
 
+    def frame_attitude(self) -> tuple[float, float] | None:
+        """(roll, pitch) when this tick's frame was captured: the video arrives ~0.1 s
+        late and the navdata attitude is current (control.attitude), so a frame is levelled
+        with the attitude recorded at its stamp (the current one when none was recorded)."""
+        attitude = self.context.attitudes.at(self.observation.stamp_ns)
+        if attitude is None and self.observation.navdata.attitude is not None:
+            attitude = self.observation.navdata.attitude[:2]
+        return attitude
+
     def fly_toward(self, point: tuple[float, float], controller, limit_px: float = 100.0) -> bool:
         """One tick toward `point` on the odometry map (take-off frame) by an imagined
         marker placed where the point would appear in the image at today's heading, at
@@ -84,7 +93,7 @@ class MissionLeaf(Leaf):
         if controller.within_threshold(target):
             return True
         self.command(controller.command(target, self.context.frame_period_s, nav.altitude_m, imagined=far,
-                                        attitude=nav.attitude[:2] if nav.attitude else None), record=False)
+                                        attitude=self.frame_attitude()), record=False)
         return False
 
     def grounded(self) -> bool:

@@ -2,6 +2,7 @@
 descent gain scaling, imagined targets, search-pattern legs and trajectory recording. No I/O,
 no other cosearch package."""
 
+from control.attitude import AttitudeHistory
 from control.command import VelocityCommand
 from control.descent import DescentGains, DescentScaling
 from control.heading import heading_change, rotate, rotate_command
@@ -31,6 +32,7 @@ from control.speed import SpeedModel
 from control.trajectory import Segment, SegmentPlayer, Trajectory, leg_segment
 
 __all__ = [
+    "AttitudeHistory",
     "VelocityCommand",
     "heading_change",
     "rotate",

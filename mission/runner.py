@@ -226,6 +226,8 @@ class MissionRunner:
         self._flew = self._flew or airborne
         self.context.account(self.context.frame_period_s, cobot.state == CoBotState.MOVING, airborne)
         turned = self._update_heading(obs)
+        if obs.navdata.attitude is not None:
+            self.context.attitudes.record(backend.now_ns(), obs.navdata.attitude[:2])
         if self.odometry is not None:
             step = self.odometry.update(obs.frame, obs.navdata.altitude_m)
             x, y = self.context.odometry_position or (0.0, 0.0)
