@@ -27,6 +27,7 @@ from mission.bt import (Fallback, ForceFailure, ForceSuccess, LoopString, Reacti
 
 HOVER_OVER_TARGET_S = 2.0
 LANDING_HOLD_FRAMES = 15     # half a second within the threshold over the pad
+LANDING_THRESHOLD_PX = 30.0
 LANDING_APPROACH_M = 0.45    # altitude over the pad to centre at before landing
 # If the reversed trajectory ends without the pad in view, look around for it.
 HOME_SEARCH = {"pattern": "expanding_square", "step": 0.3, "legs": 8}
@@ -81,7 +82,8 @@ def find_and_hover(pattern: Behaviour, marker: str = "target", hover_s: float = 
 
 
 def return_home_and_land(home: str = "home", offset_px: float = 100.0,
-                         approach_m: float = LANDING_APPROACH_M) -> Behaviour:
+                         approach_m: float = LANDING_APPROACH_M, threshold_px: float = LANDING_THRESHOLD_PX,
+                         hold_frames: int = LANDING_HOLD_FRAMES) -> Behaviour:
     """Reverse to home until the pad is seen (flying home on odometry with the imagined
     marker at most `offset_px` out), centre on it on the way down to `approach_m` and land."""
     way_home = Fallback([until_found(home, ReverseTrajectory(name="ReverseTrajectory", offset_px=offset_px),
@@ -91,13 +93,14 @@ def return_home_and_land(home: str = "home", offset_px: float = 100.0,
     # Settle over the pad on the way down before landing: still, not passing through,
     # and low, so the firmware's blind landing has little time to drift. A lost pad
     # (a gust) is looked for again rather than failing the mission.
-    approach = Sequence([way_home, centre_on_home("CentreOnHome", home, approach_m)], name="FindAndCentreOnHome")
+    approach = Sequence([way_home, centre_on_home("CentreOnHome", home, approach_m, threshold_px, hold_frames)], name="FindAndCentreOnHome")
     # Once the wide search has seen the pad, a pad lost while centring is looked for where
     # it was last seen, as the target is.
     look_again = Sequence([GoToLastSighting(name="BackToLastHomeSighting", marker=home),
                            FollowPattern(name="LookAroundForHome", **HOME_SEARCH)], name="LookAgainForHome")
     centre_again = Sequence([until_found(home, look_again, name="ReacquireHome"),
-                             centre_on_home("CentreOnHomeAfterWideSearch", home, approach_m)], name="AcquireHome")
+                             centre_on_home("CentreOnHomeAfterWideSearch", home, approach_m, threshold_px,
+                                            hold_frames)], name="AcquireHome")
     farther = Sequence([until_found(home, Sequence([ReverseTrajectory(name="BackToStart"),
                                                     FollowPattern(name="LookWiderForHome", **HOME_SEARCH_WIDE)],
                                                    name="LookWider"), name="SearchWiderForHome"),
@@ -108,8 +111,9 @@ def return_home_and_land(home: str = "home", offset_px: float = 100.0,
                      Land(name="Land")], name="ReturnHome")
 
 
-def centre_on_home(name: str, home: str = "home", approach_m: float = LANDING_APPROACH_M) -> Behaviour:
-    return CentreOnMarker(name=name, marker=home, threshold_px=30.0, hold_frames=LANDING_HOLD_FRAMES,
+def centre_on_home(name: str, home: str = "home", approach_m: float = LANDING_APPROACH_M,
+                   threshold_px: float = LANDING_THRESHOLD_PX, hold_frames: int = LANDING_HOLD_FRAMES) -> Behaviour:
+    return CentreOnMarker(name=name, marker=home, threshold_px=threshold_px, hold_frames=hold_frames,
                           descend_to=approach_m)
 
 
@@ -156,7 +160,9 @@ def forward_search(distance: float = 3.0, altitude: float = 1.0) -> Behaviour:
 # 2 s landing from there.
 FAST_SEARCH_OFFSET_PX = 600.0
 FAST_HOME_OFFSET_PX = 500.0
-FAST_APPROACH_M = 0.75
+FAST_APPROACH_M = 0.9
+FAST_THRESHOLD_PX = 12.0
+FAST_HOLD_FRAMES = 8
 
 
 def forward_return_land(distance: float = 3.0, altitude: float = 1.0) -> Behaviour:
@@ -166,7 +172,8 @@ def forward_return_land(distance: float = 3.0, altitude: float = 1.0) -> Behavio
     leg = FlyLeg(name="ForwardLeg", direction="forward", distance=distance, offset_px=FAST_SEARCH_OFFSET_PX)
     return Sequence([TakeOff(name="TakeOff", altitude=altitude),
                      ForceSuccess(while_battery_ok(find_and_hover(leg, hover_s=0.0)), name="SearchOnce"),
-                     return_home_and_land(offset_px=FAST_HOME_OFFSET_PX, approach_m=FAST_APPROACH_M)],
+                     return_home_and_land(offset_px=FAST_HOME_OFFSET_PX, approach_m=FAST_APPROACH_M,
+                                          threshold_px=FAST_THRESHOLD_PX, hold_frames=FAST_HOLD_FRAMES)],
                     name="ForwardReturnLand")
 
 
