@@ -108,7 +108,7 @@ class Hover(MissionLeaf):
         if found is not None:
             nav = self.observation.navdata
             command = self._controller.command((found.u, found.v), self.context.frame_period_s, nav.altitude_m,
-                                               attitude=self.frame_attitude())
+                                               attitude=self.frame_attitude(), velocity=nav.velocity)
             self.command(command)
         else:
             self.command(VelocityCommand.hover())

@@ -115,7 +115,7 @@ class CentreOnMarker(MissionLeaf):
             # A pixel-gain law (the paper's) needs the descent's gain scaling; metric gains
             # already turn pixels into metres at this altitude.
             aim = self._descent.aim(aim, gains.centre, nav.altitude_m, threshold, dt)
-        command = self._controller.command(aim, dt, nav.altitude_m)
+        command = self._controller.command(aim, dt, nav.altitude_m, velocity=nav.velocity)
         if climb:
             command = VelocityCommand(command.vx, command.vy, climb, command.yaw_rate)
         self.command(command)

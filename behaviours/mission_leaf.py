@@ -93,7 +93,7 @@ class MissionLeaf(Leaf):
         if controller.within_threshold(target):
             return True
         self.command(controller.command(target, self.context.frame_period_s, nav.altitude_m, imagined=far,
-                                        attitude=self.frame_attitude()), record=False)
+                                        attitude=self.frame_attitude(), velocity=nav.velocity), record=False)
         return False
 
     def grounded(self) -> bool:

@@ -207,6 +207,7 @@ class ImageFrameController:
         *,
         imagined: bool = False,
         attitude: Optional[tuple[float, float]] = None,
+        velocity: Optional[tuple[float, float]] = None,
     ) -> VelocityCommand:
         """Command for this frame. target_uv None (nothing to fly to) hovers and resets.
 
@@ -214,6 +215,10 @@ class ImageFrameController:
         only by metric gains (nominal_altitude_m when None). imagined: the target is an
         imagined point, not a detection (matters only with imagined_feedforward).
         attitude: (roll, pitch) in rad from the IMU, used by level_with_attitude gains.
+        velocity: the platform's own body-frame (forward, left) velocity estimate, m/s
+        (navdata), used by metric gains as the derivative of the measurement (a static
+        target's error changes at minus the drone's velocity): current where the image is
+        ~0.1 s late, and there from the first frame of an approach.
         """
         g = self.gains
         if not (math.isfinite(dt_s) and dt_s > 0):
@@ -260,7 +265,9 @@ class ImageFrameController:
 
         p = g.kp * error
         d = np.zeros(2)
-        if g.kd > 0 and self._last_measurement is not None:
+        if g.kd > 0 and g.metric and velocity is not None:
+            d = -g.kd * np.array([float(velocity[0]), float(velocity[1])])
+        elif g.kd > 0 and self._last_measurement is not None:
             # Derivative on the measurement (drone motion), low-pass filtered.
             raw = -(measurement - self._last_measurement) / dt_s
             alpha = dt_s / (g.derivative_tau_s + dt_s)

@@ -44,8 +44,9 @@ class PaperController:
         return math.hypot(*self.error_px(target_uv)) <= self.gains.threshold_px
 
     def command(self, target_uv: Optional[PixelPoint], dt_s: float, altitude_m: Optional[float] = None, *,
-                imagined: bool = False, attitude: Optional[tuple[float, float]] = None) -> VelocityCommand:
-        """The command for this frame; dt_s, altitude_m, imagined and attitude do not enter
+                imagined: bool = False, attitude: Optional[tuple[float, float]] = None,
+                velocity: Optional[tuple[float, float]] = None) -> VelocityCommand:
+        """The command for this frame; dt_s, altitude_m, imagined, attitude and velocity do not enter
         the paper's law (they are the interface's). None hovers."""
         if not (math.isfinite(dt_s) and dt_s > 0):
             raise ValueError(f"dt_s must be a positive finite number of seconds, got {dt_s!r}")
