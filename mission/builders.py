@@ -65,7 +65,7 @@ def pattern_node(pattern: str, **params) -> Behaviour:
 
 
 def find_and_hover(pattern: Behaviour, marker: str = "target", hover_s: float = HOVER_OVER_TARGET_S,
-                   area: str | None = None) -> Behaviour:
+                   area: str | None = None, lost_timeout_s: float | None = None) -> Behaviour:
     """Search with `pattern` until the marker is seen, centre over it and hover for
     `hover_s` (0: no hover). A marker lost while centring (a gust) is looked for close by
     and centred on again. With `area` the centred marker is also located on the building
@@ -74,7 +74,9 @@ def find_and_hover(pattern: Behaviour, marker: str = "target", hover_s: float = 
                             FollowPattern(name="LookAroundForTarget", pattern="expanding_square", step=0.3, legs=8)],
                            name="LookForTarget")
     centre = Sequence([until_found(marker, look_around, name="ReacquireTarget"),
-                       CentreOnMarker(name="CentreOnTarget", marker=marker)], name="AcquireTarget")
+                       CentreOnMarker(name="CentreOnTarget", marker=marker,
+                                      **({} if lost_timeout_s is None else {"lost_timeout": lost_timeout_s}))],
+                      name="AcquireTarget")
     locate = [LocateMarker(name="LocateTarget", marker=marker, area=area)] if area is not None else []
     hover = [Hover(name="HoverOverTarget", duration=hover_s, marker=marker)] if hover_s > 0 else []
     return Sequence([until_found(marker, pattern), RetryUntilSuccessful(centre, name="RetryCentre", num_attempts=3),
@@ -159,10 +161,11 @@ def forward_search(distance: float = 3.0, altitude: float = 1.0) -> Behaviour:
 # is the frame's wherever the drone is); the calibrated hover drifts ~1 cm in the blind
 # 2 s landing from there.
 FAST_SEARCH_OFFSET_PX = 600.0
-FAST_HOME_OFFSET_PX = 500.0
+FAST_HOME_OFFSET_PX = 1000.0
 FAST_APPROACH_M = 0.9
 FAST_THRESHOLD_PX = 12.0
 FAST_HOLD_FRAMES = 8
+FAST_LOST_TIMEOUT_S = 0.3
 
 
 def forward_return_land(distance: float = 3.0, altitude: float = 1.0) -> Behaviour:
@@ -171,7 +174,7 @@ def forward_return_land(distance: float = 3.0, altitude: float = 1.0) -> Behavio
     land."""
     leg = FlyLeg(name="ForwardLeg", direction="forward", distance=distance, offset_px=FAST_SEARCH_OFFSET_PX)
     return Sequence([TakeOff(name="TakeOff", altitude=altitude),
-                     ForceSuccess(while_battery_ok(find_and_hover(leg, hover_s=0.0)), name="SearchOnce"),
+                     ForceSuccess(while_battery_ok(find_and_hover(leg, hover_s=0.0, lost_timeout_s=FAST_LOST_TIMEOUT_S)), name="SearchOnce"),
                      return_home_and_land(offset_px=FAST_HOME_OFFSET_PX, approach_m=FAST_APPROACH_M,
                                           threshold_px=FAST_THRESHOLD_PX, hold_frames=FAST_HOLD_FRAMES)],
                     name="ForwardReturnLand")

@@ -24,7 +24,7 @@
                                         </Sequence>
                                     </ForceFailure>
                                 </ReactiveFallback>
-                                <CentreOnMarker name="CentreOnTarget" marker="target"/>
+                                <CentreOnMarker name="CentreOnTarget" marker="target" lost_timeout="0.3"/>
                             </Sequence>
                         </RetryUntilSuccessful>
                     </Sequence>
@@ -38,7 +38,7 @@
                                 <ReactiveFallback name="ReverseUntilHome">
                                     <MarkerVisible name="HomeVisible" marker="home"/>
                                     <ForceFailure name="ReverseTrajectoryUnfound">
-                                        <ReverseTrajectory offset_px="500.0"/>
+                                        <ReverseTrajectory offset_px="1000.0"/>
                                     </ForceFailure>
                                 </ReactiveFallback>
                                 <ReactiveFallback name="SearchForHome">
