@@ -86,8 +86,13 @@ class CentreOnMarker(MissionLeaf):
                 self.feedback_message = f"{marker} lost for {lost_s:.1f} s"
                 self.log(self.feedback_message, "warning")
                 return Status.FAILURE
-            self._controller.reset()
-            self.command(VelocityCommand.hover())
+            spot = self.context.last_seen.get(marker)
+            if spot is not None and self.context.odometry_position is not None:
+                # Overshot (a fast arrival) or blown off: steer on to where odometry puts it.
+                self.fly_toward(spot, self._controller, limit_px=self._controller.gains.threshold_px * 1e3)
+            else:
+                self._controller.reset()
+                self.command(VelocityCommand.hover())
             self.feedback_message = f"{marker} out of view for {lost_s:.1f} s"
             return Status.RUNNING
         self._last_seen = self.now()

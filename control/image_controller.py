@@ -61,6 +61,10 @@ class ControllerGains:
         None = unbounded.
     integral_zone_px: integrate only while |e| <= this many pixels, so the integral trims a
         drift near the target instead of winding up during the approach. None = always.
+    integral_speed_mps: integrate only while the platform's velocity estimate (when the call
+        passes one) is within this many m/s: the offset the integral trims exists only where
+        the drone holds still, and an approach's overshoot (fast, inside the zone) would
+        otherwise wind it up against the final centring. None = always.
     derivative_tau_s: first-order low-pass time constant on the derivative (0 = unfiltered).
     metric: convert pixel errors to metres, px * altitude / focal_px, so the loop gain does
         not change with altitude; nominal_altitude_m is used when no altitude is given.
@@ -84,6 +88,7 @@ class ControllerGains:
     max_command: float = 1.0
     integral_limit: Optional[float] = None
     integral_zone_px: Optional[float] = None
+    integral_speed_mps: Optional[float] = None
     derivative_tau_s: float = 0.0
     metric: bool = False
     focal_px: float = 700.0
@@ -143,6 +148,7 @@ class ControllerGains:
             max_command=0.5,
             integral_limit=0.1,
             integral_zone_px=80.0,
+            integral_speed_mps=0.05,
             derivative_tau_s=0.1,
             metric=True,
             imagined_feedforward=True,
@@ -276,6 +282,8 @@ class ImageFrameController:
         self._last_measurement = measurement
 
         in_zone = g.integral_zone_px is None or math.hypot(e_u, e_v) <= g.integral_zone_px
+        if g.integral_speed_mps is not None and velocity is not None:
+            in_zone = in_zone and math.hypot(velocity[0], velocity[1]) <= g.integral_speed_mps
         if g.ki > 0 and in_zone:
             # Conditional integration: freeze an axis whose output is saturated in the
             # direction the error would push it further.

@@ -151,30 +151,33 @@ def forward_search(distance: float = 3.0, altitude: float = 1.0) -> Behaviour:
                                     name="SearchAndLandThere")], name="ForwardSearch")
 
 
-# cosearch's own forward-return-land: the search leg at 6x the paper's command (0.3, a
-# steady 1.4 m/s: at 1.35 m the bottom camera's 0.69 m footprint passes the 0.2 m marker
-# in ~0.6 s, 18 frames at 30 fps, with 5 px of motion blur), no hover over the target,
-# and the way home on odometry at 5x the paper's command (an imagined marker 500 px out,
-# 1.15 m/s) until the start is within 500 px (0.96 m at 1.35 m), then on the PID.
-# The approach: 0.75 m over the pad, where its 0.30 m square still fits the bottom camera's
-# 0.39 m view along the image (at 0.45 m the pad overfills the frame and its blob's centre
-# is the frame's wherever the drone is); the calibrated hover drifts ~1 cm in the blind
-# 2 s landing from there.
-FAST_SEARCH_OFFSET_PX = 600.0
+# cosearch's own forward-return-land (measured in docs/RESULTS.md):
+# - the search leg at 5x the paper's command (an imagined marker 500 px out, 0.25: 1.15 m/s
+#   steady, ~0.95 m/s when the marker enters the top of the view 0.42 m ahead at 1.35 m),
+#   slow enough to stop over the marker from its first sighting (0.2 s of latency plus
+#   braking at ~2 m/s^2) instead of overshooting it out of view; at that speed the 0.2 m
+#   marker stays in view ~0.6 s, 18 frames at 30 fps, with 1 cm of motion blur;
+# - centred over the target (50 px, 3 frames), no hover;
+# - the way home on odometry at the controller's full command (1000 px out: the improved
+#   PID with its 0.5 saturation, braking on the navdata velocity) until the pad is seen;
+# - centring on the pad where it arrives, 1.0 m over the deck: the 0.30 m pad's half side
+#   is 105 px there, inside the 141 px between the principal point (v = 218.7) and the
+#   image's bottom edge (at 0.75 m it is 140 px, clipped, and the blob's centre is biased
+#   ~3 cm); to 12 px (1.7 cm) for 8 frames, then the firmware's blind landing (~2.9 s,
+#   which the calibrated hover drifts ~1 cm).
+FAST_SEARCH_OFFSET_PX = 500.0
 FAST_HOME_OFFSET_PX = 1000.0
-FAST_APPROACH_M = 0.9
+FAST_APPROACH_M = 0.0          # hold the altitude of arrival (CentreOnMarker descend_to 0)
 FAST_THRESHOLD_PX = 12.0
 FAST_HOLD_FRAMES = 8
-FAST_LOST_TIMEOUT_S = 0.3
 
 
 def forward_return_land(distance: float = 3.0, altitude: float = 1.0) -> Behaviour:
     """Paper experiment 3, cosearch's way: a fast forward search, centre over the target,
-    return home on visual odometry until the pad is seen, centre on it on the way down,
-    land."""
+    return home on visual odometry until the pad is seen, centre on it tightly, land."""
     leg = FlyLeg(name="ForwardLeg", direction="forward", distance=distance, offset_px=FAST_SEARCH_OFFSET_PX)
     return Sequence([TakeOff(name="TakeOff", altitude=altitude),
-                     ForceSuccess(while_battery_ok(find_and_hover(leg, hover_s=0.0, lost_timeout_s=FAST_LOST_TIMEOUT_S)), name="SearchOnce"),
+                     ForceSuccess(while_battery_ok(find_and_hover(leg, hover_s=0.0)), name="SearchOnce"),
                      return_home_and_land(offset_px=FAST_HOME_OFFSET_PX, approach_m=FAST_APPROACH_M,
                                           threshold_px=FAST_THRESHOLD_PX, hold_frames=FAST_HOLD_FRAMES)],
                     name="ForwardReturnLand")

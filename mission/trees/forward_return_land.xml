@@ -10,7 +10,7 @@
                         <ReactiveFallback name="SearchTarget">
                             <MarkerVisible name="TargetVisible" marker="target"/>
                             <ForceFailure name="ForwardLegUnfound">
-                                <FlyLeg name="ForwardLeg" direction="forward" distance="3.0" offset_px="600.0"/>
+                                <FlyLeg name="ForwardLeg" direction="forward" distance="3.0" offset_px="500.0"/>
                             </ForceFailure>
                         </ReactiveFallback>
                         <RetryUntilSuccessful name="RetryCentre" num_attempts="3">
@@ -24,7 +24,7 @@
                                         </Sequence>
                                     </ForceFailure>
                                 </ReactiveFallback>
-                                <CentreOnMarker name="CentreOnTarget" marker="target" lost_timeout="0.3"/>
+                                <CentreOnMarker name="CentreOnTarget" marker="target"/>
                             </Sequence>
                         </RetryUntilSuccessful>
                     </Sequence>
@@ -48,7 +48,7 @@
                                     </ForceFailure>
                                 </ReactiveFallback>
                             </Fallback>
-                            <CentreOnMarker name="CentreOnHome" marker="home" threshold_px="12.0" hold_frames="8" descend_to="0.9"/>
+                            <CentreOnMarker name="CentreOnHome" marker="home" threshold_px="12.0" hold_frames="8" descend_to="0.0"/>
                         </Sequence>
                     </RetryUntilSuccessful>
                     <Sequence name="FindHomeFarther">
@@ -72,7 +72,7 @@
                                         </Sequence>
                                     </ForceFailure>
                                 </ReactiveFallback>
-                                <CentreOnMarker name="CentreOnHomeAfterWideSearch" marker="home" threshold_px="12.0" hold_frames="8" descend_to="0.9"/>
+                                <CentreOnMarker name="CentreOnHomeAfterWideSearch" marker="home" threshold_px="12.0" hold_frames="8" descend_to="0.0"/>
                             </Sequence>
                         </RetryUntilSuccessful>
                     </Sequence>
