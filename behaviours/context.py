@@ -107,6 +107,10 @@ class MissionContext:
     patterns: PatternRegistry = field(default_factory=default_patterns)
     frame_period_s: float = 1 / 30
     close_legs_on: str = "time"               # "time" (the paper) | "odometry"
+    # The pixel every controller centres markers on: "principal_point" (the profile's cx,
+    # cy: the point straight below the camera) or "image_centre" (320, 180: what the paper
+    # did, configs/paper.yaml).
+    centre: str = "principal_point"
     odometry_position: tuple[float, float] | None = None   # integrated VO (forward, left), m
     trajectory: Trajectory = field(default_factory=Trajectory)
     leg_trajectory: Trajectory = field(default_factory=Trajectory)  # the imagined-target legs only
@@ -156,12 +160,10 @@ class MissionContext:
             visit.flight_s += period_s
 
     def make_controller(self, threshold_px: float | None = None) -> ImageFrameController | PaperController:
-        """A fresh controller of this mission's preset, with the profile's focal length
-        (and principal point, for the improved one) and optionally its own threshold."""
+        """A fresh controller of this mission's preset, with the profile's focal length,
+        the centre this mission centres on, and optionally its own threshold."""
         overrides: dict = {"focal_px": self.camera.fx}
-        if self.controller == "improved":
-            # The improved controller centres the point straight below (the principal
-            # point); the paper's drone is the image centre (320, 180), as published.
+        if self.centre == "principal_point":
             overrides["centre"] = (self.camera.cx, self.camera.cy)
         if threshold_px is not None:
             overrides["threshold_px"] = threshold_px

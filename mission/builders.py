@@ -26,9 +26,15 @@ from mission.bt import (Fallback, ForceFailure, ForceSuccess, LoopString, Reacti
                         RetryUntilSuccessful, ScriptNode, Sequence, SubTree, Switch3, attach_conditions)
 
 HOVER_OVER_TARGET_S = 2.0
-LANDING_HOLD_FRAMES = 15     # half a second within the threshold over the pad
-LANDING_THRESHOLD_PX = 30.0
-LANDING_APPROACH_M = 0.45    # altitude over the pad to centre at before landing
+# Centring on the pad before the firmware's blind landing (~2.9 s from 1 m, which the
+# calibrated hover drifts ~1 cm): where the drone arrives, 1.0 m over the deck, because
+# there the 0.30 m pad's half side (105 px) fits inside the 141 px between the AR.Drone's
+# principal point (v = 218.7) and the image's bottom edge; lower (0.75 m: 140 px; 0.45 m:
+# the pad overfills the frame) the blob is clipped and its centre biased toward the frame's.
+# 12 px is 1.7 cm at 1 m; 8 frames inside it means the drone is all but still.
+LANDING_APPROACH_M = 0.0     # CentreOnMarker descend_to: 0 holds the altitude of arrival
+LANDING_THRESHOLD_PX = 12.0
+LANDING_HOLD_FRAMES = 8
 # If the reversed trajectory ends without the pad in view, look around for it.
 HOME_SEARCH = {"pattern": "expanding_square", "step": 0.3, "legs": 8}
 # Last resort when three of those failed (visual odometry lost a metre to a frozen camera,
@@ -83,26 +89,22 @@ def find_and_hover(pattern: Behaviour, marker: str = "target", hover_s: float = 
                      *locate, *hover], name="FindTarget")
 
 
-def return_home_and_land(home: str = "home", offset_px: float = 100.0,
-                         approach_m: float = LANDING_APPROACH_M, threshold_px: float = LANDING_THRESHOLD_PX,
-                         hold_frames: int = LANDING_HOLD_FRAMES) -> Behaviour:
+def return_home_and_land(home: str = "home", offset_px: float = 100.0) -> Behaviour:
     """Reverse to home until the pad is seen (flying home on odometry with the imagined
-    marker at most `offset_px` out), centre on it on the way down to `approach_m` and land."""
+    marker at most `offset_px` out), centre on it (LANDING_*) and land."""
     way_home = Fallback([until_found(home, ReverseTrajectory(name="ReverseTrajectory", offset_px=offset_px),
                                      name="ReverseUntilHome"),
                          until_found(home, FollowPattern(name="LookForHome", **HOME_SEARCH), name="SearchForHome")],
                         name="FindHome")
-    # Settle over the pad on the way down before landing: still, not passing through,
-    # and low, so the firmware's blind landing has little time to drift. A lost pad
-    # (a gust) is looked for again rather than failing the mission.
-    approach = Sequence([way_home, centre_on_home("CentreOnHome", home, approach_m, threshold_px, hold_frames)], name="FindAndCentreOnHome")
+    # Settle over the pad before landing: still and centred, not passing through. A lost
+    # pad (a gust) is looked for again rather than failing the mission.
+    approach = Sequence([way_home, centre_on_home("CentreOnHome", home)], name="FindAndCentreOnHome")
     # Once the wide search has seen the pad, a pad lost while centring is looked for where
     # it was last seen, as the target is.
     look_again = Sequence([GoToLastSighting(name="BackToLastHomeSighting", marker=home),
                            FollowPattern(name="LookAroundForHome", **HOME_SEARCH)], name="LookAgainForHome")
     centre_again = Sequence([until_found(home, look_again, name="ReacquireHome"),
-                             centre_on_home("CentreOnHomeAfterWideSearch", home, approach_m, threshold_px,
-                                            hold_frames)], name="AcquireHome")
+                             centre_on_home("CentreOnHomeAfterWideSearch", home)], name="AcquireHome")
     farther = Sequence([until_found(home, Sequence([ReverseTrajectory(name="BackToStart"),
                                                     FollowPattern(name="LookWiderForHome", **HOME_SEARCH_WIDE)],
                                                    name="LookWider"), name="SearchWiderForHome"),
@@ -113,10 +115,9 @@ def return_home_and_land(home: str = "home", offset_px: float = 100.0,
                      Land(name="Land")], name="ReturnHome")
 
 
-def centre_on_home(name: str, home: str = "home", approach_m: float = LANDING_APPROACH_M,
-                   threshold_px: float = LANDING_THRESHOLD_PX, hold_frames: int = LANDING_HOLD_FRAMES) -> Behaviour:
-    return CentreOnMarker(name=name, marker=home, threshold_px=threshold_px, hold_frames=hold_frames,
-                          descend_to=approach_m)
+def centre_on_home(name: str, home: str = "home") -> Behaviour:
+    return CentreOnMarker(name=name, marker=home, threshold_px=LANDING_THRESHOLD_PX, hold_frames=LANDING_HOLD_FRAMES,
+                          descend_to=LANDING_APPROACH_M)
 
 
 def cobot_search(place: str = "office", pattern: str = "forward", altitude: float = 1.0, **params) -> Behaviour:
@@ -160,16 +161,9 @@ def forward_search(distance: float = 3.0, altitude: float = 1.0) -> Behaviour:
 # - centred over the target (50 px, 3 frames), no hover;
 # - the way home on odometry at the controller's full command (1000 px out: the improved
 #   PID with its 0.5 saturation, braking on the navdata velocity) until the pad is seen;
-# - centring on the pad where it arrives, 1.0 m over the deck: the 0.30 m pad's half side
-#   is 105 px there, inside the 141 px between the principal point (v = 218.7) and the
-#   image's bottom edge (at 0.75 m it is 140 px, clipped, and the blob's centre is biased
-#   ~3 cm); to 12 px (1.7 cm) for 8 frames, then the firmware's blind landing (~2.9 s,
-#   which the calibrated hover drifts ~1 cm).
+# - centring on the pad and landing as every tree does (LANDING_*).
 FAST_SEARCH_OFFSET_PX = 500.0
 FAST_HOME_OFFSET_PX = 1000.0
-FAST_APPROACH_M = 0.0          # hold the altitude of arrival (CentreOnMarker descend_to 0)
-FAST_THRESHOLD_PX = 12.0
-FAST_HOLD_FRAMES = 8
 
 
 def forward_return_land(distance: float = 3.0, altitude: float = 1.0) -> Behaviour:
@@ -178,8 +172,7 @@ def forward_return_land(distance: float = 3.0, altitude: float = 1.0) -> Behavio
     leg = FlyLeg(name="ForwardLeg", direction="forward", distance=distance, offset_px=FAST_SEARCH_OFFSET_PX)
     return Sequence([TakeOff(name="TakeOff", altitude=altitude),
                      ForceSuccess(while_battery_ok(find_and_hover(leg, hover_s=0.0)), name="SearchOnce"),
-                     return_home_and_land(offset_px=FAST_HOME_OFFSET_PX, approach_m=FAST_APPROACH_M,
-                                          threshold_px=FAST_THRESHOLD_PX, hold_frames=FAST_HOLD_FRAMES)],
+                     return_home_and_land(offset_px=FAST_HOME_OFFSET_PX)],
                     name="ForwardReturnLand")
 
 

@@ -17,6 +17,7 @@ from robots.schema import ConfigError, Fields, load_yaml
 
 CONTROLLERS = ("paper", "improved")
 CLOSE_LEGS_ON = ("time", "odometry")
+CENTRES = ("principal_point", "image_centre")
 
 
 @dataclass(frozen=True)
@@ -26,6 +27,7 @@ class MissionConfig:
     controller: str
     close_legs_on: str
     mission_time_s: float
+    centre: str = "principal_point"   # the pixel the controllers centre markers on (MissionContext.centre)
     safety: SafetyLimits = SafetyLimits()
     source: str = "<default>"
     text: str = ""                 # the file as read, attached to logs
@@ -69,6 +71,7 @@ def parse_config(data: object, source: str) -> MissionConfig:
         profile=top.string("profile", "ardrone2"),
         controller=top.string("controller", "paper", choices=CONTROLLERS),
         close_legs_on=top.string("close_legs_on", "time", choices=CLOSE_LEGS_ON),
+        centre=top.string("centre", "principal_point", choices=CENTRES),
         mission_time_s=limits.number("mission_time_s", 300.0, lo=1.0, hi=86400.0),
         safety=parse_safety(top.sub("safety") if top.has("safety") else Fields({}, source, "safety")),
         source=source,

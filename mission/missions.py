@@ -57,7 +57,7 @@ def build_context(config: MissionConfig, profile: PlatformProfile, drone, cobot
     context = MissionContext(drone=drone, cobot=cobot, vision=Vision(config.markers),
                              controller=config.controller, speed=speed_model(profile),
                              frame_period_s=1.0 / profile.camera.frame_rate,
-                             close_legs_on=config.close_legs_on, camera=profile.camera,
+                             close_legs_on=config.close_legs_on, centre=config.centre, camera=profile.camera,
                              battery_flight_time_s=profile.battery.flight_time_s,
                              battery_reserve_pct=config.safety.battery_low_pct)
     cam = profile.camera

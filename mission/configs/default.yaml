@@ -6,5 +6,6 @@ markers:
 profile: ardrone2
 controller: paper            # paper (eq. 1-4 as published) | improved (PID, tuned for the ARDrone)
 close_legs_on: odometry      # odometry (visual odometry closes legs and the way home) | time (the paper: speed x travel time)
+centre: principal_point      # principal_point (the profile's cx, cy: straight below the camera) | image_centre (the paper's 320, 180)
 limits:
   mission_time_s: 300

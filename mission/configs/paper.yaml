@@ -6,6 +6,7 @@ markers:
   home: {colour: blue}
 profile: ardrone2
 controller: paper
+centre: image_centre         # the paper's drone is the image centre (320, 180), not the principal point
 close_legs_on: time
 limits:
   mission_time_s: 300
