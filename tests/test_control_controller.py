@@ -347,3 +347,44 @@ def test_descent_scaling_scales_below_the_reference_altitude_and_frees_a_stuck_d
     aims = [stuck.aim((400.0, 180.0), centre, 0.5, 50.0, DT) for _ in range(40)]
     assert aims[0] == pytest.approx((360.0, 180.0))
     assert (400.0, 180.0) in aims[25:]
+
+
+# --------------------------------------------------------------------------- velocity and attitude
+
+
+def test_improved_brakes_on_the_velocity_estimate_from_the_first_frame():
+    # On the target, moving forward at 0.5 m/s: the navdata velocity is there at once,
+    # where a derivative of the (late) image has no previous frame yet.
+    g = ControllerGains.improved()
+    cmd = ImageFrameController(g).command((320, 180), DT, altitude_m=1.0, velocity=(0.5, 0.0))
+    assert cmd.vx == pytest.approx(-g.kd * 0.5)
+    assert cmd.vy == pytest.approx(0.0)
+    # Without one it falls back to the image: nothing to differentiate on the first frame.
+    assert ImageFrameController(g).command((320, 180), DT, altitude_m=1.0).vx == pytest.approx(0.0)
+    # The paper's law takes the argument and ignores it.
+    assert make_controller("paper").command((320, 180), DT, velocity=(0.5, 0.0)).is_hover
+
+
+def test_improved_integrates_only_while_the_drone_is_still():
+    # 70 px inside the integral zone: passing through at 0.3 m/s winds nothing up; held
+    # still there, the integral grows to trim the offset.
+    moving, still = make_controller("improved"), make_controller("improved")
+    for _ in range(60):
+        moving.command((320, 110), DT, altitude_m=1.0, velocity=(0.3, 0.0))
+        still.command((320, 110), DT, altitude_m=1.0, velocity=(0.0, 0.0))
+    assert moving.integral == (0.0, 0.0)
+    assert still.integral[0] == pytest.approx(60 * DT * 70 / 700)
+
+
+def test_attitude_history_gives_the_attitude_at_a_frame_stamp():
+    from control import AttitudeHistory
+    history = AttitudeHistory(keep_ns=100_000_000)
+    assert history.at(0) is None
+    for i, roll in enumerate([0.0, 0.03, 0.06, -0.03]):
+        history.record(i * 33_000_000, (roll, -roll))
+    history.record(66_000_000, (9.0, 9.0))     # an out-of-order stamp is ignored
+    assert history.at(49_500_000) == pytest.approx((0.045, -0.045))   # halfway between 33 and 66 ms
+    assert history.at(99_000_000) == pytest.approx((-0.03, 0.03))     # newest
+    assert history.at(200_000_000) == pytest.approx((-0.03, 0.03))
+    history.record(250_000_000, (0.1, 0.1))    # older than keep_ns is dropped
+    assert history.at(0) == pytest.approx((-0.03, 0.03))

@@ -57,8 +57,11 @@ navdata:
   velocity_sigma_mps: 0.05  # vgx/vgy are whole dm/s
   has_velocity: true
 drift:
-  # Not fitted on a Tello: its vision positioning system holds a hover on optical flow as
-  # the AR.Drone does, so it takes the AR.Drone's calibrated structure and magnitudes.
+  # Copied from the AR.Drone (robots/platforms/ardrone2.yaml), not calibrated on a Tello:
+  # its vision positioning system holds a hover on optical flow as the AR.Drone's firmware
+  # does, so the structure carries over; the magnitudes are the AR.Drone's fit. The Tello
+  # user manual's hover accuracy with VPS (+-0.1 m vertical, +-0.3 m horizontal) bounds
+  # them (this model wanders a few cm in 20 s) but does not identify them.
   calibrated:
     sigma_mps: [0.005, 0.01]         # fitted: s = 0.01 m/s (sigma in [s/2, s])
     correlation_s: [2.0, 5.0]        # the harsh model's range (one range tried)
