@@ -66,12 +66,16 @@ def parse_config(data: object, source: str) -> MissionConfig:
     except ValueError as exc:
         raise ConfigError(f"{source}: markers: {exc}") from None
     limits = top.sub("limits", {}) if top.has("limits") else Fields({}, source, "limits")
+    controller = top.string("controller", "paper", choices=CONTROLLERS)
     config = MissionConfig(
         markers=markers,
         profile=top.string("profile", "ardrone2"),
-        controller=top.string("controller", "paper", choices=CONTROLLERS),
+        controller=controller,
         close_legs_on=top.string("close_legs_on", "time", choices=CLOSE_LEGS_ON),
-        centre=top.string("centre", "principal_point", choices=CENTRES),
+        # Without the key: what cosearch did before it existed (the improved controller on
+        # the principal point, the paper's on the image centre), so older logs replay as flown.
+        centre=top.string("centre", "principal_point" if controller == "improved" else "image_centre",
+                          choices=CENTRES),
         mission_time_s=limits.number("mission_time_s", 300.0, lo=1.0, hi=86400.0),
         safety=parse_safety(top.sub("safety") if top.has("safety") else Fields({}, source, "safety")),
         source=source,

@@ -30,13 +30,15 @@ def _config_yaml(config: MissionConfig) -> str:
         try:
             parsed = parse_config(yaml.safe_load(config.text), config.source)
             same = all(getattr(parsed, k) == getattr(config, k)
-                       for k in ("markers", "profile", "controller", "close_legs_on", "mission_time_s", "safety"))
+                       for k in ("markers", "profile", "controller", "close_legs_on", "centre", "mission_time_s",
+                             "safety"))
         except Exception:   # noqa: BLE001 - any doubt: write the effective values
             same = False
         if same:
             return config.text
     data = {"markers": config.markers, "profile": config.profile, "controller": config.controller,
-            "close_legs_on": config.close_legs_on, "limits": {"mission_time_s": config.mission_time_s},
+            "close_legs_on": config.close_legs_on, "centre": config.centre,
+            "limits": {"mission_time_s": config.mission_time_s},
             "safety": _safety_yaml(config.safety)}
     return f"# effective mission config (from {config.source}, with overrides)\n" + yaml.safe_dump(data, sort_keys=False)
 

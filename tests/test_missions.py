@@ -13,13 +13,13 @@ import pytest
 from tests.missionpool import run_seeds, summary
 
 DATA = Path(__file__).parent / "data"
-# The firmware lands blind from the 0.45 m approach: drift during the last second of
-# descent spreads touch-down around the centred point. Re-bounded on the merged model of
-# this round (H.264 camera, calibrated drift, the AR.Drone's principal point cy 218.7 while
-# the paper's controller centres the image centre v = 180): the joint missions over seeds
-# 0-19 land 20/20 with a median of 8.6-8.8 cm and a max of 10.0 cm (was 4.5 / 13.5 cm).
-PAD_MEDIAN_M = 0.10
-PAD_MAX_M = 0.20
+# The firmware lands blind from 1.0 m over the deck, where the drone centred on the pad to
+# 12 px (1.7 cm) on the profile's principal point. Measured on this round's model over
+# seeds 0-19: cobot_search lands 20/20 with a median of 3.4 cm and a max of 6.0 cm (the
+# 0.45 m approach, with the pad clipped by the frame and the paper's controller on the
+# image centre, had 8.6-8.8 cm and 10.0 cm).
+PAD_MEDIAN_M = 0.06
+PAD_MAX_M = 0.12
 
 
 def check_landed_on_pad(rows: list[dict], median_m: float = PAD_MEDIAN_M, max_m: float = PAD_MAX_M) -> None:
@@ -36,9 +36,20 @@ def test_joint_missions_succeed_over_20_seeds(tree):
 
 
 def test_forward_return_land_succeeds_over_20_seeds():
-    # Calibrated drift, the 0.75 m approach: measured 20/20, landing error median 5.9 cm,
-    # max 8.0 cm (seeds 0-19, default config).
-    check_landed_on_pad(run_seeds("forward_return_land", "paper"), median_m=0.075, max_m=0.12)
+    # The default config (the paper's controller, odometry): measured 20/20, landing error
+    # median 4.0 cm, max 7.8 cm (seeds 0-19).
+    check_landed_on_pad(run_seeds("forward_return_land", "paper"), median_m=0.05, max_m=0.10)
+
+
+def test_the_fast_forward_return_land_no_longer_loops_over_the_pad():
+    # Sweep seed 3677149159 (trial 1 of `cosearch sweep --task forward-return --controller
+    # improved --seed 0`): levelling the 0.1 s late frame with the current roll drove a
+    # limit cycle over the pad and the mission timed out at 300 s. Levelled with the roll at
+    # the frame's capture it lands in 8.5 s of the paper's clock, 1.6 cm from the pad centre.
+    from mission.sweep import SweepSpec, run_trial
+    row = run_trial(SweepSpec(task="forward-return", controller="improved", keep_logs="none"), 1, 3677149159, None)
+    assert row["success"] and row["landed_on_cobot"], row
+    assert row["paper_time_s"] < 10.0 and row["landing_error_m"] < 0.05, row
 
 
 def test_forward_search_hovers_over_the_target():
