@@ -410,3 +410,14 @@ def test_a_bad_convention_is_one_sentence_naming_it(tmp_path, key, value, words)
     path.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
     message = _check("profile", path, tmp_path, words)
     assert message is not None and words in message
+
+
+def test_a_config_centre_that_is_not_a_choice_is_one_sentence_naming_both(tmp_path):
+    data = _load(CONFIGS[0])
+    data["centre"] = "middle"
+    with pytest.raises(ConfigError, match=r"centre: expected one of principal_point, image_centre, got 'middle'"):
+        parse_config(data, "c.yaml")
+    # without the key: the improved controller centres the principal point, the paper's the image centre
+    data.pop("centre")
+    assert parse_config({**data, "controller": "improved"}, "c.yaml").centre == "principal_point"
+    assert parse_config({**data, "controller": "paper"}, "c.yaml").centre == "image_centre"
