@@ -15,7 +15,9 @@ from tests.missionpool import run_seeds, summary
 DATA = Path(__file__).parent / "data"
 # The firmware lands blind from 1.0 m over the deck, where the drone centred on the pad to
 # 12 px (1.7 cm) on the profile's principal point. Measured on this round's model over
-# seeds 0-19: cobot_search lands 20/20 with a median of 3.4 cm and a max of 6.0 cm (the
+# seeds 0-19, all 20/20: cobot_search, square_search and lawnmower_search (their first leg
+# finds the target: the same flight) median 3.4 cm, max 6.0 cm; expanding_square_search
+# median 3.4 cm, max 5.6 cm (the
 # 0.45 m approach, with the pad clipped by the frame and the paper's controller on the
 # image centre, had 8.6-8.8 cm and 10.0 cm).
 PAD_MEDIAN_M = 0.06
