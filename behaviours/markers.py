@@ -86,8 +86,13 @@ class CentreOnMarker(MissionLeaf):
                 self.feedback_message = f"{marker} lost for {lost_s:.1f} s"
                 self.log(self.feedback_message, "warning")
                 return Status.FAILURE
-            self._controller.reset()
-            self.command(VelocityCommand.hover())
+            spot = self.context.last_seen.get(marker)
+            if spot is not None and self.context.odometry_position is not None:
+                # Overshot (a fast arrival) or blown off: steer on to where odometry puts it.
+                self.fly_toward(spot, self._controller, limit_px=self._controller.gains.threshold_px * 1e3)
+            else:
+                self._controller.reset()
+                self.command(VelocityCommand.hover())
             self.feedback_message = f"{marker} out of view for {lost_s:.1f} s"
             return Status.RUNNING
         self._last_seen = self.now()
@@ -108,13 +113,14 @@ class CentreOnMarker(MissionLeaf):
             return Status.SUCCESS      # no command: the next node (or the runner's hover) flies
         aim = (found.u, found.v)
         gains = self._controller.gains
-        if gains.level_with_attitude and nav.attitude is not None:
-            aim = level_pixel(aim, nav.attitude[:2], gains.focal_px)   # before the altitude scaling
+        attitude = self.frame_attitude()
+        if gains.level_with_attitude and attitude is not None:
+            aim = level_pixel(aim, attitude, gains.focal_px)   # before the altitude scaling
         if descend_to > 0 and nav.altitude_m < REFERENCE_ALTITUDE_M and not gains.metric:
             # A pixel-gain law (the paper's) needs the descent's gain scaling; metric gains
             # already turn pixels into metres at this altitude.
             aim = self._descent.aim(aim, gains.centre, nav.altitude_m, threshold, dt)
-        command = self._controller.command(aim, dt, nav.altitude_m)
+        command = self._controller.command(aim, dt, nav.altitude_m, velocity=nav.velocity)
         if climb:
             command = VelocityCommand(command.vx, command.vy, climb, command.yaw_rate)
         self.command(command)

@@ -27,8 +27,15 @@ from mission.bt import (Fallback, ForceFailure, ForceSuccess, Inverter, LoopStri
                         attach_conditions)
 
 HOVER_OVER_TARGET_S = 2.0
-LANDING_HOLD_FRAMES = 15     # half a second within the threshold over the pad
-LANDING_APPROACH_M = 0.45    # altitude over the pad to centre at before landing
+# Centring on the pad before the firmware's blind landing (~2.9 s from 1 m, which the
+# calibrated hover drifts ~1 cm): where the drone arrives, 1.0 m over the deck, because
+# there the 0.30 m pad's half side (105 px) fits inside the 141 px between the AR.Drone's
+# principal point (v = 218.7) and the image's bottom edge; lower (0.75 m: 140 px; 0.45 m:
+# the pad overfills the frame) the blob is clipped and its centre biased toward the frame's.
+# 12 px is 1.7 cm at 1 m; 8 frames inside it means the drone is all but still.
+LANDING_APPROACH_M = 0.0     # CentreOnMarker descend_to: 0 holds the altitude of arrival
+LANDING_THRESHOLD_PX = 12.0
+LANDING_HOLD_FRAMES = 8
 # If the reversed trajectory ends without the pad in view, look around for it.
 HOME_SEARCH = {"pattern": "expanding_square", "step": 0.3, "legs": 8}
 # Last resort when three of those failed (visual odometry lost a metre to a frozen camera,
@@ -65,7 +72,7 @@ def pattern_node(pattern: str, **params) -> Behaviour:
 
 
 def find_and_hover(pattern: Behaviour, marker: str = "target", hover_s: float = HOVER_OVER_TARGET_S,
-                   area: str | None = None) -> Behaviour:
+                   area: str | None = None, lost_timeout_s: float | None = None) -> Behaviour:
     """Search with `pattern` until the marker is seen, centre over it and hover for
     `hover_s` (0: no hover). A marker lost while centring (a gust) is looked for close by
     and centred on again. With `area` the centred marker is also located on the building
@@ -74,31 +81,31 @@ def find_and_hover(pattern: Behaviour, marker: str = "target", hover_s: float = 
                             FollowPattern(name="LookAroundForTarget", pattern="expanding_square", step=0.3, legs=8)],
                            name="LookForTarget")
     centre = Sequence([until_found(marker, look_around, name="ReacquireTarget"),
-                       CentreOnMarker(name="CentreOnTarget", marker=marker)], name="AcquireTarget")
+                       CentreOnMarker(name="CentreOnTarget", marker=marker,
+                                      **({} if lost_timeout_s is None else {"lost_timeout": lost_timeout_s}))],
+                      name="AcquireTarget")
     locate = [LocateMarker(name="LocateTarget", marker=marker, area=area)] if area is not None else []
     hover = [Hover(name="HoverOverTarget", duration=hover_s, marker=marker)] if hover_s > 0 else []
     return Sequence([until_found(marker, pattern), RetryUntilSuccessful(centre, name="RetryCentre", num_attempts=3),
                      *locate, *hover], name="FindTarget")
 
 
-def return_home_and_land(home: str = "home", offset_px: float = 100.0,
-                         approach_m: float = LANDING_APPROACH_M) -> Behaviour:
+def return_home_and_land(home: str = "home", offset_px: float = 100.0) -> Behaviour:
     """Reverse to home until the pad is seen (flying home on odometry with the imagined
-    marker at most `offset_px` out), centre on it on the way down to `approach_m` and land."""
+    marker at most `offset_px` out), centre on it (LANDING_*) and land."""
     way_home = Fallback([until_found(home, ReverseTrajectory(name="ReverseTrajectory", offset_px=offset_px),
                                      name="ReverseUntilHome"),
                          until_found(home, FollowPattern(name="LookForHome", **HOME_SEARCH), name="SearchForHome")],
                         name="FindHome")
-    # Settle over the pad on the way down before landing: still, not passing through,
-    # and low, so the firmware's blind landing has little time to drift. A lost pad
-    # (a gust) is looked for again rather than failing the mission.
-    approach = Sequence([way_home, centre_on_home("CentreOnHome", home, approach_m)], name="FindAndCentreOnHome")
+    # Settle over the pad before landing: still and centred, not passing through. A lost
+    # pad (a gust) is looked for again rather than failing the mission.
+    approach = Sequence([way_home, centre_on_home("CentreOnHome", home)], name="FindAndCentreOnHome")
     # Once the wide search has seen the pad, a pad lost while centring is looked for where
     # it was last seen, as the target is.
     look_again = Sequence([GoToLastSighting(name="BackToLastHomeSighting", marker=home),
                            FollowPattern(name="LookAroundForHome", **HOME_SEARCH)], name="LookAgainForHome")
     centre_again = Sequence([until_found(home, look_again, name="ReacquireHome"),
-                             centre_on_home("CentreOnHomeAfterWideSearch", home, approach_m)], name="AcquireHome")
+                             centre_on_home("CentreOnHomeAfterWideSearch", home)], name="AcquireHome")
     farther = Sequence([until_found(home, Sequence([ReverseTrajectory(name="BackToStart"),
                                                     FollowPattern(name="LookWiderForHome", **HOME_SEARCH_WIDE)],
                                                    name="LookWider"), name="SearchWiderForHome"),
@@ -109,9 +116,9 @@ def return_home_and_land(home: str = "home", offset_px: float = 100.0,
                      Land(name="Land")], name="ReturnHome")
 
 
-def centre_on_home(name: str, home: str = "home", approach_m: float = LANDING_APPROACH_M) -> Behaviour:
-    return CentreOnMarker(name=name, marker=home, threshold_px=30.0, hold_frames=LANDING_HOLD_FRAMES,
-                          descend_to=approach_m)
+def centre_on_home(name: str, home: str = "home") -> Behaviour:
+    return CentreOnMarker(name=name, marker=home, threshold_px=LANDING_THRESHOLD_PX, hold_frames=LANDING_HOLD_FRAMES,
+                          descend_to=LANDING_APPROACH_M)
 
 
 def cobot_search(place: str = "office", pattern: str = "forward", altitude: float = 1.0, **params) -> Behaviour:
@@ -146,28 +153,27 @@ def forward_search(distance: float = 3.0, altitude: float = 1.0) -> Behaviour:
                                     name="SearchAndLandThere")], name="ForwardSearch")
 
 
-# cosearch's own forward-return-land: the search leg at 6x the paper's command (0.3, a
-# steady 1.4 m/s: at 1.35 m the bottom camera's 0.69 m footprint passes the 0.2 m marker
-# in ~0.6 s, 18 frames at 30 fps, with 5 px of motion blur), no hover over the target,
-# and the way home on odometry at 5x the paper's command (an imagined marker 500 px out,
-# 1.15 m/s) until the start is within 500 px (0.96 m at 1.35 m), then on the PID.
-# The approach: 0.75 m over the pad, where its 0.30 m square still fits the bottom camera's
-# 0.39 m view along the image (at 0.45 m the pad overfills the frame and its blob's centre
-# is the frame's wherever the drone is); the calibrated hover drifts ~1 cm in the blind
-# 2 s landing from there.
-FAST_SEARCH_OFFSET_PX = 600.0
-FAST_HOME_OFFSET_PX = 500.0
-FAST_APPROACH_M = 0.75
+# cosearch's own forward-return-land (measured in docs/RESULTS.md):
+# - the search leg at 5x the paper's command (an imagined marker 500 px out, 0.25: 1.15 m/s
+#   steady, ~0.95 m/s when the marker enters the top of the view 0.42 m ahead at 1.35 m),
+#   slow enough to stop over the marker from its first sighting (0.2 s of latency plus
+#   braking at ~2 m/s^2) instead of overshooting it out of view; at that speed the 0.2 m
+#   marker stays in view ~0.6 s, 18 frames at 30 fps, with 1 cm of motion blur;
+# - centred over the target (50 px, 3 frames), no hover;
+# - the way home on odometry at the controller's full command (1000 px out: the improved
+#   PID with its 0.5 saturation, braking on the navdata velocity) until the pad is seen;
+# - centring on the pad and landing as every tree does (LANDING_*).
+FAST_SEARCH_OFFSET_PX = 500.0
+FAST_HOME_OFFSET_PX = 1000.0
 
 
 def forward_return_land(distance: float = 3.0, altitude: float = 1.0) -> Behaviour:
     """Paper experiment 3, cosearch's way: a fast forward search, centre over the target,
-    return home on visual odometry until the pad is seen, centre on it on the way down,
-    land."""
+    return home on visual odometry until the pad is seen, centre on it tightly, land."""
     leg = FlyLeg(name="ForwardLeg", direction="forward", distance=distance, offset_px=FAST_SEARCH_OFFSET_PX)
     return Sequence([TakeOff(name="TakeOff", altitude=altitude),
                      ForceSuccess(while_battery_ok(find_and_hover(leg, hover_s=0.0)), name="SearchOnce"),
-                     return_home_and_land(offset_px=FAST_HOME_OFFSET_PX, approach_m=FAST_APPROACH_M)],
+                     return_home_and_land(offset_px=FAST_HOME_OFFSET_PX)],
                     name="ForwardReturnLand")
 
 

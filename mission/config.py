@@ -17,6 +17,7 @@ from robots.schema import ConfigError, Fields, load_yaml
 
 CONTROLLERS = ("paper", "improved")
 CLOSE_LEGS_ON = ("time", "odometry")
+CENTRES = ("principal_point", "image_centre")
 
 
 @dataclass(frozen=True)
@@ -26,6 +27,7 @@ class MissionConfig:
     controller: str
     close_legs_on: str
     mission_time_s: float
+    centre: str = "principal_point"   # the pixel the controllers centre markers on (MissionContext.centre)
     safety: SafetyLimits = SafetyLimits()
     source: str = "<default>"
     text: str = ""                 # the file as read, attached to logs
@@ -64,11 +66,16 @@ def parse_config(data: object, source: str) -> MissionConfig:
     except ValueError as exc:
         raise ConfigError(f"{source}: markers: {exc}") from None
     limits = top.sub("limits", {}) if top.has("limits") else Fields({}, source, "limits")
+    controller = top.string("controller", "paper", choices=CONTROLLERS)
     config = MissionConfig(
         markers=markers,
         profile=top.string("profile", "ardrone2"),
-        controller=top.string("controller", "paper", choices=CONTROLLERS),
+        controller=controller,
         close_legs_on=top.string("close_legs_on", "time", choices=CLOSE_LEGS_ON),
+        # Without the key: what cosearch did before it existed (the improved controller on
+        # the principal point, the paper's on the image centre), so older logs replay as flown.
+        centre=top.string("centre", "principal_point" if controller == "improved" else "image_centre",
+                          choices=CENTRES),
         mission_time_s=limits.number("mission_time_s", 300.0, lo=1.0, hi=86400.0),
         safety=parse_safety(top.sub("safety") if top.has("safety") else Fields({}, source, "safety")),
         source=source,
