@@ -33,6 +33,7 @@ seed (where in its second the paper's clock stood is unknown).
 from __future__ import annotations
 
 import csv
+import gc
 import json
 import logging
 import math
@@ -299,6 +300,11 @@ def _job(args: tuple) -> dict:
     # its trials one at a time (start workers with --nthreads 1 to use every core).
     with _ONE_MISSION_PER_PROCESS:
         row = run_trial(*args)
+        # A mission is a web of cycles (tree nodes and their parents, leaves and the
+        # context) holding frames; left to the generational collector they pile up in the
+        # oldest generation (measured: 135 -> 164 MB over 10 trials in one process, flat
+        # at 135 MB with this collection).
+        gc.collect()
     # Which worker flew it and its memory after it (not in the CSV): a worker flies many
     # trials, so this shows whether its memory stays flat over a long sweep.
     row["worker"] = f"{platform.node()}:{os.getpid()}"
