@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mission import object_sweep
+
 # Section 6 of the paper: 20 trials each, marker 2.0 m ahead.
 PAPER_RESULTS: dict[str, dict] = {
     "centre": {"mean_s": 0.7, "sd_s": 0.47, "success": "20/20",

@@ -211,3 +211,22 @@ def test_paper_clocks_start_and_stop_on_the_papers_events():
     assert set(clocks) == {1, 2}                              # 1.3 s in whole-second stamps
     assert sum(c == 2 for c in clocks) / len(clocks) == pytest.approx(0.3, abs=0.1)
     assert clocks == [paper_clock("paper-centre", result, 2.1, seed) for seed in range(200)]
+
+
+def test_an_object_search_summary_prints_its_own_lines():
+    # The sweep's last step: it raised NameError after every trial of a 50-trial object
+    # search had flown (the report module did not import object_sweep).
+    from mission import object_sweep
+    from mission.sweep import stats
+    from mission.sweep_report import summary_lines
+
+    rows, summary = _summary("object-search", successes=4)
+    for i, r in enumerate(rows):
+        r.update(found_in="lab" if i < 3 else None, true_area="lab", map_error_m=0.02 + 0.01 * i,
+                 time_to_find_s=170.0 + i, areas_visited=3 if i < 3 else 5, area_visits=3 if i < 3 else 5,
+                 charges=0, landings=3 if i < 3 else 5, landings_on_cobot=3 if i < 3 else 5)
+    summary["object_search"] = object_sweep.summarise(rows, stats)
+    text = "\n".join(summary_lines(summary))
+    assert "found in the area  3/4 (wrong area 0, not found 1)" in text
+    assert "flights ending on the CoBot 14/14" in text
+    assert "map error          median 3.0 cm  p95 3.9 cm  max 4.0 cm" in text
