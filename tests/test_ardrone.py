@@ -430,20 +430,6 @@ def wait_for(predicate, timeout_s: float, what: str, period_s: float = 0.02):
     raise AssertionError(f"timed out waiting for {what}")
 
 
-def fly(drone: ARDroneDrone, command: VelocityCommand, seconds: float, physics=None) -> None:
-    """Send `command` at the camera rate, as the runner does, for `seconds` of the emulator's
-    simulated time when `physics` is given (a loaded machine steps it slower than the wall
-    clock, which would shorten the manoeuvre), else of wall time."""
-    held_ns = int(seconds * 1e9)
-    start = physics.latest().sim_ns if physics is not None else None
-    end = time.monotonic() + (seconds if physics is None else 20 * seconds)
-    while time.monotonic() < end:
-        if physics is not None and physics.latest().sim_ns - start >= held_ns:
-            return
-        drone.send(command)
-        time.sleep(1 / 30)
-
-
 @needs_av
 def test_connect_configures_demo_navdata_and_the_bottom_camera(emulator, drone):
     assert emulator.config == {"general:navdata_demo": "TRUE", "video:video_channel": "1"}
@@ -490,6 +476,28 @@ def test_the_bottom_picture_is_cropped_then_turned_by_the_profile(rotation, lit)
 def test_frames_are_scaled_to_640x360(emulator, drone):
     obs = wait_for(lambda: (o := drone.read()).frame is not None and o, 2.0, "a frame")
     assert obs.frame.shape == (360, 640, 3)
+    # What a log records of the view is cut from the stream's real size, so a replay of a
+    # 320x240 stream makes the frames the tree saw (a 640x360 crop would not fit it).
+    assert drone.frame_view() == drone.profile.conventions.frame_view(320, 240, 640, 360)
+
+
+@pytest.mark.parametrize("rotation", [0, 180])
+@pytest.mark.parametrize("buffer, display", [((368, 640), (640, 360)), ((360, 640), (640, 360)),
+                                             ((240, 320), (320, 240)), ((256, 320), (320, 240))])
+def test_the_recorded_view_makes_the_live_frame_from_the_decoded_buffer(buffer, display, rotation):
+    """Replay applies the log's FrameView to the decoded buffer (logs.reader); live, the
+    video link cuts PaVE's padding and applies the conventions. Both give the same frame."""
+    from dataclasses import replace
+
+    from robots.conventions import apply_view
+    from robots.profiles import load_profile
+    conventions = replace(load_profile("ardrone2").conventions, camera_rotation_deg=rotation)
+    image = np.random.default_rng(7).integers(0, 256, (*buffer, 3), dtype=np.uint8)
+    header = PaVEHeader(payload_size=0, encoded_width=buffer[1], encoded_height=buffer[0],
+                        display_width=display[0], display_height=display[1])
+    live = to_contract(image, header, conventions)
+    replayed = apply_view(conventions.frame_view(*display, 640, 360), image)
+    assert replayed is not None and np.array_equal(replayed, live)
 
 
 @needs_av
@@ -522,9 +530,12 @@ def test_flight_signs_units_and_navdata_through_the_network(emulator, drone):
     assert len(trims) == 10 and max(r.wall_ns for r in trims) < first_takeoff
     assert drone.read().navdata.altitude_m == pytest.approx(1.0, abs=0.1)
 
+    def fly(command: VelocityCommand, seconds: float) -> None:
+        physics.hold(lambda: drone.send(command), seconds)   # at the camera rate, as the runner sends
+
     def body_step(command: VelocityCommand, seconds: float):
         before = physics.latest().truth.drone
-        fly(drone, command, seconds, physics)
+        fly(command, seconds)
         after = physics.latest().truth.drone
         c, s = math.cos(before.yaw), math.sin(before.yaw)
         dx, dy = after.x - before.x, after.y - before.y
@@ -536,17 +547,17 @@ def test_flight_signs_units_and_navdata_through_the_network(emulator, drone):
     assert nav.velocity[0] > 0.1 and nav.attitude[1] > 0.02      # moving forward, nose down (FLU)
     truth_pitch = physics.latest().truth.drone.pitch
     assert nav.attitude[1] == pytest.approx(truth_pitch, abs=0.05)
-    fly(drone, VelocityCommand(), 1.5, physics)                   # hover mode brakes
+    fly(VelocityCommand(), 1.5)                                   # hover mode brakes
     forward, left, _, _ = body_step(VelocityCommand(vy=0.3), 1.0)
     nav = drone.read().navdata
     assert left > 0.1 and abs(forward) < 0.1
     assert nav.velocity[1] > 0.1 and nav.attitude[0] < -0.02      # moving left: left side down
-    fly(drone, VelocityCommand(), 1.0, physics)
+    fly(VelocityCommand(), 1.0)
     _, _, up, _ = body_step(VelocityCommand(vz=0.5), 0.8)
     assert up > 0.1
     _, _, _, turned = body_step(VelocityCommand(yaw_rate=0.5), 0.8)
     assert turned > 0.2                                           # counter-clockwise
-    fly(drone, VelocityCommand(), 0.5, physics)
+    fly(VelocityCommand(), 0.5)
     yaw = physics.latest().truth.drone.yaw
     assert drone.read().navdata.attitude[2] == pytest.approx(yaw, abs=0.05)
     assert drone.last_packet.demo.psi_mdeg == pytest.approx(-math.degrees(yaw) * 1000, abs=3000)  # clockwise

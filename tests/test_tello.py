@@ -425,14 +425,8 @@ def test_flight_signs_units_and_state_over_the_wire(emulator):
         assert drone.read().navdata.altitude_m == pytest.approx(1.0, abs=0.05)
 
         def fly(command: VelocityCommand, seconds: float):
-            # `seconds` of the emulator's simulated time: a loaded machine steps it slower
-            # than the wall clock, which would shorten the manoeuvre.
-            first = physics.latest()
-            end = time.monotonic() + 20 * seconds
-            while physics.latest().sim_ns - first.sim_ns < seconds * 1e9 and time.monotonic() < end:
-                drone.send(command)
-                time.sleep(1 / 30)
-            return first.truth, physics.latest().truth, drone.read().navdata
+            first, last = physics.hold(lambda: drone.send(command), seconds)
+            return first.truth, last.truth, drone.read().navdata
 
         before, after, nav = fly(VelocityCommand(vy=0.2), 1.0)             # left = north here
         assert "rc -20 0 0 0" in [c.raw for c in physics.commands_of("move")]
@@ -604,7 +598,7 @@ def test_malformed_packets_are_logged_and_ignored(emulator, caplog):
         assert any("malformed state" in m for m in messages)
         assert any("unexpected answer" in m for m in messages)
         assert drone.bad_state_packets >= 1
-        assert drone.state_packets > states + 3                                    # state carries on
+        assert wait_for(lambda: drone.state_packets > states + 3, 3.0)            # state carries on
         assert wait_for(lambda: drone.frames_decoded > frames + 10, 3.0)          # video carries on
         assert drone.link().navdata_age_s < 0.5
 

@@ -281,9 +281,12 @@ class ARDroneDrone(Drone):
             return Observation(None, now, navdata, video)
 
     def frame_view(self) -> FrameView:
-        # The SPS crop already trims the macroblock padding that PaVE's display size names;
-        # the stream is 640x360, turned by the profile's camera convention.
-        return self.profile.conventions.frame_view(*FRAME_SIZE, *FRAME_SIZE)
+        # Cut from the decoded picture less PaVE's padding (its top-left display size, so the
+        # crop is in the decoded buffer's pixels too); connect waits for the first picture,
+        # so a log opened after it records the stream's real size (640x360 by default, or
+        # e.g. 320x240 from an older firmware's video codec).
+        width, height = self._video.picture_size or FRAME_SIZE
+        return self.profile.conventions.frame_view(width, height, *FRAME_SIZE)
 
     def link(self) -> LinkStatus:
         now = self.clock.now_ns()

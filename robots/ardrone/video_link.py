@@ -24,13 +24,20 @@ from robots.video import H264Decoder, is_self_contained_keyframe
 FRAME_SIZE = (640, 360)          # the frame contract of every backend (DESIGN.md)
 
 
-def to_contract(image: np.ndarray, header: PaVEHeader, conventions: Conventions) -> np.ndarray:
-    """Crop the macroblock padding to the display size, then turn, crop and scale to
-    640x360 as the profile's conventions say."""
+def display_picture(image: np.ndarray, header: PaVEHeader) -> np.ndarray:
+    """The picture without the macroblock padding: its top-left display_width x
+    display_height, as PaVE names it (the SPS crop usually trims it already)."""
     h, w = image.shape[:2]
     dw, dh = header.display_width, header.display_height
     if 0 < dw <= w and 0 < dh <= h and (dw, dh) != (w, h):
-        image = image[:dh, :dw]
+        return image[:dh, :dw]
+    return image
+
+
+def to_contract(image: np.ndarray, header: PaVEHeader, conventions: Conventions) -> np.ndarray:
+    """Crop the macroblock padding to the display size, then turn, crop and scale to
+    640x360 as the profile's conventions say."""
+    image = display_picture(image, header)
     frame = conventions.frame(image, *FRAME_SIZE)
     if frame is None:        # a crop larger than the picture: scale the whole picture
         frame = np.ascontiguousarray(cv2.resize(image, FRAME_SIZE, interpolation=cv2.INTER_LINEAR))
@@ -53,6 +60,9 @@ class VideoLink:
         self.decode_errors = 0
         self.skipped_bytes = 0
         self.reconnects = 0
+        # (width, height) of the last decoded picture less its padding: what the frame
+        # contract was cut from, so a log can record how (ARDroneDrone.frame_view).
+        self.picture_size: tuple[int, int] | None = None
 
     def run(self, stop: threading.Event) -> None:
         """Receive until `stop` is set, reconnecting whenever the stream breaks."""
@@ -106,8 +116,10 @@ class VideoLink:
             errors = decoder.errors
             for frame in reader.feed(data):
                 unit = AccessUnit(bytes(frame.payload), is_self_contained_keyframe(frame.payload))
-                images = [to_contract(image, frame.header, conventions)
-                          for image in decoder.decode_access_unit(unit.data)]
+                pictures = [display_picture(image, frame.header) for image in decoder.decode_access_unit(unit.data)]
+                if pictures:
+                    self.picture_size = (pictures[-1].shape[1], pictures[-1].shape[0])
+                images = [to_contract(picture, frame.header, conventions) for picture in pictures]
                 self._deliver(unit, images[-1] if images else None)
             with self._lock:
                 self.decode_errors += decoder.errors - errors

@@ -39,6 +39,7 @@ import math
 import socket
 import threading
 import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -424,56 +425,58 @@ class TelloDrone(Drone):
             command = self._command if fresh else VelocityCommand.hover()
         self._send_rc(command)
 
-    def _state_loop(self) -> None:
+    def _receive(self, socket_of: Callable[[], socket.socket | None], size: int,
+                 handle: Callable[[bytes], None]) -> None:
+        """A receiving thread's loop: hand each datagram to `handle` until stopped or the
+        socket is closed (closing it is how `close` wakes a blocked recv)."""
         while not self._stop.is_set():
-            sock = self._state_sock
+            sock = socket_of()
             if sock is None:
                 return
             try:
-                data = sock.recv(4096)
+                data = sock.recv(size)
             except socket.timeout:
                 continue
             except OSError:
                 return
-            try:
-                state = parse_state(data)
-            except TelloStateError as error:
-                self._bad_state.warning("Tello: ignoring a malformed state datagram: %s", error)
-                continue
-            now_ns = self.clock.now_ns()
-            with self._lock:
-                self._state, self._state_ns = state, now_ns
-                self._flight.observe(state, time.monotonic())
-                self.state_packets += 1
+            handle(data)
+
+    def _state_loop(self) -> None:
+        self._receive(lambda: self._state_sock, 4096, self._on_state)
+
+    def _on_state(self, data: bytes) -> None:
+        try:
+            state = parse_state(data)
+        except TelloStateError as error:
+            self._bad_state.warning("Tello: ignoring a malformed state datagram: %s", error)
+            return
+        now_ns = self.clock.now_ns()
+        with self._lock:
+            self._state, self._state_ns = state, now_ns
+            self._flight.observe(state, time.monotonic())
+            self.state_packets += 1
 
     def _video_loop(self, decoder: H264Decoder) -> None:
+        self._receive(lambda: self._video_sock, 65536, lambda data: self._on_video(decoder, data))
+
+    def _on_video(self, decoder: H264Decoder, data: bytes) -> None:
         camera, conventions = self.profile.camera, self.profile.conventions
-        while not self._stop.is_set():
-            sock = self._video_sock
-            if sock is None:
-                return
-            try:
-                data = sock.recv(65536)
-            except socket.timeout:
+        buffers = decoder.feed(data, end_of_frame=len(data) < VIDEO_DATAGRAM_BYTES)
+        units = [AccessUnit(u, is_self_contained_keyframe(u)) for u in decoder.last_access_units]
+        frames = []
+        for buffer in buffers:
+            self.last_buffer_shape = buffer.shape
+            frame = conventions.frame(buffer, camera.width, camera.height)
+            if frame is None:
+                self._bad_video.warning("Tello: video buffer %s is smaller than the profile's "
+                                        "conventions.camera_crop; is downvision on?", buffer.shape)
                 continue
-            except OSError:
-                return
-            buffers = decoder.feed(data, end_of_frame=len(data) < VIDEO_DATAGRAM_BYTES)
-            units = [AccessUnit(u, is_self_contained_keyframe(u)) for u in decoder.last_access_units]
-            frames = []
-            for buffer in buffers:
-                self.last_buffer_shape = buffer.shape
-                frame = conventions.frame(buffer, camera.width, camera.height)
-                if frame is None:
-                    self._bad_video.warning("Tello: video buffer %s is smaller than the profile's "
-                                            "conventions.camera_crop; is downvision on?", buffer.shape)
-                    continue
-                frame.setflags(write=False)
-                frames.append(frame)
-            now_ns = self.clock.now_ns()
-            with self._lock:     # the units and the frame they made arrive together
-                self._units += units
-                if frames:
-                    self._frame, self._frame_ns = frames[-1], now_ns
-                    self._frame_seq += 1
-                    self.frames_decoded += len(frames)
+            frame.setflags(write=False)
+            frames.append(frame)
+        now_ns = self.clock.now_ns()
+        with self._lock:     # the units and the frame they made arrive together
+            self._units += units
+            if frames:
+                self._frame, self._frame_ns = frames[-1], now_ns
+                self._frame_seq += 1
+                self.frames_decoded += len(frames)

@@ -217,6 +217,27 @@ class RealTimeSim:
                     return None
                 self._step_done.wait(min(remaining, 0.1))
 
+    def hold(self, send: Callable[[], None], seconds: float, *, rate_hz: float = 30.0,
+             wall_limit: float = 20.0) -> tuple[Snapshot, Snapshot]:
+        """Call `send` at `rate_hz` (as the runner sends commands) for `seconds` of simulated
+        time; returns the snapshots where the hold began and ended. Simulated, not wall,
+        seconds: a loaded machine steps the physics slower than the wall clock, which would
+        shorten the manoeuvre. TimeoutError after `wall_limit` times `seconds` of wall time."""
+        first = self.wait_until(lambda s: True, 5.0)
+        if first is None:
+            raise TimeoutError("the emulator's physics has not stepped yet")
+        held_ns = int(seconds * 1e9)
+        deadline = time.monotonic() + wall_limit * seconds
+        while True:
+            latest = self.latest()
+            if latest.sim_ns - first.sim_ns >= held_ns:
+                return first, latest
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"the emulator stepped {(latest.sim_ns - first.sim_ns) / 1e9:.2f} s of "
+                                   f"{seconds} s in {wall_limit * seconds:.0f} s of wall time")
+            send()
+            time.sleep(1 / rate_hz)
+
     # Test hooks ----------------------------------------------------------------------------
     def go_silent(self) -> None:
         """Stop all outgoing navdata and video; inputs are still accepted and recorded."""
