@@ -161,6 +161,18 @@ def test_loop_over_a_blackboard_list_pops_it_in_place_and_stops_at_a_failure() -
     assert tick(flags) == R and storage("flag") is True and storage("text") == "true;false"
 
 
+def test_loop_over_a_blackboard_string_converts_it_once_for_the_nodes_life() -> None:
+    """BT.CPP's LoopNode converts a string port value only while it holds no queue and
+    keeps the converted queue: a second run over the same string has nothing left."""
+    py_trees.blackboard.Blackboard.set("/areas", "lab;kitchen")
+    node = bt.LoopString(Scripted("SSSS"), queue="{areas}", value="{area}", if_empty="FAILURE")
+    assert [tick(node) for _ in range(3)] == [R, R, F] and storage("area") == "kitchen"
+    py_trees.blackboard.Blackboard.set("/areas", "office")        # not read again
+    assert tick(node) == F and storage("area") == "kitchen"
+    node.stop(py_trees.common.Status.INVALID)                       # a halt keeps it too
+    assert tick(node) == F
+
+
 def test_loops_refuse_bad_literals_when_built() -> None:
     with pytest.raises(PortError, match="expects an integer, got 'x'"):
         bt.LoopInt(Scripted("S"), queue="1;x", value="{i}")

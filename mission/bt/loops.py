@@ -3,7 +3,9 @@
 Status rules (include/behaviortree_cpp/decorators/loop_node.h): at the start of a run the
 queue is taken from the `queue` port: a literal `a;b;c` is copied afresh for every run, a
 blackboard list is shared and popped in place (as BT.CPP's SharedQueue), a blackboard
-string is read as `a;b;c` once per run. While the child is not RUNNING the next value is
+string is converted from `a;b;c` the first time the node reads it and that copy is popped
+for the rest of the node's life (BT.CPP converts only while it holds no queue, and never
+drops it: a second run over the same string finds it empty and returns `if_empty`). While the child is not RUNNING the next value is
 popped into the `value` output and the child is ticked. The loop returns RUNNING after a
 child SUCCESS (no wake-up: one value per tick), FAILURE as soon as the child fails, and
 `if_empty` (SUCCESS, FAILURE or SKIPPED; default SUCCESS) when there is nothing left.
@@ -48,6 +50,7 @@ class _Loop(SteppedDecorator):
     ITEM: ClassVar[type] = str
 
     def __init__(self, child: Behaviour, name: str | None = None, **ports: Any) -> None:
+        self._converted: list[Any] | None = None    # a blackboard string's queue, kept for life
         super().__init__(child, name, **ports)
         raw = self.raw_port("queue")
         if not is_reference(raw):
@@ -66,12 +69,12 @@ class _Loop(SteppedDecorator):
         current = self.read_key(reference_key(raw), default=None)
         if isinstance(current, list):
             return current      # shared with the blackboard, as BT.CPP's SharedQueue
-        if self._queue is None and isinstance(current, str):
-            self._queue = split_queue(current, self.ITEM, self._label())
-        elif self._queue is None and current is not None:
+        if self._converted is None and isinstance(current, str):
+            self._converted = split_queue(current, self.ITEM, self._label())
+        elif self._converted is None and current is not None:
             raise PortError(f"{self._label()}: port 'queue' reads {raw}, which holds a "
                             f"{type(current).__name__}; expected a list or a string like 'a;b;c'")
-        return self._queue
+        return self._converted
 
     def _run(self) -> Iterator[Behaviour]:
         if self.status != Status.RUNNING:
