@@ -12,7 +12,7 @@ from mission.cli import main
 from mission.worlds import resolve_world, world_names
 from robots.profiles import load_profile
 from robots.schema import ConfigError
-from robots.sim.world import load_world
+from robots.sim.world import MARKER_PAINT, OBJECT_PAINT, load_world
 from tests.simworld import world_dict
 
 
@@ -138,3 +138,37 @@ def test_cli_bad_arguments(capsys, argv, expected):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert expected in err and err.strip().count("\n") == 0
+
+
+@pytest.mark.parametrize("paint", sorted(set(OBJECT_PAINT) - set(MARKER_PAINT)))
+def test_no_distractor_paint_passes_for_a_marker_through_the_camera(paint):
+    """A floor object filling the frame, seen as the ardrone2 camera sends it at nominal noise
+    (sensor noise, exposure drift, H.264), is never taken for a marker of the default config:
+    the office's navy chair mat passed for the blue pad in 42 of 60 frames before it was
+    dulled."""
+    import numpy as np
+
+    from mission.config import load_config
+    from perception.colour import ColourDetector
+    from robots.sim.noise import CameraNoise
+    from robots.video import H264Decoder, H264Encoder
+
+    profile = load_profile("ardrone2")
+    cam = profile.camera
+    noise = CameraNoise(profile.noise_level("nominal"), np.random.default_rng(3), cam.height, cam.width,
+                        cam.sensor_scale)
+    encoder, decoder = H264Encoder.for_camera(cam.width, cam.height, cam.frame_rate, profile.codec), H264Decoder()
+    colours = {spec["colour"] for spec in load_config().markers.values() if "colour" in spec}
+    detectors = [ColourDetector(colour, colour) for colour in sorted(colours)]
+    sensor = (cam.height // cam.sensor_scale, cam.width // cam.sensor_scale, 3)
+    seen = []
+    for _ in range(40):
+        frame = np.empty(sensor, np.uint8)
+        frame[...] = OBJECT_PAINT[paint]
+        frame[:, : sensor[1] // 5] = (128, 116, 104)            # a strip of carpet beside it
+        stream, _ = noise.apply(frame, i420=True)
+        if stream is None:
+            continue
+        for picture in decoder.decode_access_unit(encoder.encode_access_unit(stream).data):
+            seen += [d.name for d in detectors if d.detect(picture)]
+    assert seen == []

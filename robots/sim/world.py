@@ -37,7 +37,9 @@ OBJECT_PAINT = {
     "beige": (170, 200, 215),
     "dark_red": (60, 60, 115),   # a dark red book: below the red threshold's saturation
     "olive": (50, 110, 110),
-    "navy": (85, 62, 52),        # a navy chair mat: dull enough not to pass for the pad
+    # A navy chair mat: saturation 70, where blue needs 110. At (85, 62, 52), saturation 99,
+    # nominal noise and H.264 made it pass for the pad in 42 of 60 frames (0 of 60 now).
+    "navy": (80, 66, 58),
     **MARKER_PAINT,
 }
 ARUCO_DICTIONARIES = ("DICT_4X4_50", "DICT_4X4_100", "DICT_5X5_100", "DICT_6X6_250",
