@@ -121,20 +121,33 @@ def metric_notes() -> str:
 
 
 def fault_table(results: list) -> str:
-    """Markdown: one row per fault condition with its success rate, what happened and the
-    medians of the task's metrics."""
-    metrics = task_metrics(results[0].spec.task) if results else ()
-    lines = ["| fault | success | outcomes | " + " | ".join(f"{m.name} median ({m.unit})" for m in metrics) + " |",
-             "|---|---|---|" + "---|" * len(metrics)]
+    """Markdown: one row per fault condition with its success rate, what happened, where the
+    drone ended (trials, or for the object search flights, that ended on the CoBot) and the
+    medians of the task's metrics; the object search adds the area found, the charges and
+    the map error."""
+    task = results[0].spec.task if results else None
+    metrics = task_metrics(task) if results else ()
+    searching = task == object_sweep.TASK
+    extra = ("found in the right area", "charges", "map error p95 (cm)") if searching else ()
+    head = ("fault", "success", "outcomes", "landed on the CoBot", *extra,
+            *(f"{m.name} median ({m.unit})" for m in metrics))
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in results:
         s = r.summary
         rate = s["success_rate"]
-        medians = [s[m.key]["median"] for m in metrics]
-        lines.append(f"| {' + '.join(r.spec.faults) or 'none'} | {s['successes']}/{s['trials_done']}"
-                     + (f" ({rate:.0%})" if rate is not None else "") + " | "
-                     + ", ".join(f"{k} {v}" for k, v in s["statuses"].items()) + " | "
-                     + " | ".join(_num(v * m.scale if v is not None else None, 1) for v, m in zip(medians, metrics))
-                     + " |")
+        cells = [" + ".join(r.spec.faults) or "none",
+                 f"{s['successes']}/{s['trials_done']}" + (f" ({rate:.0%})" if rate is not None else ""),
+                 ", ".join(f"{k} {v}" for k, v in s["statuses"].items())]
+        if searching:
+            o = s["object_search"]
+            error = o["map_error_m"]["p95"]
+            cells += [f"{o['flights_landed_on_cobot']} flights", f"{o['found_in_right_area']}/{s['trials_done']}",
+                      str(o["charges"]), _num(error * 100 if error is not None else None, 1)]
+        else:
+            cells.append(f"{sum(1 for row in r.rows if row.get('landed_on_cobot') in (True, 'True'))}/{s['trials_done']}")
+        cells += [_num(s[m.key]["median"] * m.scale if s[m.key]["median"] is not None else None, 1)
+                  for m in metrics]
+        lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 

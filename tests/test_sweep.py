@@ -230,3 +230,33 @@ def test_an_object_search_summary_prints_its_own_lines():
     assert "found in the area  3/4 (wrong area 0, not found 1)" in text
     assert "flights ending on the CoBot 14/14" in text
     assert "map error          median 3.0 cm  p95 3.9 cm  max 4.0 cm" in text
+
+
+def test_the_fault_table_says_where_each_condition_ended():
+    """One row per fault condition: success, outcomes, trials that ended on the CoBot and
+    the task's medians; an object search adds the area found, the charges and the map error."""
+    from types import SimpleNamespace
+
+    from mission import object_sweep
+    from mission.sweep import SweepSpec, stats
+    from mission.sweep_report import fault_table
+
+    rows, summary = _summary("cobot")
+    for i, r in enumerate(rows):
+        r["landed_on_cobot"] = i != 3
+    drain = SimpleNamespace(spec=SweepSpec("cobot", trials=4, faults=("battery_drain",)), rows=rows, summary=summary)
+    lines = fault_table([drain]).splitlines()
+    assert lines[0] == ("| fault | success | outcomes | landed on the CoBot | mission time median (s) "
+                        "| landing error (from the pad centre) median (cm) |")
+    assert lines[2] == "| battery_drain | 3/4 (75%) | succeeded 3, not_found 1 | 3/4 | 21.0 | 191.0 |"
+
+    rows, summary = _summary("object-search", successes=4)
+    for i, r in enumerate(rows):
+        r.update(found_in="lab", true_area="lab", map_error_m=0.02 + 0.01 * i, time_to_find_s=170.0 + i,
+                 areas_visited=3, area_visits=4, charges=1, landings=4, landings_on_cobot=4)
+    summary["object_search"] = object_sweep.summarise(rows, stats)
+    search = SimpleNamespace(spec=SweepSpec("object-search", trials=4, faults=("battery_drain",)), rows=rows,
+                             summary=summary)
+    head, _, row = fault_table([search]).splitlines()
+    assert "| found in the right area | charges | map error p95 (cm) |" in head
+    assert row.startswith("| battery_drain | 4/4 (100%) | succeeded 4, not_found 0 | 16/16 flights | 4/4 | 4 | 4.9 |")
