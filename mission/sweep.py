@@ -51,6 +51,7 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from mission import object_sweep
@@ -291,11 +292,22 @@ def _metadata(spec: SweepSpec, seed: int, mission) -> dict:
             "sweep_faults": list(spec.faults)}
 
 
+def _one_opencv_thread() -> None:
+    """The sweep's workers are its parallelism: a trial is one core's work. OpenCV's own
+    thread pool on top of them costs CPU and saves no wall time (measured: 3.7 against
+    5.0 ms of CPU a forward-return tick). A process forked from one whose pool has run
+    must not resize it (the child would wait on threads it does not have), so the process
+    pool's parent sets it before it forks, and a worker only sets it if it is not set."""
+    if cv2.getNumThreads() != 1:
+        cv2.setNumThreads(1)
+
+
 def _worker_init() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)   # the parent handles Ctrl-C
 
 
 def _job(args: tuple) -> dict:
+    _one_opencv_thread()   # Dask's workers (the process pool's were forked with it)
     # py_trees' blackboard is process-wide: a Dask worker with several threads must fly
     # its trials one at a time (start workers with --nthreads 1 to use every core).
     with _ONE_MISSION_PER_PROCESS:
@@ -352,6 +364,7 @@ def trial_executor(kind: str, jobs: int, scheduler: str | None = None) -> Iterat
     if kind == "process":
         import multiprocessing
         ctx = multiprocessing.get_context("fork" if sys.platform.startswith("linux") else "spawn")
+        _one_opencv_thread()
         pool = ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_worker_init)
         try:
             yield pool

@@ -4,15 +4,22 @@ fraction of a second to paint).
 `make test` runs the suite on both cores with pytest-xdist (`-n 2 --dist loadgroup`). A
 module-scoped fixture is made once per worker, and some fly whole missions (the fault
 scenarios, the object searches, a recorded mission, a sweep), so a module's tests that use one
-are put in one xdist group and run on the same worker."""
+are put in one xdist group and run on the same worker.
+
+Each worker (and each process a test forks from it) runs OpenCV on one thread: the two
+workers already fill both cores, and OpenCV's pool on top of them cost about a third more
+CPU a mission tick (3.7 against 5.0 ms, measured), as in a sweep's workers."""
 
 from __future__ import annotations
 
+import cv2
 import pytest
 
 from mission.worlds import resolve_world
 from robots.profiles import load_profile
 from robots.sim.simulator import Scene
+
+cv2.setNumThreads(1)
 
 
 @pytest.fixture(scope="session")
