@@ -21,7 +21,7 @@ from robots.ardrone.at import (REF_LAND_VALUE, REF_TAKEOFF_VALUE, ATEncoder, ATP
                                at_config, at_ctrl, at_ftrim, at_pcmd, at_ref, bits_float, float_bits,
                                parse_command, parse_datagram)
 from robots.ardrone import ARDroneDrone, from_url
-from robots.ardrone.video_link import to_contract
+from robots.ardrone.video_link import display_picture, to_contract
 from robots.ardrone.navdata import (DEMO_OPTION_SIZE, NAVDATA_HEADER, ControlState, DroneStateBits,
                                     NavdataDemo, NavdataError, build_navdata, navdata_checksum,
                                     parse_navdata)
@@ -466,7 +466,7 @@ def test_the_bottom_picture_is_cropped_then_turned_by_the_profile(rotation, lit)
     image = np.zeros((368, 640, 3), np.uint8)       # macroblock-padded; 8 rows below the display
     image[:10, :10] = 255                            # the sent picture's top-left corner
     conventions = replace(load_profile("ardrone2").conventions, camera_rotation_deg=rotation)
-    frame = to_contract(image, PaVEHeader(payload_size=0), conventions)
+    frame = to_contract(display_picture(image, PaVEHeader(payload_size=0)), conventions)
     assert frame.shape == (360, 640, 3)
     assert frame[lit].mean() == 255 and frame.mean() < 2
 
@@ -495,7 +495,7 @@ def test_the_recorded_view_makes_the_live_frame_from_the_decoded_buffer(buffer, 
     image = np.random.default_rng(7).integers(0, 256, (*buffer, 3), dtype=np.uint8)
     header = PaVEHeader(payload_size=0, encoded_width=buffer[1], encoded_height=buffer[0],
                         display_width=display[0], display_height=display[1])
-    live = to_contract(image, header, conventions)
+    live = to_contract(display_picture(image, header), conventions)
     replayed = apply_view(conventions.frame_view(*display, 640, 360), image)
     assert replayed is not None and np.array_equal(replayed, live)
 

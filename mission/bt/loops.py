@@ -5,8 +5,9 @@ queue is taken from the `queue` port: a literal `a;b;c` is copied afresh for eve
 blackboard list is shared and popped in place (as BT.CPP's SharedQueue), a blackboard
 string is converted from `a;b;c` the first time the node reads it and that copy is popped
 for the rest of the node's life (BT.CPP converts only while it holds no queue, and never
-drops it: a second run over the same string finds it empty and returns `if_empty`). While the child is not RUNNING the next value is
-popped into the `value` output and the child is ticked. The loop returns RUNNING after a
+drops it: a second run over the same string finds it empty and returns `if_empty`). While
+the child is not RUNNING the next value is popped into the `value` output and the child is
+ticked. The loop returns RUNNING after a
 child SUCCESS (no wake-up: one value per tick), FAILURE as soon as the child fails, and
 `if_empty` (SUCCESS, FAILURE or SKIPPED; default SUCCESS) when there is nothing left.
 """

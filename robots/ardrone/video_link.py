@@ -34,13 +34,12 @@ def display_picture(image: np.ndarray, header: PaVEHeader) -> np.ndarray:
     return image
 
 
-def to_contract(image: np.ndarray, header: PaVEHeader, conventions: Conventions) -> np.ndarray:
-    """Crop the macroblock padding to the display size, then turn, crop and scale to
-    640x360 as the profile's conventions say."""
-    image = display_picture(image, header)
-    frame = conventions.frame(image, *FRAME_SIZE)
+def to_contract(picture: np.ndarray, conventions: Conventions) -> np.ndarray:
+    """A display picture (`display_picture`: the padding already cut) turned, cropped and
+    scaled to 640x360 as the profile's conventions say."""
+    frame = conventions.frame(picture, *FRAME_SIZE)
     if frame is None:        # a crop larger than the picture: scale the whole picture
-        frame = np.ascontiguousarray(cv2.resize(image, FRAME_SIZE, interpolation=cv2.INTER_LINEAR))
+        frame = np.ascontiguousarray(cv2.resize(picture, FRAME_SIZE, interpolation=cv2.INTER_LINEAR))
     return frame
 
 
@@ -119,7 +118,7 @@ class VideoLink:
                 pictures = [display_picture(image, frame.header) for image in decoder.decode_access_unit(unit.data)]
                 if pictures:
                     self.picture_size = (pictures[-1].shape[1], pictures[-1].shape[0])
-                images = [to_contract(picture, frame.header, conventions) for picture in pictures]
+                images = [to_contract(picture, conventions) for picture in pictures]
                 self._deliver(unit, images[-1] if images else None)
             with self._lock:
                 self.decode_errors += decoder.errors - errors

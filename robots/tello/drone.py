@@ -46,7 +46,8 @@ import numpy as np
 from control.command import VelocityCommand
 from robots.clock import WallClock
 from robots.interfaces import AccessUnit, Drone, FlightState, FrameView, LinkReport, LinkStatus, NavData, Observation
-from robots.profiles import PlatformProfile, load_profile
+from robots.conventions import Conventions
+from robots.profiles import CameraIntrinsics, PlatformProfile, load_profile
 from robots.tello.commands import CommandLink
 from robots.tello.state import TelloState, TelloStateError, navdata_from_state, parse_state, rc_command
 from robots.video import H264Decoder, RateLimitedLog, is_self_contained_keyframe
@@ -457,10 +458,11 @@ class TelloDrone(Drone):
             self.state_packets += 1
 
     def _video_loop(self, decoder: H264Decoder) -> None:
-        self._receive(lambda: self._video_sock, 65536, lambda data: self._on_video(decoder, data))
+        camera, conventions = self.profile.camera, self.profile.conventions    # once per thread
+        self._receive(lambda: self._video_sock, 65536,
+                      lambda data: self._on_video(decoder, camera, conventions, data))
 
-    def _on_video(self, decoder: H264Decoder, data: bytes) -> None:
-        camera, conventions = self.profile.camera, self.profile.conventions
+    def _on_video(self, decoder: H264Decoder, camera: CameraIntrinsics, conventions: Conventions, data: bytes) -> None:
         buffers = decoder.feed(data, end_of_frame=len(data) < VIDEO_DATAGRAM_BYTES)
         units = [AccessUnit(u, is_self_contained_keyframe(u)) for u in decoder.last_access_units]
         frames = []
