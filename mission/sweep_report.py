@@ -120,6 +120,25 @@ def metric_notes() -> str:
     return "\n".join(lines)
 
 
+def _landed_on_cobot(rows: list[dict]) -> int:
+    return sum(1 for row in rows if row.get("landed_on_cobot") in (True, "True"))
+
+
+def fault_conditions(results: list) -> list[dict]:
+    """summary.json of a fault sweep: per condition, its success, outcomes, the trials that
+    ended on the CoBot, the generic metrics and, for the object search, its own summary
+    (found, charges, flights on the CoBot, map error)."""
+    keys = ("success_rate", "successes", "trials_done", "statuses", "mission_time_s", "landing_error_m")
+    conditions = []
+    for r in results:
+        condition = {"faults": list(r.spec.faults), **{k: r.summary[k] for k in keys}}
+        condition["landed_on_cobot"] = _landed_on_cobot(r.rows)
+        if "object_search" in r.summary:
+            condition["object_search"] = r.summary["object_search"]
+        conditions.append(condition)
+    return conditions
+
+
 def fault_table(results: list) -> str:
     """Markdown: one row per fault condition with its success rate, what happened, where the
     drone ended (trials, or for the object search flights, that ended on the CoBot) and the
@@ -144,7 +163,7 @@ def fault_table(results: list) -> str:
             cells += [f"{o['flights_landed_on_cobot']} flights", f"{o['found_in_right_area']}/{s['trials_done']}",
                       str(o["charges"]), _num(error * 100 if error is not None else None, 1)]
         else:
-            cells.append(f"{sum(1 for row in r.rows if row.get('landed_on_cobot') in (True, 'True'))}/{s['trials_done']}")
+            cells.append(f"{_landed_on_cobot(r.rows)}/{s['trials_done']}")
         cells += [_num(s[m.key]["median"] * m.scale if s[m.key]["median"] is not None else None, 1)
                   for m in metrics]
         lines.append("| " + " | ".join(cells) + " |")

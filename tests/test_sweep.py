@@ -239,7 +239,7 @@ def test_the_fault_table_says_where_each_condition_ended():
 
     from mission import object_sweep
     from mission.sweep import SweepSpec, stats
-    from mission.sweep_report import fault_table
+    from mission.sweep_report import fault_conditions, fault_table
 
     rows, summary = _summary("cobot")
     for i, r in enumerate(rows):
@@ -253,10 +253,18 @@ def test_the_fault_table_says_where_each_condition_ended():
     rows, summary = _summary("object-search", successes=4)
     for i, r in enumerate(rows):
         r.update(found_in="lab", true_area="lab", map_error_m=0.02 + 0.01 * i, time_to_find_s=170.0 + i,
-                 areas_visited=3, area_visits=4, charges=1, landings=4, landings_on_cobot=4)
+                 areas_visited=3, area_visits=4, charges=1, landings=4, landings_on_cobot=4, landed_on_cobot=True)
     summary["object_search"] = object_sweep.summarise(rows, stats)
     search = SimpleNamespace(spec=SweepSpec("object-search", trials=4, faults=("battery_drain",)), rows=rows,
                              summary=summary)
     head, _, row = fault_table([search]).splitlines()
     assert "| found in the right area | charges | map error p95 (cm) |" in head
     assert row.startswith("| battery_drain | 4/4 (100%) | succeeded 4, not_found 0 | 16/16 flights | 4/4 | 4 | 4.9 |")
+
+    # summary.json of the fault sweep: the same facts, the object search's own summary with them
+    conditions = fault_conditions([drain, search])
+    assert [c["landed_on_cobot"] for c in conditions] == [3, 4]
+    assert "object_search" not in conditions[0]
+    assert conditions[1]["object_search"]["charges"] == 4
+    assert conditions[1]["object_search"]["flights_landed_on_cobot"] == "16/16"
+    assert conditions[1]["statuses"] == {"succeeded": 4, "not_found": 0}

@@ -185,7 +185,7 @@ def _fault_sweeps(args: argparse.Namespace, task: str, out: Path, jobs: int, poo
     import re
 
     from mission.sweep import SweepError, SweepSpec, run_sweep, validate
-    from mission.sweep_report import fault_table
+    from mission.sweep_report import fault_conditions, fault_table
 
     specs = []
     for text in args.fault:
@@ -219,8 +219,7 @@ def _fault_sweeps(args: argparse.Namespace, task: str, out: Path, jobs: int, poo
     (out / "faults_table.md").write_text(table + "\n")
     (out / "summary.json").write_text(json.dumps(
         {"task": task, "trials": args.trials, "sweep_seed": args.seed,
-         "conditions": [{k: r.summary[k] for k in ("faults", "success_rate", "successes", "trials_done", "statuses",
-                                                    "mission_time_s", "landing_error_m")} for r in results]},
+         "conditions": fault_conditions(results)},
         indent=2) + "\n")
     first = specs[0]
     print(f"cosearch sweep: {task} ({first.tree} in {first.world_name}) under {len(specs)} fault conditions, "
