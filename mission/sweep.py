@@ -364,7 +364,8 @@ def trial_executor(kind: str, jobs: int, scheduler: str | None = None) -> Iterat
     if kind == "process":
         import multiprocessing
         ctx = multiprocessing.get_context("fork" if sys.platform.startswith("linux") else "spawn")
-        _one_opencv_thread()
+        threads = cv2.getNumThreads()
+        _one_opencv_thread()     # the workers fork from here, when trials are submitted
         pool = ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_worker_init)
         try:
             yield pool
@@ -373,7 +374,10 @@ def trial_executor(kind: str, jobs: int, scheduler: str | None = None) -> Iterat
                 p.terminate()
             pool.shutdown(wait=False, cancel_futures=True)
             raise
-        pool.shutdown()
+        else:
+            pool.shutdown()
+        finally:
+            cv2.setNumThreads(threads)     # run_sweep's caller gets its own setting back
         return
     try:
         import dask

@@ -85,6 +85,25 @@ def test_dask_local_cluster_gives_the_process_pool_rows(centre_sweep, tmp_path, 
     assert (on_dask / "trials.csv").read_text() == (first / "trials.csv").read_text()
 
 
+def _opencv_threads(_: int) -> int:
+    import cv2
+    return cv2.getNumThreads()
+
+
+def test_a_process_sweep_runs_opencv_on_one_thread_and_gives_the_caller_its_setting_back():
+    """The workers are the sweep's parallelism; the caller's own OpenCV setting is its own."""
+    import cv2
+
+    from mission.sweep import trial_executor
+    cv2.setNumThreads(2)
+    try:
+        with trial_executor("process", 2) as pool:
+            assert list(pool.map(_opencv_threads, range(4))) == [1, 1, 1, 1]
+        assert cv2.getNumThreads() == 2
+    finally:
+        cv2.setNumThreads(1)     # as tests/conftest.py leaves every test worker
+
+
 def test_dask_scheduler_that_is_not_there_is_one_line(tmp_path, capsys):
     pytest.importorskip("distributed")
     code = main(["--task", "centre", "--trials", "1", "--scheduler", "tcp://127.0.0.1:9",
