@@ -502,15 +502,20 @@ def test_the_recorded_view_makes_the_live_frame_from_the_decoded_buffer(buffer, 
 
 @needs_av
 def test_pcmd_is_resent_every_30_ms_with_increasing_sequence(emulator, drone):
+    wanted = Pcmd(1, gaz=np.float32(0.1).item())        # float32 on the wire
     drone.send(VelocityCommand(vz=0.1))
-    start = time.monotonic_ns()
+    # From the first datagram that carries the new command on, in the order they arrived:
+    # the emulator stamps a datagram when it reads it, so on a busy machine the hover sent
+    # just before `send` can be stamped after it (seen in CI).
+    first = wait_for(lambda: next((i + 1 for i, r in enumerate(emulator.commands("PCMD"))
+                                   if r.command.pcmd() == wanted), None), 2.0, "the new PCMD") - 1
     time.sleep(1.5)
-    received = [r for r in emulator.commands("PCMD") if r.wall_ns > start]
+    received = emulator.commands("PCMD")[first:]
     intervals = np.diff([r.wall_ns for r in received]) * 1e-6
     assert 25 <= len(received) <= 60
     assert 25 <= float(np.median(intervals)) <= 40
     assert float(np.percentile(intervals, 90)) < 45     # tolerant of a busy machine's odd stall
-    assert all(r.command.pcmd() == Pcmd(1, gaz=np.float32(0.1).item()) for r in received)   # float32 on the wire
+    assert all(r.command.pcmd() == wanted for r in received)   # resent as it was, never the hover again
     seqs = [r.command.seq for r in emulator.received]
     resets = [i for i in range(1, len(seqs)) if seqs[i] == 1]
     for a, b in zip([0] + resets, resets + [len(seqs)]):          # increasing between COMWDG resets
