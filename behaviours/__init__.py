@@ -7,17 +7,18 @@ the node IDs of the XML contract."""
 from behaviours.areas import BeginArea, EndArea, LawnmowerForArea, MarkerCentred
 from behaviours.charging import BatteryCovers, ChargeBattery
 from behaviours.cobot import CoBotNavigate
-from behaviours.context import BLACKBOARD_KEYS, AreaVisit, Location, MapAnchor, MapArea, MissionContext, MissionEvent, Sighting
+from behaviours.coverage import COVERAGE_LEAVES, AreaCovered, BatteryFor, FlyCoverage, PlanCoverage, SearchAreas
+from behaviours.context import BLACKBOARD_KEYS, AreaVisit, Location, MapAnchor, MapArea, MapStop, MissionContext, MissionEvent, Sighting
 from behaviours.flight import Hover, Land, TakeOff
 from behaviours.mapping import AnchorOnPad, LocateMarker
 from behaviours.markers import CentreOnMarker, MarkerVisible
 from behaviours.mission_leaf import MissionLeaf
-from behaviours.safety import BatteryOk
+from behaviours.safety import BatteryOk, TimeOk
 from behaviours.search import LEG_DIRECTIONS, FlyLeg, FollowPattern, GoToLastSighting, ReverseTrajectory
 
 MISSION_LEAVES = (CoBotNavigate, TakeOff, FlyLeg, FollowPattern, MarkerVisible, CentreOnMarker, Hover,
                   ReverseTrajectory, GoToLastSighting, Land, BatteryOk, BeginArea, EndArea, MarkerCentred,
-                  AnchorOnPad, LocateMarker, BatteryCovers, ChargeBattery, LawnmowerForArea)
+                  AnchorOnPad, LocateMarker, BatteryCovers, ChargeBattery, LawnmowerForArea, TimeOk) + COVERAGE_LEAVES
 
 
 def register_mission_leaves(registry):
@@ -30,7 +31,8 @@ def register_mission_leaves(registry):
     return registry
 
 
-__all__ = ["MISSION_LEAVES", "AnchorOnPad", "AreaVisit", "BatteryCovers", "BeginArea", "ChargeBattery", "EndArea",
-           "LawnmowerForArea", "Location", "LocateMarker", "MapAnchor", "MapArea", "MarkerCentred", "BatteryOk", "MissionLeaf", "CentreOnMarker", "CoBotNavigate", "FlyLeg", "FollowPattern", "GoToLastSighting", "Hover", "Land",
+__all__ = ["MISSION_LEAVES", "AnchorOnPad", "AreaCovered", "BatteryFor", "FlyCoverage", "PlanCoverage", "SearchAreas",
+           "TimeOk", "AreaVisit", "BatteryCovers", "BeginArea", "ChargeBattery", "EndArea",
+           "LawnmowerForArea", "Location", "LocateMarker", "MapAnchor", "MapArea", "MapStop", "MarkerCentred", "BatteryOk", "MissionLeaf", "CentreOnMarker", "CoBotNavigate", "FlyLeg", "FollowPattern", "GoToLastSighting", "Hover", "Land",
            "MarkerVisible", "MissionContext", "MissionEvent", "ReverseTrajectory", "Sighting", "TakeOff",
            "register_mission_leaves"]

@@ -9,7 +9,7 @@ import math
 from py_trees.common import Status
 
 from behaviours.base import Port
-from behaviours.context import BATTERY_LOW_KEY, AreaVisit, MapArea
+from behaviours.context import BATTERY_LOW_KEY, TIME_LOW_KEY, AreaVisit, MapArea
 from behaviours.mission_leaf import MissionLeaf
 
 
@@ -102,10 +102,11 @@ class BeginArea(MissionLeaf):
 class EndArea(MissionLeaf):
     """Close the record of the current area visit with its outcome.
 
-    Ports: marker (the searched marker). Reads @battery_low. SUCCESS at once: the outcome
-    is `found` when the marker was located in this visit, `interrupted` when the battery
-    flag is up (the search was cut short), `not_found` otherwise. SUCCESS with nothing to
-    do when no visit is open."""
+    Ports: marker (the searched marker). Reads @battery_low and @time_low. SUCCESS at
+    once: the outcome is `found` when the marker was located in this visit, `interrupted`
+    when the battery or time flag is up (the search was cut short: `cut_short_by` says
+    which), `not_found` otherwise; the visit keeps the area's coverage at its end. SUCCESS
+    with nothing to do when no visit is open."""
 
     PORTS = (Port("marker", str, description="marker name from the mission config"),)
 
@@ -118,11 +119,15 @@ class EndArea(MissionLeaf):
         if located is not None and located.stamp_ns >= visit.start_ns:
             outcome = "found"
         elif self.read_key(BATTERY_LOW_KEY, False):
-            outcome = "interrupted"
+            outcome, visit.cut_short_by = "interrupted", "battery"
+        elif self.read_key(TIME_LOW_KEY, False):
+            outcome, visit.cut_short_by = "interrupted", "time limit"
         else:
             outcome = "not_found"
+        visit.coverage_pct = self.context.coverage_pct(visit.area)
         _close(visit, outcome, self.now(), self.observation.navdata.battery_pct)
-        self.log(f"area {visit.area!r}: {outcome.replace('_', ' ')}")
+        seen = f", {visit.coverage_pct:.1f} % of its floor seen" if visit.coverage_pct is not None else ""
+        self.log(f"area {visit.area!r}: {outcome.replace('_', ' ')}{seen}")
         self.feedback_message = f"{visit.area!r}: {outcome}"
         return Status.SUCCESS
 

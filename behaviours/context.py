@@ -12,7 +12,9 @@ from dataclasses import dataclass, field
 
 from control import (AttitudeHistory, ImageFrameController, PaperController, PatternRegistry, SpeedModel, Trajectory, default_patterns,
                      make_controller, rotate)
+from control.coverage import Footprint
 from perception import Vision
+from perception.coverage import SeenGrid, footprint_on_map
 from robots.interfaces import CoBot, Drone
 from robots.profiles import CameraIntrinsics
 
@@ -26,10 +28,11 @@ OBSERVATION_KEY = "@observation"
 COBOT_STATUS_KEY = "@cobot_status"
 COMMAND_KEY = "@cmd_vel"          # (VelocityCommand, issuing node name), at most one per tick
 BATTERY_LOW_KEY = "@battery_low"  # bool, raised by the safety supervisor; trees may act on it
+TIME_LOW_KEY = "@time_low"        # bool, raised by the runner when the mission time limit is near
 # The runner's own entries: written each tick by the runner (and the command by the leaves'
 # own API), read-only to scripts.
-RUNNER_KEYS = frozenset({OBSERVATION_KEY, COBOT_STATUS_KEY, COMMAND_KEY, BATTERY_LOW_KEY})
-BLACKBOARD_KEYS = (OBSERVATION_KEY, COBOT_STATUS_KEY, COMMAND_KEY, BATTERY_LOW_KEY)
+RUNNER_KEYS = frozenset({OBSERVATION_KEY, COBOT_STATUS_KEY, COMMAND_KEY, BATTERY_LOW_KEY, TIME_LOW_KEY})
+BLACKBOARD_KEYS = (OBSERVATION_KEY, COBOT_STATUS_KEY, COMMAND_KEY, BATTERY_LOW_KEY, TIME_LOW_KEY)
 
 
 @dataclass(frozen=True)
@@ -82,15 +85,41 @@ class Location:
 
 
 @dataclass(frozen=True)
+class MapStop:
+    """A place the CoBot stops at to serve an area: its name, map position and heading."""
+
+    place: str
+    xy: tuple[float, float]
+    heading: float | None           # rad, counter-clockwise from east
+
+
+@dataclass(frozen=True)
 class MapArea:
-    """A search area of the CoBot's building map: the floor rectangle (map metres) and the
-    pose the CoBot stops at to search it (its place; heading None when the map gives none)."""
+    """A search area of the CoBot's building map: the room's bounding box and outline (map
+    metres), its keep-out parts, and the pose the CoBot stops at to search it (its first
+    place; heading None when the map gives none) with every other stop it may use."""
 
     name: str
     stop_xy: tuple[float, float]
     stop_heading: float | None      # rad, counter-clockwise from east
     min_xy: tuple[float, float]
     max_xy: tuple[float, float]
+    outline: tuple[tuple[float, float], ...] = ()
+    keep_outs: tuple[tuple[tuple[float, float], ...], ...] = ()
+    stops: tuple[MapStop, ...] = ()
+
+    @property
+    def polygon(self) -> tuple[tuple[float, float], ...]:
+        """The outline (the bounding box's corners when the map drew none)."""
+        if self.outline:
+            return self.outline
+        (x0, y0), (x1, y1) = self.min_xy, self.max_xy
+        return ((x0, y0), (x1, y0), (x1, y1), (x0, y1))
+
+    @property
+    def all_stops(self) -> tuple[MapStop, ...]:
+        """Every stop, the first one first (the area's own place when the map lists none)."""
+        return self.stops or (MapStop(self.name, self.stop_xy, self.stop_heading),)
 
 
 @dataclass
@@ -110,6 +139,8 @@ class AreaVisit:
     battery_end_pct: float | None = None
     end_ns: int | None = None
     took_off_ns: int | None = None
+    coverage_pct: float | None = None      # the area's floor seen when the visit ended (drone's estimate)
+    cut_short_by: str | None = None        # battery | time limit, when the search was halted
 
 
 @dataclass
@@ -153,6 +184,12 @@ class MissionContext:
     located: dict[str, Location] = field(default_factory=dict)
     area_visits: list[AreaVisit] = field(default_factory=list)
     map_areas: dict[str, MapArea] = field(default_factory=dict)   # the building map's search areas
+    # The floor seen, per area, on the drone's own pose estimate (map anchor + odometry):
+    # what a search may call covered. Built from map_areas by start_coverage().
+    coverage: dict[str, SeenGrid] = field(default_factory=dict)
+    coverage_target_pct: float = 98.0           # an area is searched once this share of its floor is seen
+    object_size_m: float = 0.2                  # the searched object's size: seen means seen whole
+    search_altitude_m: float = 1.0              # the altitude coverage is planned for
 
     @property
     def visit(self) -> AreaVisit | None:
@@ -177,6 +214,36 @@ class MissionContext:
             visit.drive_s += period_s
         if airborne:
             visit.flight_s += period_s
+
+    def start_coverage(self) -> None:
+        """One empty seen-grid per map area (the runner calls this before the first tick)."""
+        self.coverage = {name: SeenGrid.over(a.polygon, a.keep_outs) for name, a in self.map_areas.items()}
+
+    def footprint(self, altitude_m: float) -> Footprint:
+        """Where on the floor, around the drone, the searched object is seen whole at this
+        altitude (the profile's intrinsics)."""
+        cam = self.camera
+        return Footprint.of_camera(cam.width, cam.height, cam.fx, cam.fy, cam.cx, cam.cy, altitude_m,
+                                   self.object_size_m)
+
+    def mark_seen(self, altitude_m: float) -> None:
+        """Add this frame's footprint, placed by the map anchor and the odometry, to every
+        area it falls on (level flight only: the runner decides when)."""
+        anchor, odometry = self.map_anchor, self.odometry_position
+        if anchor is None or odometry is None or not self.coverage:
+            return
+        footprint = self.footprint(altitude_m)
+        if footprint.width_m <= 0 or footprint.length_m <= 0:
+            return
+        x, y = anchor.to_map(odometry)
+        quad = footprint_on_map(footprint.corners(), x, y, anchor.theta + self.heading_rad)
+        for grid in self.coverage.values():
+            grid.mark(quad)
+
+    def coverage_pct(self, area: str) -> float | None:
+        """Per cent of an area's free floor seen so far (None for an unknown area)."""
+        grid = self.coverage.get(area)
+        return None if grid is None else 100.0 * grid.fraction()
 
     def make_controller(self, threshold_px: float | None = None) -> ImageFrameController | PaperController:
         """A fresh controller of this mission's preset, with the profile's focal length,

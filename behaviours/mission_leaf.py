@@ -30,6 +30,10 @@ class MissionLeaf(Leaf):
     def centring_marker(self) -> str | None:
         return None
 
+    def plans_coverage(self) -> bool:
+        """Does this leaf plan a coverage search (then "not found" needs every area covered)?"""
+        return False
+
     def setup(self, **kwargs: Any) -> None:
         super().setup(**kwargs)
         if not isinstance(self.context, MissionContext):

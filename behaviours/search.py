@@ -36,7 +36,10 @@ class _ImaginedFlight(MissionLeaf):
         self._executor = PatternExecutor(legs, self.context.speed, close_on=self.context.close_legs_on,
                                          centre=self._controller.gains.centre)
         self._origin = self._chained_origin()
-        self._frame_rad = self.context.heading_rad if self.port("frame") == "heading" else 0.0
+        self._frame_rad = self.context.heading_rad if self._leg_frame() == "heading" else 0.0
+
+    def _leg_frame(self) -> str:
+        return self.port("frame")
 
     def _in_leg_frame(self, forward: float, left: float) -> tuple[float, float]:
         """A take-off-frame (odometry map) vector in this flight's leg frame."""

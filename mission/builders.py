@@ -19,9 +19,10 @@ from collections.abc import Callable
 
 from py_trees.behaviour import Behaviour
 
-from behaviours import (AnchorOnPad, BatteryCovers, BatteryOk, BeginArea, CentreOnMarker, ChargeBattery,
-                        CoBotNavigate, EndArea, FlyLeg, FollowPattern, GoToLastSighting, Hover, Land, LawnmowerForArea,
-                        LocateMarker, MarkerCentred, MarkerVisible, ReverseTrajectory, TakeOff)
+from behaviours import (AnchorOnPad, AreaCovered, BatteryFor, BatteryOk, BeginArea, CentreOnMarker, ChargeBattery,
+                        CoBotNavigate, EndArea, FlyCoverage, FlyLeg, FollowPattern, GoToLastSighting, Hover, Land,
+                        LocateMarker, MarkerCentred, MarkerVisible, PlanCoverage, ReverseTrajectory, SearchAreas,
+                        TakeOff, TimeOk)
 from mission.bt import (Fallback, ForceFailure, ForceSuccess, Inverter, LoopString, ReactiveFallback,
                         ReactiveSequence, RetryUntilSuccessful, ScriptNode, Sequence, SubTree, Switch3,
                         attach_conditions)
@@ -255,13 +256,14 @@ def scripted_search(pattern: str = "legs", place: str = "office") -> Behaviour:
                      return_home_and_land()], name="ScriptedSearch")
 
 
-# The building's search areas in the order the CoBot visits them (mission/worlds/building.yaml).
-BUILDING_AREAS: tuple[str, ...] = ("copy_room", "kitchen", "lab", "office", "storage")
-# Lawnmower rows 0.8 m apart (the camera sees 0.9 m across at 1 m), flown at a 150 px
-# imagined offset (0.35 m/s); width, length and turn come from the area (LawnmowerForArea).
-AREA_PATTERN = {"pattern": "lawnmower", "width": "{width}", "length": "{length}", "spacing": 0.8,
-                "turn": "{turn}", "offset_px": 150.0}
+# The object search flies each area's coverage plan (PlanCoverage) at 1 m, rows 10 %
+# overlapped, at a 150 px imagined offset (0.35 m/s).
+SEARCH_ALTITUDE_M = 1.0
+COVERAGE = {"altitude": SEARCH_ALTITUDE_M, "overlap": 0.1, "offset_px": 150.0}
 CHARGE_TO_PCT = 95.0
+# Flights an area may take: one per battery its plan needs, plus those cut short (a low
+# battery, gaps the odometry's drift left) flown again over the floor still unseen.
+FLIGHTS_PER_AREA = 4
 
 
 def anchor_on_pad(home: str = "home") -> Behaviour:
@@ -276,42 +278,55 @@ def anchor_on_pad(home: str = "home") -> Behaviour:
 
 
 def search_area(dock: str = "dock") -> Behaviour:
-    """One area of the object search (the SearchArea subtree; port area): size the
-    lawnmower from the area's record on the building map; drive there, charging on the
-    dock first when the battery cannot cover the area; take off, anchor the odometry on
-    the pad, fly the lawnmower until the target is centred and located; fly home and land.
-    A search cut short by a low battery is flown again after a charge. SUCCESS when the
-    area was searched (found or not) and the drone is back on the CoBot; FAILURE when
-    that could not be done."""
+    """One area of the object search (the SearchArea subtree; port area), flight after
+    flight until its floor is seen or the target found: plan the rows not yet seen
+    (PlanCoverage: as many as a full battery flies), charge on the dock first when the
+    battery cannot fly them, drive to the area's stop, take off, anchor the odometry on
+    the pad, fly the plan until the target is centred and located, fly home and land.
+    No flight starts when the mission's time is nearly up (TimeOk), and a flight is
+    halted for it as for a low battery. Always SUCCESS (ForceSuccess): an area left short
+    of its coverage is reported (result.json's coverage), and the search goes on to the
+    next area."""
     recharge = Sequence([CoBotNavigate(name="DriveToDock", goal=dock),
                          ChargeBattery(name="ChargeBattery", to_pct=CHARGE_TO_PCT)], name="Recharge")
-    search = find_and_hover(FollowPattern(name="SearchPattern", **AREA_PATTERN), area="{area}")
-    visit = Sequence([BeginArea(name="BeginArea", area="{area}"),
-                      Fallback([BatteryCovers(name="BatteryCovers", **AREA_PATTERN), recharge], name="EnoughBattery"),
-                      CoBotNavigate(name="DriveToArea", goal="{area}"),
-                      TakeOff(name="TakeOff", altitude=1.0),
-                      anchor_on_pad(),
-                      ForceSuccess(while_battery_ok(search), name="SearchOnce"),
-                      return_home_and_land(),
-                      EndArea(name="EndArea", marker="target"),
-                      Fallback([MarkerCentred(name="TargetCentred", marker="target"),
-                                BatteryOk(name="SearchNotCutShort")], name="AreaDone")], name="VisitArea")
-    return Sequence([LawnmowerForArea(name="SizeUpArea", area="{area}", spacing=AREA_PATTERN["spacing"],
-                                      width="{width}", length="{length}", turn="{turn}"),
-                     RetryUntilSuccessful(visit, name="ResumeAfterCharge", num_attempts=3)], name="SearchOneArea")
+    search = find_and_hover(FlyCoverage(name="FlyCoveragePlan", points="{points}", offset_px=COVERAGE["offset_px"]),
+                            area="{area}")
+    flight = Sequence([TimeOk(name="TimeForAFlight"),
+                       BeginArea(name="BeginArea", area="{area}"),
+                       PlanCoverage(name="PlanFlight", area="{area}", stop="{stop}", points="{points}",
+                                    flight_s="{flight_s}", rows="{rows}", **COVERAGE),
+                       Fallback([BatteryFor(name="BatteryForFlight", seconds="{flight_s}"), recharge],
+                                name="EnoughBattery"),
+                       CoBotNavigate(name="DriveToArea", goal="{stop}"),
+                       TakeOff(name="TakeOff", altitude=SEARCH_ALTITUDE_M),
+                       anchor_on_pad(),
+                       ForceSuccess(ReactiveSequence([BatteryOk(name="BatteryOk"), TimeOk(name="TimeOk"), search],
+                                                     name="SearchWhileBatteryAndTimeOk"), name="SearchOnce"),
+                       return_home_and_land(),
+                       EndArea(name="EndArea", marker="target"),
+                       Fallback([MarkerCentred(name="TargetCentred", marker="target"),
+                                 AreaCovered(name="FloorSeen", area="{area}")], name="AreaDone")],
+                      name="FlyOverArea")
+    return ForceSuccess(RetryUntilSuccessful(flight, name="FlyUntilCovered", num_attempts=FLIGHTS_PER_AREA),
+                        name="SearchOneArea")
 
 
-def object_search(areas: tuple[str, ...] = BUILDING_AREAS) -> Behaviour:
-    """The object-search service: a LoopString pops the areas in order into {area} and
-    runs the SearchArea subtree for each; after an area the loop goes on while the target
-    is not centred (Inverter) and stops, failing, once it is, so the Fallback's
-    TargetFound decides: SUCCESS found, FAILURE when every area was searched without it
-    (if_empty FAILURE: `not found`) or an area's search could not be completed."""
+def object_search(areas: tuple[str, ...] = ()) -> Behaviour:
+    """The object-search service: SearchAreas lists the building map's areas (all of
+    them, in the order the CoBot reaches them; or `areas`, in that order) into {areas}; a
+    LoopString pops them into {area} and runs the SearchArea subtree for each; after an
+    area the loop goes on while the target is not centred (Inverter) and stops, failing,
+    once it is, so the Fallback's TargetFound decides: SUCCESS found, FAILURE when every
+    area was searched without it (if_empty FAILURE): the result is `not found` when every
+    area's floor was seen, `incomplete` otherwise, naming the areas left short."""
     per_area = Sequence([SubTree("SearchArea", search_area(), name="SearchThisArea", area="{area}"),
                          Inverter(MarkerCentred(name="TargetCentredHere", marker="target"), name="NotFoundYet")],
                         name="SearchNextArea")
-    loop = LoopString(per_area, name="EachArea", queue=";".join(areas), value="{area}", if_empty="FAILURE")
-    return Fallback([loop, MarkerCentred(name="TargetFound", marker="target")], name="ObjectSearch")
+    which = (SearchAreas(name="AreasToSearch", only=";".join(areas), order="listed", areas="{areas}") if areas
+             else SearchAreas(name="AreasToSearch", areas="{areas}"))
+    loop = LoopString(per_area, name="EachArea", queue="{areas}", value="{area}", if_empty="FAILURE")
+    return Fallback([Sequence([which, loop], name="SearchEveryArea"),
+                     MarkerCentred(name="TargetFound", marker="target")], name="ObjectSearch")
 
 
 # The bundled trees: file name -> builder (mission/trees/NAME.xml == export of the builder).

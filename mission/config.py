@@ -29,6 +29,8 @@ class MissionConfig:
     mission_time_s: float
     centre: str = "principal_point"   # the pixel the controllers centre markers on (MissionContext.centre)
     safety: SafetyLimits = SafetyLimits()
+    coverage_pct: float = 98.0     # search.coverage_pct: an area is searched once this share of its floor is seen
+    object_size_m: float = 0.2     # search.object_size_m: the object must be seen whole
     source: str = "<default>"
     text: str = ""                 # the file as read, attached to logs
 
@@ -69,6 +71,7 @@ def parse_config(data: object, source: str) -> MissionConfig:
         raise ConfigError(f"{source}: markers: {exc}") from None
     limits = top.sub("limits", {}) if top.has("limits") else Fields({}, source, "limits")
     controller = top.string("controller", "paper", choices=CONTROLLERS)
+    search = top.sub("search") if top.has("search") else Fields({}, source, "search")
     config = MissionConfig(
         markers=markers,
         profile=top.string("profile", "ardrone2"),
@@ -80,8 +83,11 @@ def parse_config(data: object, source: str) -> MissionConfig:
                           choices=CENTRES),
         mission_time_s=limits.number("mission_time_s", 300.0, lo=1.0, hi=86400.0),
         safety=parse_safety(top.sub("safety") if top.has("safety") else Fields({}, source, "safety")),
+        coverage_pct=search.number("coverage_pct", 98.0, lo=1.0, hi=100.0),
+        object_size_m=search.number("object_size_m", 0.2, lo=0.01, hi=2.0),
         source=source,
     )
+    search.reject_unknown()
     limits.reject_unknown()
     top.reject_unknown()
     return config
@@ -134,18 +140,57 @@ def check_tree_markers(config: MissionConfig, root: Any) -> None:
 
 
 def check_tree_places(world: Any, root: Any) -> None:
-    """ConfigError when the tree drives the CoBot (a `goal` port) to a place, or sizes a
-    search for an area (LawnmowerForArea), the world's building map does not have: one
-    sentence before the mission, not a failed drive in it."""
+    """ConfigError when the tree drives the CoBot (a `goal` port) to a place, or searches an
+    area (PlanCoverage, AreaCovered, LawnmowerForArea, SearchAreas' `only`), the world's
+    building map does not have: one sentence before the mission, not a failed drive in it."""
     for name in tree_port_values(root, "goal"):
         if name not in world.places:
             raise ConfigError(f"{world.source}: places: the tree drives the CoBot to {name!r}, which world "
                               f"{world.name!r} does not have (its places are {', '.join(world.places)})")
     areas = [a.name for a in world.areas]
-    for name in tree_port_values(root, "area", "LawnmowerForArea"):
+    named = [n for node_id in ("LawnmowerForArea", "PlanCoverage", "AreaCovered")
+             for n in tree_port_values(root, "area", node_id)]
+    named += [n.strip() for only in tree_port_values(root, "only", "SearchAreas")
+              for n in only.replace(",", ";").split(";") if n.strip()]
+    for name in named:
         if name not in areas:
             raise ConfigError(f"{world.source}: areas: the tree searches area {name!r}, which world {world.name!r} "
                               f"does not have (its areas are {', '.join(areas) or 'none'})")
+    if not areas and any(_nodes(root, "SearchAreas")):
+        raise ConfigError(f"{world.source}: areas: the tree searches the building's areas, and world "
+                          f"{world.name!r} has none")
+
+
+def check_area_plans(world: Any, root: Any, camera: Any, object_size_m: float) -> None:
+    """ConfigError when the tree plans coverage (PlanCoverage) and an area of the world is
+    narrower than the camera's footprint at the planned altitude (the drone cannot fly
+    inside its walls and see its floor) or cannot be planned: before the CoBot moves."""
+    from control.coverage import Footprint, PlanError, narrowest_width, plan_coverage
+
+    altitudes = {float(a) for a in tree_port_values(root, "altitude", "PlanCoverage")} or \
+        ({1.0} if any(_nodes(root, "PlanCoverage")) else set())
+    for altitude in sorted(altitudes):
+        footprint = Footprint.of_camera(camera.width, camera.height, camera.fx, camera.fy, camera.cx, camera.cy,
+                                        altitude, object_size_m)
+        for i, area in enumerate(world.areas):
+            where = f"{world.source}: areas[{i}]"
+            narrowest = narrowest_width(area.polygon)
+            if narrowest < footprint.width_m:
+                raise ConfigError(f"{where}: area {area.name!r} is {narrowest:.2f} m across at its narrowest, "
+                                  f"narrower than the camera's {footprint.width_m:.2f} m footprint at {altitude:g} m "
+                                  "(join it to a neighbouring area or search it higher)")
+            for place in area.places or (area.place,):
+                p = world.places[place]
+                try:
+                    plan_coverage(area.polygon, (p.x, p.y), p.heading or 0.0, footprint, 0.1, area.keep_outs)
+                except PlanError as exc:
+                    raise ConfigError(f"{where}: area {area.name!r} cannot be searched from {place!r}: {exc}") from None
+
+
+def _nodes(root: Any, node_id: str) -> Iterator[Any]:
+    for node in root.iterate():
+        if type(node).__name__ == node_id:
+            yield node
 
 
 def parse_safety(f: Fields) -> SafetyLimits:

@@ -73,6 +73,9 @@ class HardwareBackend:
     def area_at(self, x: float, y: float) -> None:
         return None
 
+    def floor_seen(self, truth, margin_m: float) -> None:
+        return None          # coverage is the drone's own estimate only
+
 
 # Which backend a --drone URL means, and the platform profile it flies with.
 DRONE_SCHEMES: dict[str, tuple[str, str, str]] = {

@@ -5,6 +5,7 @@ This is what `cosearch run` does, and what tests and sweeps call."""
 from __future__ import annotations
 
 import dataclasses
+import math
 import json
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -12,10 +13,10 @@ from pathlib import Path
 
 from py_trees.behaviour import Behaviour
 
-from behaviours import MapArea, MissionContext, register_mission_leaves
+from behaviours import MapArea, MapStop, MissionContext, register_mission_leaves
 from control import SpeedModel
 from mission.bundled import bundled_names, bundled_path
-from mission.config import MissionConfig, check_tree_markers, check_tree_places, load_config
+from mission.config import MissionConfig, check_area_plans, check_tree_markers, check_tree_places, load_config
 from mission.hardware import HardwareBackend, drone_profile, open_drone
 from mission.registry import NodeRegistry, default_registry
 from mission.runner import MissionResult, MissionRunner, SimBackend, Tick
@@ -52,12 +53,29 @@ def speed_model(profile: PlatformProfile) -> SpeedModel:
                       hover_tau=d.hover_tau_s)
 
 
-def map_areas(world: World | None) -> dict[str, MapArea]:
-    """The search areas of a world's building map as the leaves see them (none without a world)."""
+def map_areas(world: World | None, only: Sequence[str] | None = None) -> dict[str, MapArea]:
+    """The search areas of a world's building map as the leaves see them (none without a
+    world); `only`: just those (ConfigError naming an area the world lacks)."""
     if world is None:
         return {}
-    return {a.name: MapArea(a.name, (world.places[a.place].x, world.places[a.place].y),
-                            world.places[a.place].heading, a.min_xy, a.max_xy) for a in world.areas}
+    names = [a.name for a in world.areas]
+    for name in only or ():
+        if name not in names:
+            raise ConfigError(f"--areas: world {world.name!r} has no area {name!r} (its areas are "
+                              f"{', '.join(names) or 'none'})")
+    areas = {}
+    for a in world.areas:
+        if only and a.name not in only:
+            continue
+        stops = tuple(MapStop(p, (world.places[p].x, world.places[p].y), world.places[p].heading)
+                      for p in (a.places or (a.place,)))
+        areas[a.name] = MapArea(a.name, stops[0].xy, stops[0].heading, a.min_xy, a.max_xy,
+                                outline=a.polygon, keep_outs=a.keep_outs, stops=stops)
+    return areas
+
+
+def _points(rows) -> tuple[tuple[float, float], ...]:
+    return tuple((float(x), float(y)) for x, y in rows)
 
 
 MAP_AREAS_ATTACHMENT = "map_areas.json"
@@ -73,12 +91,32 @@ def map_areas_from_json(text: str | bytes, where: str) -> dict[str, MapArea]:
     """The map areas of a log's attachment; ConfigError naming `where` when malformed."""
     try:
         rows = json.loads(text)
-        areas = [MapArea(r["name"], tuple(r["stop_xy"]), r["stop_heading"], tuple(r["min_xy"]), tuple(r["max_xy"]))
+        areas = [MapArea(r["name"], tuple(r["stop_xy"]), r["stop_heading"], tuple(r["min_xy"]), tuple(r["max_xy"]),
+                         outline=_points(r.get("outline", ())),
+                         keep_outs=tuple(_points(k) for k in r.get("keep_outs", ())),
+                         stops=tuple(MapStop(s["place"], tuple(s["xy"]), s["heading"]) for s in r.get("stops", ())))
                  for r in rows]
     except (ValueError, TypeError, KeyError) as exc:
         raise ConfigError(f"{where}: expected a list of search areas (name, stop_xy, stop_heading, min_xy, "
                           f"max_xy), got a malformed one ({exc})") from None
     return {a.name: a for a in areas}
+
+
+def search_time_limit(config: MissionConfig, profile: PlatformProfile, world: World | None,
+                      context: MissionContext, root: Behaviour) -> float:
+    """The mission time limit: the config's, or, for a tree that plans coverage
+    (PlanCoverage), what searching every area of the map needs when that is longer
+    (mission.search_plan.planned_search_s), so the default limit never cuts a plan short."""
+    from mission.search_plan import area_plans, planned_search_s
+
+    if world is None or not context.map_areas or not any(
+            getattr(node, "plans_coverage", lambda: False)() for node in root.iterate()):
+        return config.mission_time_s
+    speed = context.speed.speed_for_offset(150.0)
+    plans = area_plans(context.map_areas, profile, speed, object_size_m=config.object_size_m,
+                       reserve_pct=config.safety.battery_low_pct)
+    needed = planned_search_s(world, plans, context.map_areas, profile, config.safety.battery_low_pct)
+    return max(config.mission_time_s, math.ceil(needed / 60.0) * 60.0)
 
 
 def build_context(config: MissionConfig, profile: PlatformProfile, drone, cobot,
@@ -95,7 +133,8 @@ def build_context(config: MissionConfig, profile: PlatformProfile, drone, cobot,
                              frame_period_s=1.0 / profile.camera.frame_rate,
                              close_legs_on=config.close_legs_on, centre=config.centre, camera=profile.camera,
                              battery_flight_time_s=profile.battery.flight_time_s,
-                             battery_reserve_pct=config.safety.battery_low_pct)
+                             battery_reserve_pct=config.safety.battery_low_pct,
+                             coverage_target_pct=config.coverage_pct, object_size_m=config.object_size_m)
     cam = profile.camera
     fence = config.safety.geofence
     needs_odometry = config.close_legs_on == "odometry" or (fence is not None and fence.radius_m is not None)
@@ -126,8 +165,12 @@ def sim_mission(tree: str | Path | Behaviour = "cobot_search", world: str | Worl
                 seed: int = 0, noise: str = "nominal", controller: str | None = None,
                 config: MissionConfig | None = None, profile: str | None = None,
                 observers: list[Callable[[Tick], None]] | None = None,
-                registry: NodeRegistry | None = None, faults: Sequence[Fault] = ()) -> SimMission:
-    """faults: robots.sim.faults.Fault (parse_fault("gust:speed=0.5")), added to the world's."""
+                registry: NodeRegistry | None = None, faults: Sequence[Fault] = (),
+                time_limit_s: float | None = None, areas: Sequence[str] | None = None) -> SimMission:
+    """faults: robots.sim.faults.Fault (parse_fault("gust:speed=0.5")), added to the world's.
+    time_limit_s: None for the config's limit, or for a tree that plans coverage the
+    plan's need when that is longer (search_time_limit). areas: search only these of the
+    world's areas (`cosearch run --areas`)."""
     registry = registry or mission_registry()
     config = config or load_config()
     config = config.with_overrides(controller=controller, profile=profile)
@@ -142,8 +185,11 @@ def sim_mission(tree: str | Path | Behaviour = "cobot_search", world: str | Worl
     scene = world if isinstance(world, Scene) else Scene.build(world)
     platform = load_profile(config.profile)
     sim = Simulation(scene, platform, seed=seed, noise=noise, faults=faults)
-    context, odometry = build_context(config, platform, sim.drone, sim.cobot, map_areas(scene.world))
-    runner = MissionRunner(root, context, SimBackend(sim), time_limit_s=config.mission_time_s, safety=config.safety,
+    check_area_plans(scene.world, root, platform.camera, config.object_size_m)
+    context, odometry = build_context(config, platform, sim.drone, sim.cobot, map_areas(scene.world, areas))
+    if time_limit_s is None:
+        time_limit_s = search_time_limit(config, platform, scene.world, context, root)
+    runner = MissionRunner(root, context, SimBackend(sim), time_limit_s=time_limit_s, safety=config.safety,
                            odometry=odometry, observers=observers)
     return SimMission(root, tree_xml, scene.world, config, platform, sim, context, runner, registry)
 

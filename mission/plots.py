@@ -51,11 +51,11 @@ def plan_figure(world: World, floor: TexturedPlane, title: str | None = None):
                         xytext=(place.x, place.y), arrowprops=dict(arrowstyle="->", color="#1f3b73", lw=1.5),
                         zorder=3)
     for area in world.areas:
-        (x0, y0), (x1, y1) = area.min_xy, area.max_xy
-        ax.add_patch(Polygon([(x0, y0), (x1, y0), (x1, y1), (x0, y1)], fill=False, ec="#5f3dc4", lw=1.4,
-                             ls=":", zorder=3))
-        ax.annotate(f"area {area.name}", (x0, y1), xytext=(3, -11), textcoords="offset points", fontsize=8,
-                    color="#5f3dc4", zorder=6)
+        ax.add_patch(Polygon(area.polygon, fill=False, ec="#5f3dc4", lw=1.4, ls=":", zorder=3))
+        for part in area.keep_outs:
+            ax.add_patch(Polygon(part, fill=True, fc="#495057", ec="#212529", alpha=0.45, hatch="//", zorder=3))
+        ax.annotate(f"area {area.name}", (area.min_xy[0], area.max_xy[1]), xytext=(3, -11),
+                    textcoords="offset points", fontsize=8, color="#5f3dc4", zorder=6)
     for m in world.markers:
         colour = _rgb(MARKER_PAINT[m.colour]) if m.kind == "colour" else (0.1, 0.1, 0.1)
         ax.add_patch(Circle((m.x, m.y), max(m.size_m, 0.12), fill=False, ec="black", lw=1.2, zorder=4))
@@ -102,6 +102,11 @@ def save_plan(world: World, floor: TexturedPlane, out: str | Path, *, title: str
     if zoom is not None:
         ax.set_xlim(zoom[0], zoom[1])
         ax.set_ylim(zoom[2], zoom[3])
+    return save_figure(fig, out)
+
+
+def save_figure(fig, out: str | Path) -> Path:
+    """Write a plan figure as a PNG (its folder made) and close it."""
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()

@@ -22,15 +22,22 @@ from py_trees.behaviour import Behaviour
 from py_trees.common import Status
 
 from behaviours.base import PortError, reset_blackboard, set_entry
-from behaviours.context import BATTERY_LOW_KEY, COBOT_STATUS_KEY, COMMAND_KEY, OBSERVATION_KEY, MissionContext
+from behaviours.context import (BATTERY_LOW_KEY, COBOT_STATUS_KEY, COMMAND_KEY, OBSERVATION_KEY, TIME_LOW_KEY,
+                                MissionContext)
 from behaviours.mission_leaf import MissionLeaf
 from control import VelocityCommand, heading_change
 from mission.bt import tick_once
+from mission.coverage import CoverageWatch
 from mission.supervisor import SafetyLimits, SafetySupervisor
 from perception import VisualOdometry
 from robots.interfaces import CoBot, CoBotState, CoBotStatus, Drone, FlightState, LinkStatus, Observation
+from robots.sim.camera import floor_footprint
 
 LANDING_GRACE_S = 15.0     # how long the runner waits for a safety landing to finish
+# How long before the mission time limit @time_low rises: a search's way home (straight
+# back on odometry at 0.23-0.35 m/s from up to ~6 m), finding and centring on the pad and
+# landing, with room for one pad search (an expanding square of 8 legs).
+RETURN_RESERVE_S = 60.0
 # SIGINT, SIGTERM and SIGHUP end a mission the same way: between two ticks, with a landing
 # and a result; a second one stops the landing's wait at once (the land is already sent).
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
@@ -59,6 +66,7 @@ class Backend(Protocol):
     def landing(self) -> Any: ...
     def marker_position(self, name: str) -> tuple[float, float] | None: ...
     def area_at(self, x: float, y: float) -> str | None: ...
+    def floor_seen(self, truth: Any, margin_m: float) -> Any: ...
 
 
 class SimBackend:
@@ -90,6 +98,10 @@ class SimBackend:
     def area_at(self, x: float, y: float) -> str | None:
         return self.sim.world.area_at(x, y)
 
+    def floor_seen(self, truth, margin_m: float):
+        """The true floor quad where an object 2 * margin_m across is seen whole."""
+        return floor_footprint(self.sim.profile.camera, truth.drone, margin_m)
+
 
 @dataclass(frozen=True)
 class Tick:
@@ -109,7 +121,7 @@ class Tick:
 
 @dataclass
 class MissionResult:
-    status: str                       # succeeded | not_found | failed | timeout | aborted
+    status: str                       # succeeded | not_found | incomplete | failed | timeout | aborted
     reason: str
     found: bool
     target_seen_px: tuple[float, float] | None
@@ -135,6 +147,7 @@ class MissionResult:
     target_map_error_m: float | None = None
     target_located_s: float | None = None                 # when it was put on the map
     stopped_by: str | None = None                         # the signal that stopped the mission (SIGTERM, ...)
+    coverage: list[dict] = field(default_factory=list)    # per search area: floor seen (mission.coverage)
 
     @property
     def exit_code(self) -> int:
@@ -276,11 +289,16 @@ class MissionRunner:
                  time_limit_s: float = 300.0, odometry: VisualOdometry | None = None,
                  observers: list[Callable[[Tick], None]] | None = None, target: str = "target",
                  safety: SafetyLimits | None = None, wire_precision: bool = True,
-                 tick_budget_s: float = TICK_BUDGET_S, catch_signals: bool = False) -> None:
+                 tick_budget_s: float = TICK_BUDGET_S, catch_signals: bool = False,
+                 return_reserve_s: float = RETURN_RESERVE_S) -> None:
         self.root = root
         self.context = context
         self.backend = backend
         self.time_limit_ns = int(time_limit_s * 1e9)
+        # @time_low rises this long before the limit: the time to fly home and land.
+        self.return_reserve_ns = int(min(return_reserve_s, 0.5 * time_limit_s) * 1e9)
+        self._start_ns = 0
+        self.coverage = CoverageWatch(context)
         self.odometry = odometry
         # False only to replay logs recorded before commands were sent at wire precision.
         self.wire_precision = wire_precision
@@ -304,7 +322,7 @@ class MissionRunner:
     def run(self) -> MissionResult:
         reset_blackboard()
         self.tree.setup(context=self.context, now_ns=self.backend.now_ns)
-        start_ns = self.backend.now_ns()
+        start_ns = self._start_ns = self.backend.now_ns()
         previous = self._catch_signals() if self.catch_signals else {}
         try:
             status, reason, wall = self._fly(start_ns)
@@ -408,6 +426,7 @@ class MissionRunner:
         set_entry(COBOT_STATUS_KEY.replace("@", "/"), cobot)
         set_entry(COMMAND_KEY.replace("@", "/"), None)
         set_entry(BATTERY_LOW_KEY.replace("@", "/"), self.supervisor.battery_low)
+        set_entry(TIME_LOW_KEY.replace("@", "/"), self.time_low)
         airborne = obs.navdata.state != FlightState.LANDED
         self._flew = self._flew or airborne
         self.context.account(self.context.frame_period_s, cobot.state == CoBotState.MOVING, airborne)
@@ -450,11 +469,31 @@ class MissionRunner:
         truth = backend.truth()
         if truth is not None:
             self._track(truth)
+        if self.context.coverage:
+            self.coverage.tick(obs, backend.floor_seen(truth, self.context.object_size_m / 2) if truth else None)
         tick = Tick(self.ticks, backend.now_ns(), obs, cobot, command, source, self.root, self.context, truth, link)
         for observer in self.observers:
             observer(tick)
         self.ticks += 1
         backend.advance()
+
+    @property
+    def time_low(self) -> bool:
+        """Is the mission time left down to the return reserve?"""
+        return self.backend.now_ns() - self._start_ns >= self.time_limit_ns - self.return_reserve_ns
+
+    def _plans_coverage(self) -> bool:
+        return any(leaf.plans_coverage() for leaf in _leaves(self.root))
+
+    def _incomplete(self) -> str | None:
+        """Why "not found" cannot be said: the areas left short of the coverage target."""
+        if not self._plans_coverage():
+            return None
+        short = [c for c in self.coverage.report(self.time_low, False) if not c.searched]
+        if not short:
+            return None
+        return "target not found; not fully searched: " + ", ".join(
+            f"{c.area} {c.seen_pct:.0f} % ({c.short_because})" for c in short)
 
     def _update_heading(self, obs: Observation) -> float:
         """The drone's yaw since take-off (MissionContext.heading_rad) from the IMU; returns
@@ -482,12 +521,14 @@ class MissionRunner:
             why = f"{leaf.name}: {leaf.feedback_message}" if leaf is not None and leaf.feedback_message else (
                 leaf.name if leaf is not None else "the tree failed")
             if searched and self.target not in self.context.sightings:
-                return "not_found", "target not found"
+                short = self._incomplete()
+                return ("incomplete", short) if short else ("not_found", "target not found")
             return "failed", why
         if self.supervisor.battery_low and self._centres_on(self.target) and self.target not in self.context.centred:
             return "aborted", "battery low: search halted, flew home"
         if searched and self.target not in self.context.sightings:
-            return "not_found", "target not found"
+            short = self._incomplete()
+            return ("incomplete", short) if short else ("not_found", "target not found")
         if self._centres_on(self.target) and self.target not in self.context.centred:
             return "failed", "target seen but lost before the drone centred over it"
         return "succeeded", "mission complete"
@@ -543,7 +584,8 @@ class MissionRunner:
             target_true_m=truth,
             target_true_area=self.backend.area_at(*truth) if truth is not None else None,
             target_map_error_m=float(math.dist((located.x, located.y), truth)) if located and truth else None,
-            target_located_s=(located.stamp_ns - start_ns) * 1e-9 if located is not None else None)
+            target_located_s=(located.stamp_ns - start_ns) * 1e-9 if located is not None else None,
+            coverage=[c.to_dict() for c in self.coverage.report(self.time_low, truth is not None)])
 
 
 def _visit_dict(visit, start_ns: int) -> dict:
@@ -553,4 +595,6 @@ def _visit_dict(visit, start_ns: int) -> dict:
             "end_s": (visit.end_ns - start_ns) * 1e-9 if visit.end_ns is not None else None,
             "drive_s": visit.drive_s, "charge_s": visit.charge_s, "flight_s": visit.flight_s,
             "search_s": visit.search_s, "battery_start_pct": visit.battery_start_pct,
-            "battery_end_pct": visit.battery_end_pct}
+            "battery_end_pct": visit.battery_end_pct,
+            "coverage_pct": None if visit.coverage_pct is None else round(visit.coverage_pct, 2),
+            "cut_short_by": visit.cut_short_by}

@@ -13,7 +13,7 @@ from pathlib import Path
 from mission.cli.common import UsageError, add_leaves_option, cli_registry, non_negative_int, path_named
 from robots.profiles import NOISE_LEVELS
 
-RUN_FILES = ("result.json", "trajectory.png", "mission.mcap")   # what a run writes in its folder
+RUN_FILES = ("result.json", "trajectory.png", "coverage.png", "mission.mcap")   # what a run writes in its folder
 SPECIAL_FILESYSTEMS = (Path("/proc"), Path("/sys"), Path("/dev"))  # kernel views, not storage
 
 
@@ -42,8 +42,10 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                      help="controller preset (default: the config's, paper)")
     run.add_argument("--config", type=Path, default=None, help="mission config YAML (default: bundled)")
     run.add_argument("--profile", default=None, help="platform profile (default: the config's)")
+    run.add_argument("--areas", default=None, metavar="A,B,C",
+                     help="search only these areas of the world (object_search; default every area)")
     run.add_argument("--time-limit", type=float, default=None, metavar="S",
-                     help="mission time limit in seconds (default: the config's limits.mission_time_s)")
+                     help="mission time limit in seconds (default: the config's limits.mission_time_s, or the time a coverage search plans for when longer)")
     run.add_argument("--out", type=path_named("a folder path"), default=None,
                      help="run folder (default runs/<timestamp>); refused if it already holds a run "
                           "(a result.json, trajectory.png or mission.mcap) unless --force")
@@ -83,6 +85,7 @@ def run_command(args: argparse.Namespace) -> int:
         if not (0 < args.time_limit <= 86400):
             raise UsageError("cosearch run: --time-limit: expected seconds in (0, 86400]")
         config = config.with_overrides(mission_time_s=args.time_limit)
+    areas = _areas_arg(args.areas)
     if args.drone is not None:
         if args.fault:
             raise UsageError("cosearch run: --fault: faults are injected in the simulator; drop --fault with --drone")
@@ -91,7 +94,8 @@ def run_command(args: argparse.Namespace) -> int:
     try:
         tree = str(tree_path(args.tree))
         mission = sim_mission(tree, world, seed=args.seed, noise=args.noise, controller=args.controller,
-                              config=config, profile=args.profile, faults=args.fault, registry=registry)
+                              config=config, profile=args.profile, faults=args.fault, registry=registry,
+                              time_limit_s=args.time_limit, areas=areas)
     except TreeError as exc:
         raise UsageError(f"cosearch: {exc}") from None
     out, log = _run_folder(args)
@@ -121,6 +125,12 @@ def run_command(args: argparse.Namespace) -> int:
                     sighting=result.target_seen_m, landing=(landing.x, landing.y) if landing else None,
                     title=f"{Path(tree).stem} in '{world.name}', seed {args.seed}: {result.status}",
                     located=result.target_map_m, located_truth=result.target_true_m if result.target_map_m else None)
+    files = ["result.json", "trajectory.png"]
+    if result.coverage:
+        from mission.search_plan import coverage_picture
+        coverage_picture(world, mission.context.coverage, mission.runner.coverage.truth, out / "coverage.png",
+                         found=result.target_map_m, floor=mission.sim.scene.floor)
+        files.append("coverage.png")
     if args.json:
         print(json.dumps(summary))
         return result.exit_code
@@ -140,8 +150,18 @@ def run_command(args: argparse.Namespace) -> int:
     print(f"  landed        {where}, {err}")
     print(f"  mission time  {result.mission_time_s:.1f} s in {result.ticks} ticks "
           f"({result.wall_time_s:.1f} s wall, {result.real_time_factor:.1f}x real time)")
-    print(_files_line(out, ["result.json", "trajectory.png"], log) + (f"; video {video.path}" if video else ""))
+    print(_files_line(out, files, log) + (f"; video {video.path}" if video else ""))
     return result.exit_code
+
+
+def _areas_arg(text: str | None) -> list[str] | None:
+    """--areas a,b,c as a list (UsageError for an empty one)."""
+    if text is None:
+        return None
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if not names:
+        raise UsageError("cosearch run: --areas: expected area names separated by commas, like lab,kitchen")
+    return names
 
 
 def _area_lines(result) -> list[str]:
@@ -153,6 +173,11 @@ def _area_lines(result) -> list[str]:
         end = f" -> {visit['battery_end_pct']:.0f} %" if visit["battery_end_pct"] is not None else ""
         lines.append(f"  area          {visit['area']}: {visit['outcome'].replace('_', ' ')} (drive {visit['drive_s']:.1f} s"
                      f"{charge}, flight {visit['flight_s']:.1f} s{search}; battery {visit['battery_start_pct']:.0f} %{end})")
+    for row in result.coverage:
+        truth = f", {row['truth_pct']:.1f} % truly" if row["truth_pct"] is not None else ""
+        short = f"; short: {row['short_because']}" if row["short_because"] else ""
+        lines.append(f"  coverage      {row['area']}: {row['seen_pct']:.1f} % of {row['free_m2']:.1f} m^2 seen"
+                     f"{truth} ({row['flights']} flight{'s' if row['flights'] != 1 else ''}){short}")
     if result.target_map_m is not None:
         x, y = result.target_map_m
         error = (f" ({result.target_map_error_m * 100:.1f} cm from the true position)"
@@ -332,6 +357,12 @@ def _run_hardware(args: argparse.Namespace, config, registry) -> int:
                "controller": mission.config.controller, "close_legs_on": mission.config.close_legs_on,
                **result.to_dict()}
     (out / "result.json").write_text(json.dumps(summary, indent=2) + "\n")
+    files = ["result.json", "trajectory.png"]
+    if result.coverage:
+        from mission.search_plan import coverage_picture
+        coverage_picture(world, mission.context.coverage, mission.runner.coverage.truth, out / "coverage.png",
+                         found=result.target_map_m, floor=mission.sim.scene.floor)
+        files.append("coverage.png")
     if args.json:
         print(json.dumps(summary))
         return result.exit_code

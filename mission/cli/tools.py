@@ -28,7 +28,7 @@ def _pose(text: str) -> tuple[float, float, float, float]:
 
 
 def add_commands(sub: argparse._SubParsersAction) -> None:
-    """Add `demo`, `detect` and `world show|camera`."""
+    """Add `demo`, `detect`, `plan` and `world show|camera`."""
     demo = sub.add_parser("demo", help="take off from the CoBot, fly 2 m forward, land; write PNGs")
     demo.set_defaults(handler=demo_command)
     demo.add_argument("--world", default="paper", help="bundled world name or world YAML (default paper)")
@@ -49,6 +49,16 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     detect.add_argument("--all", action="store_true", help="every blob, not only the largest per marker")
     detect.add_argument("--json", action="store_true", help="print the detections as JSON")
     detect.add_argument("--out", type=Path, help="write the image with the detections drawn (PNG)")
+
+    plan = sub.add_parser("plan", help="the object search's coverage plan of every area of a world (PNG + table)")
+    plan.set_defaults(handler=plan_command)
+    plan.add_argument("world", help="bundled world name or world YAML")
+    plan.add_argument("--out", type=Path, required=True, help="PNG to write")
+    plan.add_argument("--profile", default="ardrone2", help=f"platform: {', '.join(profile_names())} or a YAML file")
+    plan.add_argument("--altitude", type=float, default=1.0, help="flight altitude (m, default 1.0)")
+    plan.add_argument("--overlap", type=float, default=0.1, help="row overlap, share of the sweep (default 0.1)")
+    plan.add_argument("--config", type=Path, default=None, help="mission config YAML (its search: section)")
+    plan.add_argument("--json", action="store_true", help="print the plan as JSON")
 
     world = sub.add_parser("world", help="look at a world file")
     world.set_defaults(handler=_no_action("world", "show or camera"))
@@ -143,6 +153,53 @@ def world_show_command(args: argparse.Namespace) -> int:
     path = save_plan(world, build_floor(world), args.out)
     print(f"wrote {path}: {world.name}, {len(world.places)} places, {len(world.corridors)} corridors, "
           f"{len(world.markers)} markers")
+    return 0
+
+
+def plan_command(args: argparse.Namespace) -> int:
+    from control.coverage import PlanError
+    from mission.config import load_config
+    from mission.missions import map_areas, speed_model
+    from mission.search_plan import area_plans, footprint_of, plan_picture, planned_search_s
+    from mission.worlds import resolve_world
+    from robots.schema import ConfigError
+
+    _check_png(args.out)
+    if not (0.3 <= args.altitude <= 10.0):
+        raise UsageError(f"cosearch plan: --altitude: expected metres in [0.3, 10], got {args.altitude:g}")
+    if not (0.0 <= args.overlap < 0.8):
+        raise UsageError(f"cosearch plan: --overlap: expected a share in [0, 0.8), got {args.overlap:g}")
+    world = resolve_world(args.world)
+    if not world.areas:
+        raise UsageError(f"cosearch plan: world {world.name!r} ({world.source}) has no areas to search")
+    config = load_config(args.config)
+    profile = load_profile(args.profile)
+    footprint = footprint_of(profile, args.altitude, config.object_size_m)
+    speed = speed_model(profile).speed_for_offset(150.0)
+    areas = map_areas(world)
+    try:
+        plans = area_plans(areas, profile, speed, altitude_m=args.altitude, overlap=args.overlap,
+                           object_size_m=config.object_size_m, reserve_pct=config.safety.battery_low_pct)
+    except PlanError as exc:
+        raise ConfigError(f"{world.source}: areas: {exc}") from None
+    total_s = planned_search_s(world, plans, areas, profile, config.safety.battery_low_pct)
+    plan_picture(world, plans, args.out)
+    if args.json:
+        print(json.dumps({"world": world.name, "altitude_m": args.altitude, "overlap": args.overlap,
+                          "sweep_width_m": footprint.width_m, "planned_mission_s": total_s,
+                          "areas": [p.to_dict() for p in plans]}))
+        return 0
+    print(f"cosearch plan: {world.name}, {profile.name} at {args.altitude:g} m: the camera sees a "
+          f"{config.object_size_m:g} m object whole over {footprint.width_m:.2f} x {footprint.length_m:.2f} m; "
+          f"rows {args.overlap:.0%} overlapped")
+    print(f"  {'area':<12} {'stop':<12} {'rows':>4} {'free m2':>8} {'search m':>9} {'bound m':>8} {'ratio':>6} "
+          f"{'flights':>7} {'flight s':>8}")
+    for p in plans:
+        d = p.to_dict()
+        print(f"  {d['area']:<12} {d['stop']:<12} {d['rows']:>4} {d['free_m2']:>8.2f} {d['search_m']:>9.1f} "
+              f"{d['lower_bound_m']:>8.1f} {d['ratio']:>6.2f} {d['flights']:>7} {d['flight_s']:>8.0f}")
+    print(f"  every area: {total_s:.0f} s of mission time planned (the default time limit of object_search)")
+    print(f"wrote {args.out}")
     return 0
 
 

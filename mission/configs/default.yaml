@@ -9,3 +9,6 @@ close_legs_on: odometry      # odometry (visual odometry closes legs and the way
 centre: principal_point      # principal_point (the profile's cx, cy: straight below the camera) | image_centre (the paper's 320, 180)
 limits:
   mission_time_s: 300
+search:
+  coverage_pct: 98           # "not found" only once this share of every area's free floor was seen
+  object_size_m: 0.2         # the object searched for: seen means wholly in the frame

@@ -2,31 +2,35 @@
 <root BTCPP_format="4" main_tree_to_execute="MainTree">
     <BehaviorTree ID="MainTree">
         <Fallback name="ObjectSearch">
-            <LoopString name="EachArea" queue="copy_room;kitchen;lab;office;storage" if_empty="FAILURE" value="{area}">
-                <Sequence name="SearchNextArea">
-                    <SubTree ID="SearchArea" name="SearchThisArea" area="{area}"/>
-                    <Inverter name="NotFoundYet">
-                        <MarkerCentred name="TargetCentredHere" marker="target"/>
-                    </Inverter>
-                </Sequence>
-            </LoopString>
+            <Sequence name="SearchEveryArea">
+                <SearchAreas name="AreasToSearch" areas="{areas}"/>
+                <LoopString name="EachArea" queue="{areas}" if_empty="FAILURE" value="{area}">
+                    <Sequence name="SearchNextArea">
+                        <SubTree ID="SearchArea" name="SearchThisArea" area="{area}"/>
+                        <Inverter name="NotFoundYet">
+                            <MarkerCentred name="TargetCentredHere" marker="target"/>
+                        </Inverter>
+                    </Sequence>
+                </LoopString>
+            </Sequence>
             <MarkerCentred name="TargetFound" marker="target"/>
         </Fallback>
     </BehaviorTree>
     <BehaviorTree ID="SearchArea">
-        <Sequence name="SearchOneArea">
-            <LawnmowerForArea name="SizeUpArea" area="{area}" spacing="0.8" width="{width}" length="{length}" turn="{turn}"/>
-            <RetryUntilSuccessful name="ResumeAfterCharge" num_attempts="3">
-                <Sequence name="VisitArea">
+        <ForceSuccess name="SearchOneArea">
+            <RetryUntilSuccessful name="FlyUntilCovered" num_attempts="4">
+                <Sequence name="FlyOverArea">
+                    <TimeOk name="TimeForAFlight"/>
                     <BeginArea area="{area}"/>
+                    <PlanCoverage name="PlanFlight" area="{area}" altitude="1.0" overlap="0.1" offset_px="150.0" stop="{stop}" points="{points}" flight_s="{flight_s}" rows="{rows}"/>
                     <Fallback name="EnoughBattery">
-                        <BatteryCovers pattern="lawnmower" width="{width}" length="{length}" spacing="0.8" turn="{turn}" offset_px="150.0"/>
+                        <BatteryFor name="BatteryForFlight" seconds="{flight_s}"/>
                         <Sequence name="Recharge">
                             <CoBotNavigate name="DriveToDock" goal="dock"/>
                             <ChargeBattery to_pct="95.0"/>
                         </Sequence>
                     </Fallback>
-                    <CoBotNavigate name="DriveToArea" goal="{area}"/>
+                    <CoBotNavigate name="DriveToArea" goal="{stop}"/>
                     <TakeOff altitude="1.0"/>
                     <Fallback name="AnchorOnMap">
                         <AnchorOnPad marker="home" unseen="fail"/>
@@ -43,13 +47,14 @@
                         </Sequence>
                     </Fallback>
                     <ForceSuccess name="SearchOnce">
-                        <ReactiveSequence name="SearchWhileBatteryOk">
+                        <ReactiveSequence name="SearchWhileBatteryAndTimeOk">
                             <BatteryOk/>
+                            <TimeOk/>
                             <Sequence name="FindTarget">
                                 <ReactiveFallback name="SearchTarget">
                                     <MarkerVisible name="TargetVisible" marker="target"/>
-                                    <ForceFailure name="SearchPatternUnfound">
-                                        <FollowPattern name="SearchPattern" pattern="lawnmower" width="{width}" length="{length}" spacing="0.8" turn="{turn}" offset_px="150.0"/>
+                                    <ForceFailure name="FlyCoveragePlanUnfound">
+                                        <FlyCoverage name="FlyCoveragePlan" points="{points}" offset_px="150.0"/>
                                     </ForceFailure>
                                 </ReactiveFallback>
                                 <RetryUntilSuccessful name="RetryCentre" num_attempts="3">
@@ -123,11 +128,11 @@
                     <EndArea marker="target"/>
                     <Fallback name="AreaDone">
                         <MarkerCentred name="TargetCentred" marker="target"/>
-                        <BatteryOk name="SearchNotCutShort"/>
+                        <AreaCovered name="FloorSeen" area="{area}"/>
                     </Fallback>
                 </Sequence>
             </RetryUntilSuccessful>
-        </Sequence>
+        </ForceSuccess>
     </BehaviorTree>
     <TreeNodesModel>
         <Action ID="AnchorOnPad">
@@ -135,19 +140,13 @@
             <input_port name="unseen" type="std::string" default="cobot_pose">pad not in view within 1 s: fail, or cobot_pose (anchor on the CoBot's pose)</input_port>
             <description>Anchor this flight's visual odometry on the building map.</description>
         </Action>
-        <Condition ID="BatteryCovers">
-            <input_port name="pattern" type="std::string">registered pattern name</input_port>
-            <input_port name="distance" type="double" default="0.0">forward: metres ahead</input_port>
-            <input_port name="side" type="double" default="0.0">square: side in metres</input_port>
-            <input_port name="width" type="double" default="0.0">lawnmower: width across the rows (m)</input_port>
-            <input_port name="length" type="double" default="0.0">lawnmower: row length (m)</input_port>
-            <input_port name="spacing" type="double" default="0.0">lawnmower: distance between rows (m)</input_port>
-            <input_port name="step" type="double" default="0.0">expanding_square: first leg length (m)</input_port>
-            <input_port name="legs" type="int" default="0">expanding_square: number of legs</input_port>
-            <input_port name="turn" type="std::string" default="left">left (counter-clockwise) or right</input_port>
-            <input_port name="points" type="std::string" default="">waypoints: 'x,y; x,y' body-frame metres from the start</input_port>
-            <input_port name="offset_px" type="double" default="100.0">imagined marker's distance from the image centre</input_port>
-            <description>Can the battery fly one more area's search and the way back?</description>
+        <Condition ID="AreaCovered">
+            <input_port name="area" type="std::string">search area of the building map</input_port>
+            <description>Has the area's free floor been seen to the coverage target?</description>
+        </Condition>
+        <Condition ID="BatteryFor">
+            <input_port name="seconds" type="double">the flight's planned seconds</input_port>
+            <description>Can the battery fly `seconds` more and keep the reserve?</description>
         </Condition>
         <Condition ID="BatteryOk">
             <input_port name="battery_low" type="bool" default="{@battery_low}">true when the battery is low (the supervisor's flag)</input_port>
@@ -177,6 +176,11 @@
             <input_port name="marker" type="std::string">marker name from the mission config</input_port>
             <description>Close the record of the current area visit with its outcome.</description>
         </Action>
+        <Action ID="FlyCoverage">
+            <input_port name="points" type="std::string">map waypoints, 'x,y; x,y'</input_port>
+            <input_port name="offset_px" type="double" default="150.0">the imagined marker's offset from the image centre</input_port>
+            <description>Fly a coverage flight's map waypoints (PlanCoverage's points) by moving-target navigation on the visual odometry.</description>
+        </Action>
         <Action ID="FollowPattern">
             <input_port name="pattern" type="std::string">registered pattern name</input_port>
             <input_port name="distance" type="double" default="0.0">forward: metres ahead</input_port>
@@ -204,15 +208,6 @@
         <Action ID="Land">
             <description>Land on whatever is below.</description>
         </Action>
-        <Action ID="LawnmowerForArea">
-            <input_port name="area" type="std::string">search area of the building map</input_port>
-            <input_port name="spacing" type="double" default="0.8">distance between the rows (m)</input_port>
-            <input_port name="margin" type="double" default="0.5">the rows stop this far short of the far wall (m)</input_port>
-            <output_port name="width" type="double">lawnmower: width across the rows (m)</output_port>
-            <output_port name="length" type="double">lawnmower: row length (m)</output_port>
-            <output_port name="turn" type="std::string">lawnmower: the side the rows step to</output_port>
-            <description>Size the lawnmower that covers a search area of the building map.</description>
-        </Action>
         <Action ID="LocateMarker">
             <input_port name="marker" type="std::string">marker name from the mission config</input_port>
             <input_port name="area" type="std::string" default="">the search area, for the report</input_port>
@@ -226,15 +221,36 @@
             <input_port name="marker" type="std::string">marker name from the mission config</input_port>
             <description>Is the named marker in this tick's frame?</description>
         </Condition>
+        <Action ID="PlanCoverage">
+            <input_port name="area" type="std::string">search area of the building map</input_port>
+            <input_port name="altitude" type="double" default="1.0">flight altitude (m)</input_port>
+            <input_port name="overlap" type="double" default="0.1">share of the sweep width neighbouring rows overlap by</input_port>
+            <input_port name="offset_px" type="double" default="150.0">the imagined marker's offset the rows are flown at</input_port>
+            <output_port name="stop" type="std::string">the CoBot's place to serve the area from</output_port>
+            <output_port name="points" type="std::string">this flight's map waypoints, 'x,y; x,y'</output_port>
+            <output_port name="flight_s" type="double">this flight's planned seconds</output_port>
+            <output_port name="rows" type="int">rows this flight flies</output_port>
+            <description>Plan the next coverage flight of an area (control.coverage).</description>
+        </Action>
         <Action ID="ReverseTrajectory">
             <input_port name="include" type="std::string" default="all">all (legs and centring) or legs (imagined-target legs only, the paper's)</input_port>
             <input_port name="offset_px" type="double" default="100.0">odometry: the imagined marker toward the start at most this far out</input_port>
             <description>Fly back to where the trajectory started: the paper's way home (section 4.3).</description>
         </Action>
+        <Action ID="SearchAreas">
+            <input_port name="only" type="std::string" default="">the areas to search, 'a;b;c' (default: all of the map's)</input_port>
+            <input_port name="order" type="std::string" default="route">route (nearest first, as the CoBot reaches them) or listed</input_port>
+            <output_port name="areas" type="std::string">the areas in visiting order, 'a;b;c'</output_port>
+            <description>Which areas the search visits, in what order.</description>
+        </Action>
         <Action ID="TakeOff">
             <input_port name="altitude" type="double" default="1.0">metres above the surface below</input_port>
             <description>Take off and climb to `altitude` above what is below.</description>
         </Action>
+        <Condition ID="TimeOk">
+            <input_port name="time_low" type="bool" default="{@time_low}">true when the mission time left is the return reserve (the runner's flag)</input_port>
+            <description>Is there still time to go on searching?</description>
+        </Condition>
         <SubTree ID="SearchArea">
             <input_port name="area"/>
         </SubTree>

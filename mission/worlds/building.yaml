@@ -40,14 +40,19 @@ corridors:
   - [hall_lab, lab]
   - [hall_office, office]
   - [hall_storage, storage]
-# Each area is the floor its search pattern covers from the place (bundled object_search:
-# lawnmower rows into the room, 0.8 m apart, a 0.9 m wide camera footprint at 1 m).
+# Each area is the room as drawn (its walls), searched from the CoBot's stop at its
+# door; the kitchen's counter along the east wall is a keep-out part (the camera sees its
+# top, not the floor under it). object_search plans each room's coverage from the camera.
 areas:
-  - {name: copy_room, min: [3.4, 1.0], max: [4.6, 4.4]}
-  - {name: kitchen, min: [7.5, 5.6], max: [10.1, 8.8]}
-  - {name: lab, min: [12.0, 5.6], max: [14.6, 9.3]}
-  - {name: office, min: [16.5, 1.2], max: [19.1, 4.4]}
-  - {name: storage, min: [19.2, 5.6], max: [21.0, 8.3]}
+  - {name: copy_room, min: [3.2, 0.6], max: [4.8, 4.4]}
+  - name: kitchen
+    min: [7.4, 5.6]
+    max: [10.2, 9.6]
+    keep_out:
+      - {min: [9.6, 7.8], max: [10.2, 9.6]}                    # the counter
+  - {name: lab, min: [11.8, 5.6], max: [15.6, 10.6]}
+  - {name: office, min: [16.4, 0.4], max: [20.0, 4.4]}
+  - {name: storage, min: [19.0, 5.6], max: [21.2, 8.6]}
 markers:
   - {name: target, kind: colour, colour: pink, shape: square, size: 0.20, position: [13.4, 8.0]}
 distractors:

@@ -135,3 +135,20 @@ class BottomCameraRenderer:
         # ~10x faster at this than numpy's masked copy).
         _, mask = cv2.threshold(cv2.extractChannel(warped, 3), 127, 255, cv2.THRESH_BINARY)
         cv2.copyTo(cv2.cvtColor(warped, cv2.COLOR_BGRA2BGR), mask, roi)
+
+
+def floor_footprint(camera: CameraIntrinsics, pose: CameraPose, margin_m: float = 0.0) -> np.ndarray | None:
+    """The (4, 2) floor quadrilateral (world x, y) where an object `2 * margin_m` across is
+    seen whole by the camera at `pose` (its attitude included), or None when the floor is
+    not below the whole image (upside down, or on the floor)."""
+    if pose.z <= 1e-3:
+        return None
+    mu, mv = margin_m * camera.fx / pose.z, margin_m * camera.fy / pose.z
+    if 2 * mu >= camera.width or 2 * mv >= camera.height:
+        return None
+    pixels = np.array([[mu, mv, 1.0], [camera.width - mu, mv, 1.0], [camera.width - mu, camera.height - mv, 1.0],
+                       [mu, camera.height - mv, 1.0]]).T
+    floor = np.linalg.solve(plane_homography(camera, pose, 0.0), pixels)
+    if np.any(floor[2] * np.sign(floor[2][0]) <= 0):
+        return None
+    return (floor[:2] / floor[2]).T

@@ -119,16 +119,45 @@ class CoBotSpec:
 
 @dataclass(frozen=True)
 class Area:
-    """A search area of the building: a rectangle of the floor the CoBot reaches at `place`
-    (ground truth for which area an object lies in; the tree names areas by place)."""
+    """A search area of the building: a room as the user draws it (an outline polygon of
+    the floor; a rectangle is its four corners), with keep-out parts the camera cannot see
+    (under a table), and the places the CoBot stops at to serve it (its door or doors).
+    Ground truth for which area an object lies in; the tree names areas by name."""
 
     name: str
-    place: str
-    min_xy: tuple[float, float]
+    place: str                                   # the first stop (the default one)
+    min_xy: tuple[float, float]                  # the outline's bounding box
     max_xy: tuple[float, float]
+    outline: tuple[tuple[float, float], ...] = ()
+    keep_outs: tuple[tuple[tuple[float, float], ...], ...] = ()
+    places: tuple[str, ...] = ()                 # every stop, `place` first
+
+    @property
+    def polygon(self) -> tuple[tuple[float, float], ...]:
+        """The outline (the bounding box's corners when none was drawn)."""
+        if self.outline:
+            return self.outline
+        (x0, y0), (x1, y1) = self.min_xy, self.max_xy
+        return ((x0, y0), (x1, y0), (x1, y1), (x0, y1))
 
     def contains(self, x: float, y: float) -> bool:
-        return self.min_xy[0] <= x <= self.max_xy[0] and self.min_xy[1] <= y <= self.max_xy[1]
+        if not (self.min_xy[0] <= x <= self.max_xy[0] and self.min_xy[1] <= y <= self.max_xy[1]):
+            return False
+        return _inside(self.polygon, x, y)
+
+
+def _inside(polygon: tuple[tuple[float, float], ...], x: float, y: float) -> bool:
+    """Point in polygon (boundary included), by crossings."""
+    inside = False
+    n = len(polygon)
+    for i in range(n):
+        (x0, y0), (x1, y1) = polygon[i], polygon[(i + 1) % n]
+        if min(x0, x1) <= x <= max(x0, x1) and min(y0, y1) <= y <= max(y0, y1) and \
+                abs((x1 - x0) * (y - y0) - (y1 - y0) * (x - x0)) <= 1e-12:
+            return True
+        if (y0 > y) != (y1 > y) and x < x0 + (y - y0) * (x1 - x0) / (y1 - y0):
+            inside = not inside
+    return inside
 
 
 @dataclass(frozen=True)
@@ -250,8 +279,6 @@ def parse_world(data: object, source: str) -> World:
                                       math.radians(df.number("yaw_deg", 0.0, lo=-360, hi=360))))
         df.reject_unknown()
 
-    areas = _areas(top, source, floor, places)
-
     cf = top.sub("cobot")
     start = cf.string("start")
     if start not in places:
@@ -269,32 +296,14 @@ def parse_world(data: object, source: str) -> World:
                       deck_height_m=cf.number("deck_height", 0.35, lo=0.0, hi=2.0),
                       deck_diameter_m=deck, pad=pad)
     cf.reject_unknown()
+    from robots.sim.areas import parse_areas   # areas.py needs this module's types
+    areas = parse_areas(top, source, floor, places, tuple(corridors), start)
     from robots.sim.faults import parse_world_faults   # faults.py names World only for typing
     faults = parse_world_faults(top.items("faults", []), source, [m.name for m in markers])
     top.reject_unknown()
     return World(name=name, source=source, floor=floor, places=places, corridors=tuple(corridors),
                  markers=tuple(markers), distractors=tuple(distractors), cobot=cobot,
                  description=description, faults=faults, areas=areas)
-
-
-def _areas(top: Fields, source: str, floor: Floor, places: dict[str, Place]) -> tuple[Area, ...]:
-    areas: list[Area] = []
-    for i, raw in enumerate(top.items("areas", [])):
-        af = Fields(raw, source, f"areas[{i}]")
-        name = af.string("name")
-        if any(a.name == name for a in areas):
-            raise af.error(f"area {name!r} is defined twice", "name")
-        place = af.string("place", name)
-        if place not in places:
-            raise af.error(f"unknown place {place!r} (places are: {', '.join(places)})", "place")
-        lo_xy = af.numbers("min", 2, lo=0.0)
-        hi_xy = af.numbers("max", 2)
-        if not (lo_xy[0] < hi_xy[0] <= floor.size[0] and lo_xy[1] < hi_xy[1] <= floor.size[1]):
-            raise af.error(f"expected min < max on both axes, on the floor (0..{floor.size[0]:g}, "
-                           f"0..{floor.size[1]:g}), got min {list(lo_xy)} max {list(hi_xy)}")
-        areas.append(Area(name, place, lo_xy, hi_xy))
-        af.reject_unknown()
-    return tuple(areas)
 
 
 def _marker(mf: Fields, floor: Floor) -> Marker:
