@@ -230,7 +230,10 @@ class FlyCoverage(_ImaginedFlight):
         if self._error is not None:
             self.feedback_message = self._error
             return Status.FAILURE
-        return self._fly()
+        status = self._fly()
+        if status == Status.SUCCESS:
+            self.context.end_search(self.now())     # the plan is flown: the way home begins
+        return status
 
 
 def parse_points(text: str) -> list[tuple[float, float]]:

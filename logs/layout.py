@@ -31,9 +31,12 @@ def foxglove_layout() -> fl.Layout:
         fl.StateTransitionsSeries(value=f"{m.CMD_VEL}.source", label="command from"),
         fl.StateTransitionsSeries(value=f"{m.NAVDATA}.state", label="flight state"),
         fl.StateTransitionsSeries(value=f"{m.COBOT}.state", label="CoBot")]))
-    # The 3-D scene: /tf frames, and the markers a mission put on the building map.
+    # The 3-D scene: /tf frames, the markers a mission put on the building map, and the
+    # floor each area's search has seen (green) and not yet (red).
     scene = fl.ThreeDeePanel(config=fl.ThreeDeeConfig(
-        follow_tf=m.WORLD_FRAME, topics={m.LOCATED: fl.BaseRendererSceneUpdateTopicSettings(visible=True)}))
+        follow_tf=m.WORLD_FRAME, topics={
+            m.LOCATED: fl.BaseRendererSceneUpdateTopicSettings(visible=True),
+            m.COVERAGE: fl.BaseRendererGridTopicSettings(visible=True, color_mode="rgba-fields")}))
     log = fl.LogPanel()
     left = fl.SplitContainer(direction="column", items=[
         fl.SplitItem(proportion=3, content=camera), fl.SplitItem(proportion=2, content=scene)])

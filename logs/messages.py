@@ -45,6 +45,7 @@ TF = "/tf"
 TRUTH = "/sim/truth"
 LOG = "/log"
 LOCATED = "/map/located"                       # SceneUpdate: markers the mission put on the map
+COVERAGE = "/map/coverage"                     # Grid: each search area's floor seen (RGBA cells)
 
 # Frame ids (tf tree: world -> cobot, world -> drone -> camera).
 WORLD_FRAME = "world"

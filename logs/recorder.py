@@ -33,12 +33,15 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Protocol
 
+import numpy as np
+
 import foxglove
 from foxglove import Channel, Context
 from foxglove.channels import (
     CameraCalibrationChannel,
     CompressedVideoChannel,
     FrameTransformsChannel,
+    GridChannel,
     ImageAnnotationsChannel,
     LogChannel,
     SceneUpdateChannel,
@@ -52,6 +55,10 @@ from foxglove.messages import (
     CompressedVideo,
     FrameTransform,
     FrameTransforms,
+    Grid,
+    PackedElementField,
+    PackedElementFieldNumericType,
+    Vector2,
     ImageAnnotations,
     Log,
     LogLevel,
@@ -100,6 +107,10 @@ _LOG_LEVELS = {"debug": LogLevel.Debug, "info": LogLevel.Info, "warning": LogLev
                "error": LogLevel.Error, "fatal": LogLevel.Fatal}
 
 
+# How often an area's coverage grid is written while it grows (mission time).
+COVERAGE_PERIOD_NS = 1_000_000_000
+
+
 class RecordedContext(Protocol):
     """What the recorder reads of the tree's context: its detectors' one-frame cache and
     the events the leaves reported (behaviours.MissionContext is one)."""
@@ -107,6 +118,7 @@ class RecordedContext(Protocol):
     vision: Vision
     events: list[Any]
     located: dict[str, Any]   # marker -> behaviours.Location (x, y, area) put on the building map
+    coverage: dict[str, Any]  # area -> perception.coverage.SeenGrid: the floor seen so far
 
 
 class RecordedTick(Protocol):
@@ -224,6 +236,8 @@ class McapRecorder:
         self._log = LogChannel(m.LOG, context=ctx)
         self._located = SceneUpdateChannel(m.LOCATED, context=ctx)
         self._located_seen: set[str] = set()
+        self._coverage = GridChannel(m.COVERAGE, context=ctx)
+        self._coverage_sent: dict[str, tuple[int, int]] = {}    # area -> (cells seen, log time) last written
         self._json = {topic: Channel(topic, schema=m.SCHEMAS[name], message_encoding="json", context=ctx)
                       for topic, name in m.TOPIC_SCHEMAS.items()}
         self.metadata = {**run_metadata(**dict(metadata or {})), "replayable": "true",
@@ -303,6 +317,7 @@ class McapRecorder:
             self._tf.log(self._transforms(tick.truth, t), log_time=t)
         self._write_events(tick.context, t)
         self._write_located(tick.context, t)
+        self._write_coverage(tick.context, t)
         snapshot = any(unit.keyframe for unit in video)
         status = self._status.message(i, tick.root, snapshot)
         self._json[m.BT_STATUS].log(m.dumps(status), log_time=t)   # last: the tick is complete
@@ -388,6 +403,28 @@ class McapRecorder:
                 texts=[TextPrimitive(pose=Pose(position=Vector3(x=where.x, y=where.y, z=0.4), orientation=level),
                                      billboard=True, font_size=14.0, scale_invariant=True,
                                      color=Color(r=1.0, g=1.0, b=1.0, a=1.0), text=label)])]), log_time=t)
+
+    def _write_coverage(self, context: RecordedContext, t: int) -> None:
+        """Each area's floor seen, as a Grid the 3-D panel draws on the map (green seen, red
+        not yet, clear outside the free floor): when it changed, at most once a second."""
+        for name, grid in (getattr(context, "coverage", None) or {}).items():
+            seen = int(grid.seen.sum())
+            sent = self._coverage_sent.get(name)
+            if sent is not None and (sent[0] == seen or t - sent[1] < COVERAGE_PERIOD_NS):
+                continue
+            self._coverage_sent[name] = (seen, t)
+            rows, cols = grid.free.shape
+            rgba = np.zeros((rows, cols, 4), np.uint8)
+            rgba[grid.free & grid.seen] = (40, 160, 70, 150)
+            rgba[grid.free & ~grid.seen] = (220, 40, 40, 170)
+            fields = [PackedElementField(name=c, offset=i, type=PackedElementFieldNumericType.Uint8)
+                      for i, c in enumerate(("red", "green", "blue", "alpha"))]
+            self._coverage.log(Grid(
+                timestamp=_stamp(t), frame_id=m.WORLD_FRAME,
+                pose=Pose(position=Vector3(x=grid.origin[0], y=grid.origin[1], z=0.01),
+                          orientation=_yaw_pitch_roll_quaternion(0.0, 0.0, 0.0)),
+                column_count=cols, cell_size=Vector2(x=grid.cell_m, y=grid.cell_m), row_stride=cols * 4,
+                cell_stride=4, fields=fields, data=rgba.tobytes()), log_time=t)
 
     def _write_events(self, context: RecordedContext, t: int) -> None:
         events = context.events

@@ -63,6 +63,7 @@ class CoverageWatch:
         context = self.context
         target = context.coverage_target_pct
         rows = []
+        found = any(v.outcome == "found" for v in context.area_visits)
         for name, grid in context.coverage.items():
             seen = 100.0 * grid.fraction()
             visits = [v for v in context.area_visits if v.area == name]
@@ -74,7 +75,7 @@ class CoverageWatch:
                 if any(v.outcome == "found" for v in visits):
                     why = "target found"
                 elif not visits:
-                    why = "not visited" + (" (time limit)" if time_low else "")
+                    why = "not visited" + (" (target found)" if found else " (time limit)" if time_low else "")
                 elif cut:
                     why = cut[-1]
                 elif flights == 0:

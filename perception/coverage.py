@@ -4,7 +4,7 @@ so a search can say what share of the room's free floor it has shown the camera.
 Cells are `cell_m` squares of the map; `free` marks the cells of the room's free floor
 (the outline minus keep-out parts), `seen` those a footprint has covered. Polygons are
 rasterised by OpenCV with fixed-point vertices (integer arithmetic: the same cells on
-every CPU). No I/O.
+every CPU; areas by an even-odd test on the cell centres). No I/O.
 """
 
 from __future__ import annotations
@@ -52,15 +52,31 @@ class SeenGrid:
         return grid
 
     def _raster(self, polygon: Sequence[tuple[float, float]]) -> np.ndarray:
-        """Cells whose centre lies in `polygon` (map metres)."""
-        mask = np.zeros(self.free.shape, np.uint8)
-        cv2.fillPoly(mask, [self._fixed(polygon)], 1, lineType=cv2.LINE_8, shift=SHIFT)
-        return mask.astype(bool)
+        """Cells whose centre lies in `polygon` (map metres; any simple polygon), by the
+        even-odd rule on the cell centres."""
+        rows, cols = self.free.shape
+        xs = self.origin[0] + (np.arange(cols) + 0.5) * self.cell_m
+        ys = self.origin[1] + (np.arange(rows) + 0.5) * self.cell_m
+        px, py = np.meshgrid(xs, ys)
+        inside = np.zeros((rows, cols), bool)
+        pts = np.asarray(polygon, dtype=float)
+        for (x0, y0), (x1, y1) in zip(pts, np.roll(pts, -1, axis=0)):
+            if y0 == y1:
+                continue
+            crosses = (y0 > py) != (y1 > py)
+            inside ^= crosses & (px < x0 + (py - y0) * (x1 - x0) / (y1 - y0))
+        return inside
 
-    def _fixed(self, polygon: Sequence[tuple[float, float]]) -> np.ndarray:
+    def _fixed(self, polygon: Sequence[tuple[float, float]], inset: bool = False) -> np.ndarray:
         """Vertices in cell units with SHIFT fractional bits, offset by half a cell so that
-        OpenCV's pixel centres are the cells' centres."""
+        OpenCV's pixel centres are the cells' centres. OpenCV fills every pixel its edge
+        touches, up to half a pixel outside: `inset` moves the vertices half a cell toward
+        the centroid on each axis, so a cell counts only when its centre is inside (a
+        footprint is never counted larger than it is)."""
         xy = (np.asarray(polygon, dtype=float) - np.asarray(self.origin)) / self.cell_m - 0.5
+        if inset:
+            centre = xy.mean(axis=0)
+            xy = xy + 0.5 * np.sign(centre - xy)
         return np.round(xy * (1 << SHIFT)).astype(np.int32)
 
     def touches(self, polygon: np.ndarray) -> bool:
@@ -75,7 +91,7 @@ class SeenGrid:
         if not self.touches(footprint):
             return
         mask = np.zeros(self.free.shape, np.uint8)
-        cv2.fillConvexPoly(mask, self._fixed(footprint), 1, lineType=cv2.LINE_8, shift=SHIFT)
+        cv2.fillConvexPoly(mask, self._fixed(footprint, inset=True), 1, lineType=cv2.LINE_8, shift=SHIFT)
         self.seen |= mask.astype(bool)
 
     @property

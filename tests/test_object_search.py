@@ -1,14 +1,14 @@
 """The object-search service (issue 16): the CoBot carries the drone from area to area
 until the target is found, and the mission says where it is on the building map.
 
-The missions here fly a small two-room world (`two_rooms`: two short forward searches),
-so each takes seconds; the bundled five-area `building` is measured by
-`cosearch sweep --task object-search` (README). The seeded missions run in one module
-fixture on both cores and return plain data."""
+The missions here fly a small two-room world (two 1.0 x 2.2 m rooms, each covered in two
+rows), so each takes seconds; the bundled five-room `building` is measured by
+`cosearch sweep --task object-search` (docs). The seeded missions run in one module
+fixture on both cores and return plain data. The coverage planner, the seen grid and the
+map checks are tested in test_coverage.py."""
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import multiprocessing
 from functools import lru_cache
@@ -17,7 +17,7 @@ import pytest
 from py_trees.common import Status
 
 from behaviours import MapAnchor
-from mission.builders import BUILDING_AREAS, object_search
+from mission.builders import object_search
 from mission.missions import sim_mission
 from mission.object_sweep import repeats_without_charge, trial_success
 from mission.supervisor import SafetyLimits, SafetySupervisor
@@ -40,6 +40,8 @@ TWO_ROOMS = dict(
 )
 TARGET_IN_B = [{"name": "target", "kind": "colour", "colour": "pink", "shape": "square", "size": 0.2,
                 "position": [6.0, 3.8]}]
+TARGET_IN_A_CORNER = [{"name": "target", "kind": "colour", "colour": "pink", "shape": "square", "size": 0.2,
+                       "position": [3.38, 4.48]}]     # room_a's far north-east corner, 12 cm from both walls
 TARGET_NOWHERE = [{"name": "target", "kind": "colour", "colour": "pink", "shape": "square", "size": 0.2,
                    "position": [1.0, 4.5]}]
 AREAS = ("room_a", "room_b")
@@ -51,12 +53,14 @@ def _world(markers):
 
 def _fly(job: tuple) -> dict:
     name, seed = job
-    markers = TARGET_NOWHERE if name == "nowhere" else TARGET_IN_B
+    markers = {"nowhere": TARGET_NOWHERE, "corner": TARGET_IN_A_CORNER, "short": TARGET_NOWHERE}.get(name, TARGET_IN_B)
     faults = []
     if name == "drain":
         from robots.sim.faults import parse_fault
         faults = [parse_fault("battery_drain:after=takeoff,at=4")]
-    mission = sim_mission(object_search(AREAS), _world(markers), seed=seed, faults=faults)
+    tree = object_search(AREAS) if name != "every" else object_search()
+    mission = sim_mission(tree, _world(markers), seed=seed, faults=faults,
+                          time_limit_s=60.0 if name == "short" else None)
     landings = []
     mission.runner.observers.append(lambda tick: landings.append(mission.sim.landing))
     r = mission.run()
@@ -64,10 +68,11 @@ def _fly(job: tuple) -> dict:
     return {"status": r.status, "exit": r.exit_code, "found_in": r.found_in, "error": r.target_map_error_m,
             "true_area": r.target_true_area, "areas": r.areas, "landed_on_cobot": r.landed_on_cobot,
             "surfaces": surfaces, "located_s": r.target_located_s,
-            "events": [e["text"] for e in r.events]}
+            "events": [e["text"] for e in r.events], "coverage": {c["area"]: c for c in r.coverage},
+            "reason": r.reason, "time_limit_s": mission.runner.time_limit_ns * 1e-9}
 
 
-JOBS = [("found", 0), ("found", 1), ("nowhere", 0), ("drain", 0)]
+JOBS = [("found", 0), ("found", 1), ("nowhere", 0), ("drain", 0), ("corner", 0), ("short", 0), ("every", 3)]
 
 
 @pytest.fixture(scope="module")
@@ -95,12 +100,42 @@ def test_the_target_is_found_in_its_area_and_placed_on_the_map(flown, seed):
     assert second["start_s"] < r["located_s"] < second["end_s"]
 
 
-def test_a_target_in_no_area_ends_not_found_after_every_area_once(flown):
+def test_a_target_in_no_area_ends_not_found_only_after_every_area_was_covered(flown):
     r = flown[("nowhere", 0)]
-    assert r["status"] == "not_found" and r["exit"] == 1
+    assert r["status"] == "not_found" and r["exit"] == 1, r["reason"]
     assert r["found_in"] is None and r["true_area"] is None
     assert [(v["area"], v["outcome"]) for v in r["areas"]] == [("room_a", "not_found"), ("room_b", "not_found")]
     assert r["surfaces"] == ["cobot", "cobot"] and r["landed_on_cobot"]
+    for area in AREAS:
+        c = r["coverage"][area]
+        assert c["searched"] and c["seen_pct"] >= 98.0 and c["short_because"] is None
+        assert c["truth_pct"] >= 98.0, c                 # the truth agrees with the drone's estimate
+        assert c["flights"] == 1
+    assert all(v["coverage_pct"] >= 98.0 for v in r["areas"])
+
+
+def test_a_target_in_a_corner_is_found(flown):
+    r = flown[("corner", 0)]
+    assert r["status"] == "succeeded", r["reason"]
+    assert r["found_in"] == r["true_area"] == "room_a" and r["error"] < 0.10
+
+
+def test_a_search_the_time_limit_cuts_short_returns_to_the_cobot_and_says_what_is_left(flown):
+    r = flown[("short", 0)]
+    assert r["time_limit_s"] == pytest.approx(60.0)   # an explicit limit is kept, however short
+    assert r["status"] == "incomplete" and r["exit"] == 1
+    assert r["landed_on_cobot"] and r["surfaces"] and set(r["surfaces"]) == {"cobot"}
+    assert "mission time nearly up: search halted, returning to the CoBot" in r["events"]
+    left = [c for c in r["coverage"].values() if not c["searched"]]
+    assert left and all(c["short_because"] in ("time limit", "not visited (time limit)") for c in left)
+    assert "not fully searched" in r["reason"] and left[0]["area"] in r["reason"]
+
+
+def test_the_bundled_search_takes_every_area_of_the_world_in_route_order(flown):
+    r = flown[("every", 3)]
+    assert r["status"] == "succeeded" and r["found_in"] == "room_b"
+    assert [v["area"] for v in r["areas"]] == ["room_a", "room_b"]     # nearest to the dock first
+    assert r["time_limit_s"] >= 300.0                 # the config's limit, or the plan's need when longer
 
 
 def test_a_drained_battery_sends_the_cobot_to_the_dock_and_the_search_resumes(flown):
@@ -150,9 +185,12 @@ def test_world_areas_parse_and_name_the_area_of_a_point():
     assert [a.name for a in world.areas] == ["room_a", "room_b"]
     assert world.area_at(6.0, 3.8) == "room_b" and world.area_at(1.0, 4.5) is None
     building = resolve_world("building")
-    assert len(building.areas) >= 5 and list(BUILDING_AREAS) == [a.name for a in building.areas]
+    assert [a.name for a in building.areas] == ["copy_room", "kitchen", "lab", "office", "storage"]
     target = building.marker("target")
-    assert building.area_at(target.x, target.y) == "lab" != BUILDING_AREAS[0]
+    assert building.area_at(target.x, target.y) == "lab"
+    # The areas are the rooms (the floor regions drawn for them), not pattern footprints.
+    rooms = {(r.min_xy, r.max_xy) for r in building.floor.regions}
+    assert all((a.min_xy, a.max_xy) in rooms for a in building.areas)
     empty = resolve_world("building_no_target").marker("target")
     assert resolve_world("building_no_target").area_at(empty.x, empty.y) is None
 
@@ -160,13 +198,35 @@ def test_world_areas_parse_and_name_the_area_of_a_point():
 @pytest.mark.parametrize("areas, message", [
     ([{"name": "a", "place": "nowhere", "min": [0, 0], "max": [1, 1]}], "areas[0].place: unknown place 'nowhere'"),
     ([{"name": "room_a", "min": [2, 2], "max": [1, 3]}], "areas[0]: expected min < max"),
-    ([{"name": "room_a", "min": [0, 0], "max": [1, 1]}, {"name": "room_a", "min": [0, 0], "max": [1, 1]}],
+    ([{"name": "room_a", "min": [2.5, 2.4], "max": [3.5, 4.6]}, {"name": "room_a", "min": [2.5, 2.4], "max": [3.5, 4.6]}],
      "areas[1].name: area 'room_a' is defined twice"),
+    ([{"name": "room_a", "min": [2.5, 2.4], "max": [3.5, 4.6]},
+      {"name": "room_b", "place": "room_a", "min": [3.0, 2.4], "max": [4.5, 4.6]}],
+     "areas[1].min: area 'room_b' overlaps areas[0] ('room_a') by 1.10 m^2"),
+    ([{"name": "room_a", "min": [2.5, 2.4], "max": [3.5, 4.6], "keep_out": [{"min": [2.4, 2.3], "max": [3.6, 4.7]}]}],
+     "areas[0].keep_out: the keep-out parts cover the whole of area 'room_a'"),
+    ([{"name": "room_a", "min": [6.5, 2.4], "max": [7.5, 4.6]}],
+     "areas[0].place: the CoBot's stop 'room_a' at (3, 2.6) is 3.50 m from area 'room_a'"),
+    ([{"name": "room_a", "place": "hall_a", "min": [2.5, 2.4], "max": [3.5, 4.6]}],
+     "areas[0].place: the CoBot's stop 'hall_a' has no heading_deg"),
+    ([{"name": "room_a", "polygon": [[2.5, 2.4], [3.5, 4.6], [3.5, 2.4], [2.5, 4.6]]}],
+     "areas[0].polygon: the polygon crosses itself"),
+    ([{"name": "room_a", "polygon": [[2.5, 2.4], [3.5, 2.4], [9.5, 4.6]]}],
+     "areas[0].polygon[2]: vertex (9.5, 4.6) is off the floor"),
+    ([{"name": "room_a", "min": [2.5, 2.4], "max": [3.5, 4.6], "polygon": [[2.5, 2.4], [3.5, 2.4], [3, 4]]}],
+     "areas[0].polygon: give the area either min and max (a rectangle) or polygon, not both"),
 ])
 def test_bad_areas_are_one_sentence(areas, message):
     with pytest.raises(ConfigError) as info:
         make_world(**{**TWO_ROOMS, "areas": areas})
     assert message in str(info.value) and "test.yaml" in str(info.value)
+
+
+def test_a_stop_the_cobot_cannot_reach_is_refused():
+    corridors = [c for c in TWO_ROOMS["corridors"] if c != ["hall_b", "room_b"]]
+    with pytest.raises(ConfigError, match=r"areas\[1\]\.place: the CoBot cannot reach stop 'room_b' of area "
+                                          r"'room_b': no corridor path from its start 'dock'"):
+        make_world(**{**TWO_ROOMS, "corridors": corridors})
 
 
 def _observation(battery: float, state: FlightState = FlightState.LANDED) -> Observation:
@@ -232,11 +292,11 @@ def test_the_sweep_counts_an_area_searched_twice_only_after_a_charge():
 
 
 @pytest.mark.parametrize("change, message", [
-    (("queue=\"copy_room;kitchen;", "queue=\"copy_room;attic;"),
+    (('goal="{stop}"', 'goal="attic"'),
      "places: the tree drives the CoBot to 'attic', which world 'building' does not have"),
-    (('spacing="0.8" width="{width}"', 'spacing="wide" width="{width}"'),
-     "LawnmowerForArea 'SizeUpArea': port 'spacing' expects a number, got 'wide'"),
-    (("queue=\"copy_room;kitchen;", "queue=\"copy_room;hall_lab;"),
+    (('overlap="0.1"', 'overlap="wide"'),
+     "PlanCoverage 'PlanFlight': port 'overlap' expects a number, got 'wide'"),
+    (('<SearchAreas name="AreasToSearch"', '<SearchAreas name="AreasToSearch" only="copy_room;hall_lab"'),
      "areas: the tree searches area 'hall_lab', which world 'building' does not have"),
 ])
 def test_a_bad_area_in_the_loop_or_its_pattern_is_refused_when_the_tree_loads(tmp_path, capsys, change, message):
@@ -251,27 +311,11 @@ def test_a_bad_area_in_the_loop_or_its_pattern_is_refused_when_the_tree_loads(tm
     assert message in err and len(err.splitlines()) == 1, err
 
 
-def test_the_lawnmower_is_sized_from_the_area_on_the_building_map():
-    from behaviours.areas import lawnmower_for
-    from mission.missions import map_areas
-    areas = map_areas(resolve_world("building"))
-    # The lab: 3.5 m deep ahead of the CoBot's stop (facing north), 2.1 m of floor to the east (right).
-    assert lawnmower_for(areas["lab"], 0.8, 0.5) == (1.6, 3.0, "right")
-    # The copy room is 1.2 m wide: one row down its middle.
-    width, length, _ = lawnmower_for(areas["copy_room"], 0.8, 0.5)
-    assert width == 0.0 and length == pytest.approx(2.7)
-    # The office faces south: east is its left.
-    assert lawnmower_for(areas["office"], 0.8, 0.5)[2] == "left"
-    behind = dataclasses.replace(areas["lab"], stop_heading=-math.pi / 2)
-    assert lawnmower_for(behind, 0.8, 0.5) is None
-    assert lawnmower_for(dataclasses.replace(areas["lab"], stop_heading=None), 0.8, 0.5) is None
-
-
 def test_the_area_loop_is_one_subtree_over_a_loopstring():
     from mission.bt import LoopString, SubTree
     root = object_search(AREAS)
     loops = [n for n in root.iterate() if isinstance(n, LoopString)]
-    assert len(loops) == 1 and loops[0].raw_port("queue") == "room_a;room_b"
+    assert len(loops) == 1 and loops[0].raw_port("queue") == "{areas}"
     assert len([n for n in root.iterate() if isinstance(n, SubTree)]) == 1
 
 
