@@ -152,7 +152,7 @@ def plan_coverage(outline: Sequence[Point], stop: Point, heading_rad: float, foo
     sweep width x (1 - overlap) apart to span the room across, evenly spread, the first
     and last a half sweep inside the walls. A strip split by a keep-out becomes two rows.
     Each row flies the stretch that shows its strip's floor from end to end. The rows
-    start on the side nearer the stop and alternate direction; a room no wider than one
+    alternate direction, from whichever side makes the flight out and back shorter; a room no wider than one
     sweep is one row down its middle. PlanError when the free floor is empty."""
     if not 0.0 <= overlap < 0.9:
         raise PlanError(f"overlap must be in [0, 0.9), got {overlap:g}")
@@ -172,9 +172,19 @@ def plan_coverage(outline: Sequence[Point], stop: Point, heading_rad: float, foo
     else:
         first, last = l_lo + width / 2, l_hi - width / 2
         laterals = [first + (last - first) * k / (count - 1) for k in range(count)]
-    # Start on the side nearer the stop (lateral 0 in this frame).
-    if abs(laterals[-1]) < abs(laterals[0]):
-        laterals.reverse()
+    # Either end may be the first row: keep the order whose flight out and back is shorter.
+    best: tuple[Row, ...] | None = None
+    for order in (laterals, laterals[::-1]):
+        rows = _rows(local, order, footprint, stop, heading_rad, f_lo, f_hi)
+        if best is None or flight_length(stop, rows) < flight_length(stop, best) - 1e-9:
+            best = rows
+    return CoveragePlan(stop=(float(stop[0]), float(stop[1])), heading_rad=heading_rad, rows=best,
+                        free_area_m2=float(free.area), sweep_width_m=width, spacing_m=spacing)
+
+
+def _rows(local, laterals: list[float], footprint: Footprint, stop: Point, heading_rad: float,
+          f_lo: float, f_hi: float) -> tuple[Row, ...]:
+    """The rows at these laterals (stop frame), in this order, alternating direction."""
     rows: list[Row] = []
     forward_first = True
     for lateral in laterals:
@@ -194,8 +204,7 @@ def plan_coverage(outline: Sequence[Point], stop: Point, heading_rad: float, foo
             rows.append(Row(_to_map(a, lateral, stop, heading_rad), _to_map(b, lateral, stop, heading_rad),
                             tuple((round(x, 6), round(y, 6)) for x, y in strip_map.exterior.coords[:-1])))
         forward_first = not forward_first
-    return CoveragePlan(stop=(float(stop[0]), float(stop[1])), heading_rad=heading_rad, rows=tuple(rows),
-                        free_area_m2=float(free.area), sweep_width_m=width, spacing_m=spacing)
+    return tuple(rows)
 
 
 def _from_frame(points: np.ndarray, origin: Point, heading: float) -> np.ndarray:

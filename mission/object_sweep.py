@@ -12,9 +12,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 TASK = "object-search"
-TIME_LIMIT_S = 1200.0      # five areas, a charge, and the drives between them
+TIME_LIMIT_S = 1200.0      # the bundled building's five rooms, a charge, the drives (the plan asks ~1010 s)
 FIELDS = ("found_in", "true_area", "map_error_m", "time_to_find_s", "areas_visited", "area_visits",
-          "charges", "landings", "landings_on_cobot", "areas_total")
+          "charges", "landings", "landings_on_cobot", "areas_total", "target_x", "target_y",
+          "areas_short", "searched_truth_min_pct")
 
 
 @dataclass
@@ -43,7 +44,15 @@ def trial_fields(result, watch: LandingWatch, areas_total: int) -> dict:
             "map_error_m": result.target_map_error_m, "time_to_find_s": result.target_located_s,
             "areas_visited": len(set(names)), "area_visits": len(names),
             "charges": sum(1 for v in visits if v["charge_s"] > 0), "landings": len(watch.surfaces),
-            "landings_on_cobot": sum(1 for s in watch.surfaces if s == "cobot"), "areas_total": areas_total}
+            "landings_on_cobot": sum(1 for s in watch.surfaces if s == "cobot"), "areas_total": areas_total,
+            "target_x": result.target_true_m[0] if result.target_true_m else None,
+            "target_y": result.target_true_m[1] if result.target_true_m else None,
+            # The coverage report: areas left short of the target and why, and the lowest true
+            # coverage of an area the drone's estimate called searched (is the estimate honest?).
+            "areas_short": ";".join(f"{c['area']}:{c['short_because']}" for c in result.coverage
+                                    if not c["searched"] and c["short_because"] != "not visited (target found)"),
+            "searched_truth_min_pct": min((c["truth_pct"] for c in result.coverage
+                                           if c["searched"] and c["truth_pct"] is not None), default=None)}
 
 
 def repeats_without_charge(visits: list[dict]) -> int:
@@ -63,6 +72,7 @@ def trial_success(result, row: dict) -> bool:
         return False
     if row["true_area"] is not None:
         return result.status == "succeeded" and row["found_in"] == row["true_area"] and all_on_cobot
+    # Not found is an answer only once every area's floor was seen (else `incomplete`).
     return (result.status == "not_found" and all_on_cobot and row["areas_visited"] == row["areas_total"])
 
 
@@ -77,6 +87,10 @@ def summarise(rows: list[dict], stats) -> dict:
             "time_to_find_s": stats([r["time_to_find_s"] for r in right]),
             "map_error_m": stats([r["map_error_m"] for r in right]),
             "charges": sum(r["charges"] for r in rows),
+            "misses_explained": sum(1 for r in rows if r["true_area"] is not None and r["found_in"] != r["true_area"]
+                                    and r.get("areas_short")),
+            "searched_truth_min_pct": stats([r["searched_truth_min_pct"] for r in rows
+                                             if r.get("searched_truth_min_pct") is not None]),
             "flights_landed_on_cobot": f"{sum(r['landings_on_cobot'] for r in rows)}/{sum(r['landings'] for r in rows)}"}
 
 
@@ -89,6 +103,10 @@ def summary_lines(s: dict, trials: int) -> list[str]:
              if a["n"] else "  areas visited      -"]
     lines.append(f"  time to find       median {t['median']:.1f} s  p95 {t['p95']:.1f} s" if t["n"]
                  else "  time to find       -")
+    c = s.get("searched_truth_min_pct", {"n": 0})
+    lines.append(f"  coverage           areas called searched: true coverage min {c['min']:.1f} %, median of the "
+                 f"per-trial minima {c['median']:.1f} %; misses explained by the report {s['misses_explained']}"
+                 if c["n"] else "  coverage           -")
     lines.append(f"  map error          median {e['median'] * 100:.1f} cm  p95 {e['p95'] * 100:.1f} cm  "
                  f"max {e['max'] * 100:.1f} cm" if e["n"] else "  map error          -")
     return lines

@@ -106,6 +106,8 @@ class SweepSpec:
     keep_logs: str = "failed"
     faults: tuple[str, ...] = ()       # robots.sim.faults specs, all injected in every trial
     leaves: tuple[str, ...] = ()       # Python files of user leaves the tree needs (mission.leaves)
+    random_target: bool = False        # object-search: the target on a random area's free floor per trial
+    random_building: bool = False      # object-search: a random building per trial (mission.random_search)
 
     @property
     def tree(self) -> str:
@@ -113,6 +115,8 @@ class SweepSpec:
 
     @property
     def world_name(self) -> str:
+        if self.random_building:
+            return "random-building"
         return self.world or (TASKS[self.task][1] if self.task in TASKS else "office")
 
     @property
@@ -158,9 +162,14 @@ def validate(spec: SweepSpec) -> None:
         raise SweepError(f"--task {spec.task}: no such tree file")
     if spec.config is not None and not Path(spec.config).is_file():
         raise SweepError(f"--config {spec.config}: no such file")
+    if (spec.random_target or spec.random_building) and spec.task != object_sweep.TASK:
+        raise SweepError(f"--random-target and --random-building are for --task {object_sweep.TASK}, "
+                         f"not {spec.task!r}")
+    if spec.random_building and spec.world is not None:
+        raise SweepError("--random-building draws a building per trial; drop --world")
     try:
         load_tree(tree_path(spec.tree), _registry(spec.leaves))
-        world = resolve_world(spec.world_name)
+        world = _trial_world(spec, 0) if spec.random_building or spec.random_target else resolve_world(spec.world_name)
         _config(spec.config_path)
         from robots.sim.faults import check_markers
         check_markers(_faults(spec.faults), [m.name for m in world.markers], world.name)
@@ -238,12 +247,24 @@ def _faults(specs: tuple[str, ...]) -> list:
         raise SweepError(f"--fault: {exc}") from None
 
 
+def _trial_world(spec: SweepSpec, seed: int):
+    """A trial's own world: a random building and/or the target put at random (seeded)."""
+    from mission.random_search import place_target, random_building
+    from mission.worlds import resolve_world
+
+    world = random_building(seed) if spec.random_building else resolve_world(spec.world_name)
+    return place_target(world, seed) if spec.random_target or spec.random_building else world
+
+
 def _mission(spec: SweepSpec, seed: int):
     from mission.missions import sim_mission
+    from robots.sim.simulator import Scene
     config = _config(spec.config_path)
-    if spec.task == object_sweep.TASK:
+    if spec.task == object_sweep.TASK and not (spec.random_target or spec.random_building):
         config = config.with_overrides(mission_time_s=object_sweep.TIME_LIMIT_S)
-    return sim_mission(spec.tree, _scene(spec.world_name), seed=seed, noise=spec.noise,
+    scene = Scene.build(_trial_world(spec, seed)) if spec.random_target or spec.random_building else \
+        _scene(spec.world_name)
+    return sim_mission(spec.tree, scene, seed=seed, noise=spec.noise,
                        controller=spec.controller, config=config, faults=_faults(spec.faults),
                        registry=_registry(spec.leaves))
 
@@ -614,7 +635,8 @@ def run_sweep(spec: SweepSpec, out: Path, *, jobs: int | None = None,
     if executor == "process":
         # Paint the world and read the config before the pool forks: every worker starts
         # with them instead of building its own (about a second each).
-        _scene(spec.world_name)
+        if not (spec.random_target or spec.random_building):
+            _scene(spec.world_name)
         _config(spec.config_path)
     previous_term = _terminate_as_interrupt()
     try:

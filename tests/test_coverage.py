@@ -67,10 +67,12 @@ def test_the_plan_covers_the_whole_room_within_its_walls_and_near_the_lower_boun
         for x, y in (row.start, row.end):
             assert 11.8 < x < 15.6 and 5.6 < y < 10.6
     assert plan.path[0] == plan.path[-1] == STOP
-    # Rows alternate direction (boustrophedon) and start on the stop's side of the room.
+    # Rows alternate direction (boustrophedon); six rows end back at the door wall, so the
+    # way back is along it, not across the room.
     ups = [row.end[1] > row.start[1] for row in plan.rows]
     assert all(a != b for a, b in zip(ups, ups[1:]))
-    assert abs(plan.rows[0].start[0] - STOP[0]) <= abs(plan.rows[-1].start[0] - STOP[0])
+    assert len(plan.rows) == 6 and plan.rows[-1].end[1] < 6.0
+    assert plan.length_m - plan.search_length_m < 5.0
 
 
 def test_overlap_adds_rows_and_never_loses_floor():
@@ -181,3 +183,47 @@ def test_cosearch_plan_draws_and_tabulates_every_area(tmp_path, capsys):
     assert plan["planned_mission_s"] > 300       # the default time limit object_search gets
     assert main(["plan", "office", "--out", str(out)]) == 2
     assert "has no areas to search" in capsys.readouterr().err
+
+
+# Random buildings and targets (cosearch sweep --random-target / --random-building) --------
+
+def test_a_random_building_is_a_valid_world_of_three_to_five_rooms_with_stops_on_the_door_wall():
+    from mission.random_search import ROOM_SIZE_M, random_building
+    sizes = set()
+    for seed in range(12):
+        world = random_building(seed)
+        assert 3 <= len(world.areas) <= 5
+        sizes.add(len(world.areas))
+        for area in world.areas:
+            w, d = area.max_xy[0] - area.min_xy[0], area.max_xy[1] - area.min_xy[1]
+            assert ROOM_SIZE_M[0] - 1e-9 <= w <= ROOM_SIZE_M[1] + 1e-9 and ROOM_SIZE_M[0] - 1e-9 <= d <= ROOM_SIZE_M[1] + 1e-9
+            stop = world.places[area.place]
+            assert area.contains(stop.x, stop.y) and area.min_xy[0] < stop.x < area.max_xy[0]
+    assert sizes == {3, 4, 5}
+    assert random_building(7) == random_building(7)
+
+
+def test_a_random_target_lies_whole_on_a_random_areas_free_floor():
+    from mission.random_search import place_target
+    from mission.worlds import resolve_world
+    building = resolve_world("building")
+    areas = set()
+    for seed in range(40):
+        world = place_target(building, seed)
+        target = world.marker("target")
+        area = world.area_at(target.x, target.y)
+        assert area is not None
+        areas.add(area)
+        kitchen = next(a for a in building.areas if a.name == "kitchen")
+        (kx0, ky0), (kx1, ky1) = kitchen.keep_outs[0][0], kitchen.keep_outs[0][2]
+        assert not (kx0 - 0.1 < target.x < kx1 + 0.1 and ky0 - 0.1 < target.y < ky1 + 0.1)  # not under the counter
+    assert areas == {a.name for a in building.areas}
+    assert place_target(building, 3).marker("target") == place_target(building, 3).marker("target")
+
+
+def test_random_targets_are_refused_for_other_tasks():
+    from mission.sweep import SweepError, SweepSpec, validate
+    with pytest.raises(SweepError, match="--random-target and --random-building are for --task object-search"):
+        validate(SweepSpec("forward-return", random_target=True))
+    with pytest.raises(SweepError, match="drop --world"):
+        validate(SweepSpec("object-search", random_building=True, world="building"))

@@ -30,6 +30,10 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
     sweep.add_argument("--jobs", type=positive_int, default=None, help="worker processes (default: the core count)")
     sweep.add_argument("--controller", choices=("paper", "improved"), default="paper")
     sweep.add_argument("--noise", choices=NOISE_LEVELS, default="nominal")
+    sweep.add_argument("--random-target", action="store_true",
+                       help="object-search: put the target on a random area's free floor in every trial (seeded)")
+    sweep.add_argument("--random-building", action="store_true",
+                       help="object-search: fly a random building of 3-5 rooms in every trial (seeded), target at random")
     sweep.add_argument("--world", default=None, help="world for a tree file task (default: the task's, office)")
     sweep.add_argument("--config", type=Path, default=None,
                        help="mission config YAML (default: configs/paper.yaml for the paper-* tasks, else bundled)")
@@ -149,7 +153,8 @@ def run_sweep_command(args: argparse.Namespace) -> int:
         return _fault_sweeps(args, task, out, jobs, pool)
     spec = SweepSpec(task, trials=args.trials, seed=args.seed, controller=args.controller, noise=args.noise,
                      world=args.world, config=str(args.config) if args.config else None,
-                     keep_logs=args.keep_logs, leaves=_leaves(args))
+                     keep_logs=args.keep_logs, leaves=_leaves(args), random_target=args.random_target,
+                     random_building=args.random_building)
     try:
         validate(spec)
     except SweepError as exc:
