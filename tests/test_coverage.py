@@ -227,3 +227,14 @@ def test_random_targets_are_refused_for_other_tasks():
         validate(SweepSpec("forward-return", random_target=True))
     with pytest.raises(SweepError, match="drop --world"):
         validate(SweepSpec("object-search", random_building=True, world="building"))
+
+
+def test_a_room_one_battery_cannot_fly_is_split_into_flights_back_to_the_cobot():
+    from behaviours.coverage import battery_flights, flight_seconds
+    plan = plan_coverage(ROOM, STOP, NORTH, FOOTPRINT)
+    speed = 0.347                         # m/s at the 150 px offset (AR.Drone 2.0)
+    assert len(battery_flights(plan, plan.rows, 720.0, 20.0, speed)) == 1      # the AR.Drone's 12 min
+    flights = battery_flights(plan, plan.rows, 200.0, 20.0, speed)              # a 200 s pack
+    assert len(flights) >= 2 and sum(len(f) for f in flights) == len(plan.rows)
+    usable = 200.0 * 0.8
+    assert all(flight_seconds(plan.stop, f, speed) <= usable for f in flights if len(f) > 1)

@@ -42,6 +42,11 @@ TARGET_IN_B = [{"name": "target", "kind": "colour", "colour": "pink", "shape": "
                 "position": [6.0, 3.8]}]
 TARGET_IN_A_CORNER = [{"name": "target", "kind": "colour", "colour": "pink", "shape": "square", "size": 0.2,
                        "position": [3.38, 4.48]}]     # room_a's far north-east corner, 12 cm from both walls
+# room_b's hard places: beside the door the CoBot stops in (not under the CoBot), at the far wall.
+TARGET_BY_THE_DOOR = [{"name": "target", "kind": "colour", "colour": "pink", "shape": "square", "size": 0.2,
+                       "position": [6.38, 2.52]}]
+TARGET_AT_THE_FAR_WALL = [{"name": "target", "kind": "colour", "colour": "pink", "shape": "square", "size": 0.2,
+                           "position": [5.62, 4.49]}]
 TARGET_NOWHERE = [{"name": "target", "kind": "colour", "colour": "pink", "shape": "square", "size": 0.2,
                    "position": [1.0, 4.5]}]
 AREAS = ("room_a", "room_b")
@@ -53,7 +58,8 @@ def _world(markers):
 
 def _fly(job: tuple) -> dict:
     name, seed = job
-    markers = {"nowhere": TARGET_NOWHERE, "corner": TARGET_IN_A_CORNER, "short": TARGET_NOWHERE}.get(name, TARGET_IN_B)
+    markers = {"nowhere": TARGET_NOWHERE, "corner": TARGET_IN_A_CORNER, "short": TARGET_NOWHERE,
+               "door": TARGET_BY_THE_DOOR, "far": TARGET_AT_THE_FAR_WALL}.get(name, TARGET_IN_B)
     faults = []
     if name == "drain":
         from robots.sim.faults import parse_fault
@@ -72,7 +78,8 @@ def _fly(job: tuple) -> dict:
             "reason": r.reason, "time_limit_s": mission.runner.time_limit_ns * 1e-9}
 
 
-JOBS = [("found", 0), ("found", 1), ("nowhere", 0), ("drain", 0), ("corner", 0), ("short", 0), ("every", 3)]
+JOBS = [("found", 0), ("found", 1), ("nowhere", 0), ("drain", 0), ("corner", 0), ("door", 0), ("far", 0),
+        ("short", 0), ("every", 3)]
 
 
 @pytest.fixture(scope="module")
@@ -114,10 +121,12 @@ def test_a_target_in_no_area_ends_not_found_only_after_every_area_was_covered(fl
     assert all(v["coverage_pct"] >= 98.0 for v in r["areas"])
 
 
-def test_a_target_in_a_corner_is_found(flown):
-    r = flown[("corner", 0)]
+@pytest.mark.parametrize("place, room", [("corner", "room_a"), ("door", "room_b"), ("far", "room_b")])
+def test_a_target_in_a_hard_place_is_found(flown, place, room):
+    r = flown[(place, 0)]
     assert r["status"] == "succeeded", r["reason"]
-    assert r["found_in"] == r["true_area"] == "room_a" and r["error"] < 0.10
+    assert r["found_in"] == r["true_area"] == room and r["error"] < 0.10
+    assert set(r["surfaces"]) == {"cobot"}
 
 
 def test_a_search_the_time_limit_cuts_short_returns_to_the_cobot_and_says_what_is_left(flown):

@@ -357,12 +357,6 @@ def _run_hardware(args: argparse.Namespace, config, registry) -> int:
                "controller": mission.config.controller, "close_legs_on": mission.config.close_legs_on,
                **result.to_dict()}
     (out / "result.json").write_text(json.dumps(summary, indent=2) + "\n")
-    files = ["result.json", "trajectory.png"]
-    if result.coverage:
-        from mission.search_plan import coverage_picture
-        coverage_picture(world, mission.context.coverage, mission.runner.coverage.truth, out / "coverage.png",
-                         found=result.target_map_m, floor=mission.sim.scene.floor)
-        files.append("coverage.png")
     if args.json:
         print(json.dumps(summary))
         return result.exit_code
