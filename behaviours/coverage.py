@@ -156,6 +156,7 @@ class PlanCoverage(MissionLeaf):
         except PlanError as exc:
             return self._fail(f"area {name!r}: {exc}")
         offset = self.port("offset_px")
+        self.context.search_altitude_m = self.port("altitude")
         rows = unseen_rows(self.context, name, plan)
         flight = self._first_flight(plan, rows, offset)
         points = [p for row in flight for p in (row.start, row.end)]

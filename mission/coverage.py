@@ -6,6 +6,7 @@ area was left short of the target."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from behaviours.context import MissionContext
@@ -25,13 +26,17 @@ class AreaCoverage:
     truth_pct: float | None         # from the true footprints (simulation)
     free_m2: float
     flights: int                    # visits that took off
+    flown_m: float | None           # the drone's true path in the air over the area's visits (simulation)
+    bound_m: float                  # free area / sweep width: the shortest path any coverage could fly
     searched: bool                  # seen_pct reached the target
     short_because: str | None       # why not: target found | battery | time limit | not visited | no flight | drift
 
     def to_dict(self) -> dict:
         return {"area": self.area, "seen_pct": round(self.seen_pct, 2),
                 "truth_pct": None if self.truth_pct is None else round(self.truth_pct, 2),
-                "free_m2": round(self.free_m2, 3), "flights": self.flights, "searched": self.searched,
+                "free_m2": round(self.free_m2, 3), "flights": self.flights,
+                "flown_m": None if self.flown_m is None else round(self.flown_m, 2), "bound_m": round(self.bound_m, 2),
+                "searched": self.searched,
                 "short_because": self.short_because}
 
 
@@ -44,24 +49,34 @@ class CoverageWatch:
         context.start_coverage()
         self.truth: dict[str, SeenGrid] = {name: SeenGrid.over(a.polygon, a.keep_outs)
                                            for name, a in context.map_areas.items()}
-        self._truth_seen = False
+        self.flown: dict[str, float] = {}
+        self._last_xy: tuple[float, float] | None = None
 
-    def tick(self, obs: Observation, footprint_truth) -> None:
-        """One tick: `footprint_truth` is the (4, 2) true floor quad in simulation, or None."""
+    def tick(self, obs: Observation, footprint_truth, truth_xy: tuple[float, float] | None = None) -> None:
+        """One tick: `footprint_truth` is the (4, 2) true floor quad in simulation, or None;
+        `truth_xy` the drone's true position (for the path flown per area)."""
         if not self.context.coverage:
             return
         nav = obs.navdata
+        visit = self.context.visit
+        airborne = nav.state != FlightState.LANDED
+        if truth_xy is not None and visit is not None and airborne:
+            if self._last_xy is not None:
+                self.flown[visit.area] = self.flown.get(visit.area, 0.0) + math.dist(truth_xy, self._last_xy)
+            self._last_xy = truth_xy
+        else:
+            self._last_xy = None
         if nav.state != FlightState.FLYING or nav.altitude_m < MIN_SEEN_ALTITUDE_M:
             return
         self.context.mark_seen(nav.altitude_m)
         if footprint_truth is not None:
-            self._truth_seen = True
             for grid in self.truth.values():
                 grid.mark(footprint_truth)
 
     def report(self, time_low: bool, simulated: bool) -> list[AreaCoverage]:
         context = self.context
         target = context.coverage_target_pct
+        sweep = context.footprint(context.search_altitude_m).width_m
         rows = []
         found = any(v.outcome == "found" for v in context.area_visits)
         for name, grid in context.coverage.items():
@@ -82,6 +97,8 @@ class CoverageWatch:
                     why = "no flight"
                 else:
                     why = "drift"          # flown, and the estimate still shows gaps
-            rows.append(AreaCoverage(name, seen, truth, grid.free_cells * grid.cell_m ** 2, flights,
+            free_m2 = grid.free_cells * grid.cell_m ** 2
+            rows.append(AreaCoverage(name, seen, truth, free_m2, flights,
+                                     self.flown.get(name, 0.0) if simulated else None, free_m2 / sweep,
                                      seen >= target, why))
         return rows

@@ -15,7 +15,7 @@ TASK = "object-search"
 TIME_LIMIT_S = 1200.0      # the bundled building's five rooms, a charge, the drives (the plan asks ~1010 s)
 FIELDS = ("found_in", "true_area", "map_error_m", "time_to_find_s", "areas_visited", "area_visits",
           "charges", "landings", "landings_on_cobot", "areas_total", "target_x", "target_y",
-          "areas_short", "searched_truth_min_pct")
+          "areas_short", "searched_truth_min_pct", "searched_path_ratio_max")
 
 
 @dataclass
@@ -52,7 +52,11 @@ def trial_fields(result, watch: LandingWatch, areas_total: int) -> dict:
             "areas_short": ";".join(f"{c['area']}:{c['short_because']}" for c in result.coverage
                                     if not c["searched"] and c["short_because"] != "not visited (target found)"),
             "searched_truth_min_pct": min((c["truth_pct"] for c in result.coverage
-                                           if c["searched"] and c["truth_pct"] is not None), default=None)}
+                                           if c["searched"] and c["truth_pct"] is not None), default=None),
+            # The whole path flown over an area searched to the end (out, rows, home, the pad
+            # search) against its lower bound, the worst area of the trial.
+            "searched_path_ratio_max": max((c["flown_m"] / c["bound_m"] for c in result.coverage
+                                            if c["searched"] and c["flown_m"] and c["bound_m"] > 0), default=None)}
 
 
 def repeats_without_charge(visits: list[dict]) -> int:
@@ -91,6 +95,8 @@ def summarise(rows: list[dict], stats) -> dict:
                                     and r.get("areas_short")),
             "searched_truth_min_pct": stats([r["searched_truth_min_pct"] for r in rows
                                              if r.get("searched_truth_min_pct") is not None]),
+            "searched_path_ratio_max": stats([r["searched_path_ratio_max"] for r in rows
+                                              if r.get("searched_path_ratio_max") is not None]),
             "flights_landed_on_cobot": f"{sum(r['landings_on_cobot'] for r in rows)}/{sum(r['landings'] for r in rows)}"}
 
 
@@ -107,6 +113,10 @@ def summary_lines(s: dict, trials: int) -> list[str]:
     lines.append(f"  coverage           areas called searched: true coverage min {c['min']:.1f} %, median of the "
                  f"per-trial minima {c['median']:.1f} %; misses explained by the report {s['misses_explained']}"
                  if c["n"] else "  coverage           -")
+    p = s.get("searched_path_ratio_max", {"n": 0})
+    lines.append(f"  path flown         over an area searched whole / its lower bound: median {p['median']:.2f}, "
+                 f"p95 {p['p95']:.2f}, max {p['max']:.2f} (the worst area of each trial)" if p["n"]
+                 else "  path flown         -")
     lines.append(f"  map error          median {e['median'] * 100:.1f} cm  p95 {e['p95'] * 100:.1f} cm  "
                  f"max {e['max'] * 100:.1f} cm" if e["n"] else "  map error          -")
     return lines

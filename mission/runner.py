@@ -470,7 +470,8 @@ class MissionRunner:
         if truth is not None:
             self._track(truth)
         if self.context.coverage:
-            self.coverage.tick(obs, backend.floor_seen(truth, self.context.object_size_m / 2) if truth else None)
+            self.coverage.tick(obs, backend.floor_seen(truth, self.context.object_size_m / 2) if truth else None,
+                               (truth.drone.x, truth.drone.y) if truth else None)
         tick = Tick(self.ticks, backend.now_ns(), obs, cobot, command, source, self.root, self.context, truth, link)
         for observer in self.observers:
             observer(tick)
