@@ -84,10 +84,10 @@ CSV_FIELDS = ("trial", "seed", "success", "status", "reason", "target_seen_s", "
               "mission_time_s", "landing_error_m", "landed_on_cobot", "path_length_m", "ticks", "log")
 
 
-def csv_fields(task: str) -> tuple[str, ...]:
+def csv_fields(task: str, searches_objects: bool = False) -> tuple[str, ...]:
     """trials.csv's columns for a sweep of `task`: the common ones, and for the object
-    search its own after them (another task's rows would leave those empty)."""
-    return (*CSV_FIELDS, *object_sweep.FIELDS) if task == object_sweep.TASK else CSV_FIELDS
+    search (or a tree flown over random targets) its own after them."""
+    return (*CSV_FIELDS, *object_sweep.FIELDS) if task == object_sweep.TASK or searches_objects else CSV_FIELDS
 
 
 class SweepError(ValueError):
@@ -112,6 +112,12 @@ class SweepSpec:
     @property
     def tree(self) -> str:
         return TASKS[self.task][0] if self.task in TASKS else self.task
+
+    @property
+    def searches_objects(self) -> bool:
+        """An object search: the task, or a tree file of one flown over random targets
+        (its rows and success rule are the object search's)."""
+        return self.task == object_sweep.TASK or self.random_target or self.random_building
 
     @property
     def world_name(self) -> str:
@@ -162,9 +168,9 @@ def validate(spec: SweepSpec) -> None:
         raise SweepError(f"--task {spec.task}: no such tree file")
     if spec.config is not None and not Path(spec.config).is_file():
         raise SweepError(f"--config {spec.config}: no such file")
-    if (spec.random_target or spec.random_building) and spec.task != object_sweep.TASK:
-        raise SweepError(f"--random-target and --random-building are for --task {object_sweep.TASK}, "
-                         f"not {spec.task!r}")
+    if (spec.random_target or spec.random_building) and spec.task in TASKS and spec.task != object_sweep.TASK:
+        raise SweepError(f"--random-target and --random-building are for --task {object_sweep.TASK} or a tree "
+                         f"file that searches areas, not {spec.task!r}")
     if spec.random_building and spec.world is not None:
         raise SweepError("--random-building draws a building per trial; drop --world")
     try:
@@ -260,8 +266,9 @@ def _mission(spec: SweepSpec, seed: int):
     from mission.missions import sim_mission
     from robots.sim.simulator import Scene
     config = _config(spec.config_path)
-    if spec.task == object_sweep.TASK and not (spec.random_target or spec.random_building):
-        config = config.with_overrides(mission_time_s=object_sweep.TIME_LIMIT_S)
+    if spec.searches_objects:
+        # At least the bundled building's need; a coverage plan that needs more gets it (sim_mission).
+        config = config.with_overrides(mission_time_s=max(config.mission_time_s, object_sweep.TIME_LIMIT_S))
     scene = Scene.build(_trial_world(spec, seed)) if spec.random_target or spec.random_building else \
         _scene(spec.world_name)
     return sim_mission(spec.tree, scene, seed=seed, noise=spec.noise,
@@ -293,7 +300,7 @@ def run_trial(spec: SweepSpec, index: int, seed: int, log_dir: str | None) -> di
         result = mission.run()
     extra = {}
     success = result.status == "succeeded"
-    if spec.task == object_sweep.TASK:
+    if spec.searches_objects:
         extra = object_sweep.trial_fields(result, landings, len(mission.world.areas))
         success = object_sweep.trial_success(result, extra)
     if not success and spec.keep_logs == "failed" and log_dir:
@@ -453,7 +460,7 @@ def stats(values: list[float]) -> dict:
 def summarise(spec: SweepSpec, rows: list[dict]) -> dict:
     """Success rate over the finished trials; times and errors over the successful ones."""
     ok = [r for r in rows if r["success"]]
-    extra = {"object_search": object_sweep.summarise(rows, stats)} if spec.task == object_sweep.TASK else {}
+    extra = {"object_search": object_sweep.summarise(rows, stats)} if spec.searches_objects else {}
     return {
         **extra,
         "task": spec.task, "tree": spec.tree, "world": spec.world_name, "controller": spec.controller,
@@ -612,7 +619,7 @@ def run_sweep(spec: SweepSpec, out: Path, *, jobs: int | None = None,
         say(f"resuming the sweep in {out}: {len(finished)} of {spec.trials} trials already done")
     # The columns follow the spec's task, which a resumed folder shares (spec_identity), so
     # the rewrite from trials.jsonl, the appends and the final rewrite agree.
-    fields = csv_fields(spec.task)
+    fields = csv_fields(spec.task, spec.searches_objects)
     _write_atomically(csv_path, sorted(rows, key=lambda r: r["trial"]), fields)  # then appended as trials finish
     jobs = max(1, min(jobs or os.cpu_count() or 1, max(1, spec.trials - len(finished))))
     interrupted = False

@@ -1,0 +1,246 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!-- The object search before coverage planning (cosearch before issue 25): a lawnmower sized from
+     the room by LawnmowerForArea, 0.8 m rows to one side of the stop, and "not found" once every
+     area was flown. Kept to compare with the bundled object_search on the same random targets:
+     cosearch sweep with task docs/examples/pattern_only_object_search.xml, world building, random targets -->
+<root BTCPP_format="4" main_tree_to_execute="MainTree">
+    <BehaviorTree ID="MainTree">
+        <Fallback name="ObjectSearch">
+            <LoopString name="EachArea" queue="copy_room;kitchen;lab;office;storage" if_empty="FAILURE" value="{area}">
+                <Sequence name="SearchNextArea">
+                    <SubTree ID="SearchArea" name="SearchThisArea" area="{area}"/>
+                    <Inverter name="NotFoundYet">
+                        <MarkerCentred name="TargetCentredHere" marker="target"/>
+                    </Inverter>
+                </Sequence>
+            </LoopString>
+            <MarkerCentred name="TargetFound" marker="target"/>
+        </Fallback>
+    </BehaviorTree>
+    <BehaviorTree ID="SearchArea">
+        <Sequence name="SearchOneArea">
+            <LawnmowerForArea name="SizeUpArea" area="{area}" spacing="0.8" width="{width}" length="{length}" turn="{turn}"/>
+            <RetryUntilSuccessful name="ResumeAfterCharge" num_attempts="3">
+                <Sequence name="VisitArea">
+                    <BeginArea area="{area}"/>
+                    <Fallback name="EnoughBattery">
+                        <BatteryCovers pattern="lawnmower" width="{width}" length="{length}" spacing="0.8" turn="{turn}" offset_px="150.0"/>
+                        <Sequence name="Recharge">
+                            <CoBotNavigate name="DriveToDock" goal="dock"/>
+                            <ChargeBattery to_pct="95.0"/>
+                        </Sequence>
+                    </Fallback>
+                    <CoBotNavigate name="DriveToArea" goal="{area}"/>
+                    <TakeOff altitude="1.0"/>
+                    <Fallback name="AnchorOnMap">
+                        <AnchorOnPad marker="home" unseen="fail"/>
+                        <Sequence name="FindPadThenAnchor">
+                            <ForceSuccess name="LookForPadOnce">
+                                <ReactiveFallback name="SearchForPad">
+                                    <MarkerVisible name="HomeVisible" marker="home"/>
+                                    <ForceFailure name="LookForPadUnfound">
+                                        <FollowPattern name="LookForPad" pattern="expanding_square" step="0.3" legs="8"/>
+                                    </ForceFailure>
+                                </ReactiveFallback>
+                            </ForceSuccess>
+                            <AnchorOnPad name="AnchorOnPadOrCoBot" marker="home"/>
+                        </Sequence>
+                    </Fallback>
+                    <ForceSuccess name="SearchOnce">
+                        <ReactiveSequence name="SearchWhileBatteryOk">
+                            <BatteryOk/>
+                            <Sequence name="FindTarget">
+                                <ReactiveFallback name="SearchTarget">
+                                    <MarkerVisible name="TargetVisible" marker="target"/>
+                                    <ForceFailure name="SearchPatternUnfound">
+                                        <FollowPattern name="SearchPattern" pattern="lawnmower" width="{width}" length="{length}" spacing="0.8" turn="{turn}" offset_px="150.0"/>
+                                    </ForceFailure>
+                                </ReactiveFallback>
+                                <RetryUntilSuccessful name="RetryCentre" num_attempts="3">
+                                    <Sequence name="AcquireTarget">
+                                        <ReactiveFallback name="ReacquireTarget">
+                                            <MarkerVisible name="TargetVisible" marker="target"/>
+                                            <ForceFailure name="LookForTargetUnfound">
+                                                <Sequence name="LookForTarget">
+                                                    <GoToLastSighting name="BackToLastSighting" marker="target"/>
+                                                    <FollowPattern name="LookAroundForTarget" pattern="expanding_square" step="0.3" legs="8"/>
+                                                </Sequence>
+                                            </ForceFailure>
+                                        </ReactiveFallback>
+                                        <CentreOnMarker name="CentreOnTarget" marker="target"/>
+                                    </Sequence>
+                                </RetryUntilSuccessful>
+                                <LocateMarker name="LocateTarget" marker="target" area="{area}"/>
+                                <Hover name="HoverOverTarget" duration="2.0" marker="target"/>
+                            </Sequence>
+                        </ReactiveSequence>
+                    </ForceSuccess>
+                    <Sequence name="ReturnHome">
+                        <Fallback name="ReachHome">
+                            <RetryUntilSuccessful name="RetryHome" num_attempts="3">
+                                <Sequence name="FindAndCentreOnHome">
+                                    <Fallback name="FindHome">
+                                        <ReactiveFallback name="ReverseUntilHome">
+                                            <MarkerVisible name="HomeVisible" marker="home"/>
+                                            <ForceFailure name="ReverseTrajectoryUnfound">
+                                                <ReverseTrajectory offset_px="100.0"/>
+                                            </ForceFailure>
+                                        </ReactiveFallback>
+                                        <ReactiveFallback name="SearchForHome">
+                                            <MarkerVisible name="HomeVisible" marker="home"/>
+                                            <ForceFailure name="LookForHomeUnfound">
+                                                <FollowPattern name="LookForHome" pattern="expanding_square" step="0.3" legs="8"/>
+                                            </ForceFailure>
+                                        </ReactiveFallback>
+                                    </Fallback>
+                                    <CentreOnMarker name="CentreOnHome" marker="home" threshold_px="12.0" hold_frames="8" descend_to="0.0"/>
+                                </Sequence>
+                            </RetryUntilSuccessful>
+                            <Sequence name="FindHomeFarther">
+                                <ReactiveFallback name="SearchWiderForHome">
+                                    <MarkerVisible name="HomeVisible" marker="home"/>
+                                    <ForceFailure name="LookWiderUnfound">
+                                        <Sequence name="LookWider">
+                                            <ReverseTrajectory name="BackToStart"/>
+                                            <FollowPattern name="LookWiderForHome" pattern="expanding_square" step="0.3" legs="12"/>
+                                        </Sequence>
+                                    </ForceFailure>
+                                </ReactiveFallback>
+                                <RetryUntilSuccessful name="RetryCentreOnHome" num_attempts="3">
+                                    <Sequence name="AcquireHome">
+                                        <ReactiveFallback name="ReacquireHome">
+                                            <MarkerVisible name="HomeVisible" marker="home"/>
+                                            <ForceFailure name="LookAgainForHomeUnfound">
+                                                <Sequence name="LookAgainForHome">
+                                                    <GoToLastSighting name="BackToLastHomeSighting" marker="home"/>
+                                                    <FollowPattern name="LookAroundForHome" pattern="expanding_square" step="0.3" legs="8"/>
+                                                </Sequence>
+                                            </ForceFailure>
+                                        </ReactiveFallback>
+                                        <CentreOnMarker name="CentreOnHomeAfterWideSearch" marker="home" threshold_px="12.0" hold_frames="8" descend_to="0.0"/>
+                                    </Sequence>
+                                </RetryUntilSuccessful>
+                            </Sequence>
+                        </Fallback>
+                        <Land/>
+                    </Sequence>
+                    <EndArea marker="target"/>
+                    <Fallback name="AreaDone">
+                        <MarkerCentred name="TargetCentred" marker="target"/>
+                        <BatteryOk name="SearchNotCutShort"/>
+                    </Fallback>
+                </Sequence>
+            </RetryUntilSuccessful>
+        </Sequence>
+    </BehaviorTree>
+    <TreeNodesModel>
+        <Action ID="AnchorOnPad">
+            <input_port name="marker" type="std::string" default="home">the pad on the CoBot (a marker name)</input_port>
+            <input_port name="unseen" type="std::string" default="cobot_pose">pad not in view within 1 s: fail, or cobot_pose (anchor on the CoBot's pose)</input_port>
+            <description>Anchor this flight's visual odometry on the building map.</description>
+        </Action>
+        <Condition ID="BatteryCovers">
+            <input_port name="pattern" type="std::string">registered pattern name</input_port>
+            <input_port name="distance" type="double" default="0.0">forward: metres ahead</input_port>
+            <input_port name="side" type="double" default="0.0">square: side in metres</input_port>
+            <input_port name="width" type="double" default="0.0">lawnmower: width across the rows (m)</input_port>
+            <input_port name="length" type="double" default="0.0">lawnmower: row length (m)</input_port>
+            <input_port name="spacing" type="double" default="0.0">lawnmower: distance between rows (m)</input_port>
+            <input_port name="step" type="double" default="0.0">expanding_square: first leg length (m)</input_port>
+            <input_port name="legs" type="int" default="0">expanding_square: number of legs</input_port>
+            <input_port name="turn" type="std::string" default="left">left (counter-clockwise) or right</input_port>
+            <input_port name="points" type="std::string" default="">waypoints: 'x,y; x,y' body-frame metres from the start</input_port>
+            <input_port name="offset_px" type="double" default="100.0">imagined marker's distance from the image centre</input_port>
+            <description>Can the battery fly one more area's search and the way back?</description>
+        </Condition>
+        <Condition ID="BatteryOk">
+            <input_port name="battery_low" type="bool" default="{@battery_low}">true when the battery is low (the supervisor's flag)</input_port>
+            <description>Is the battery still good enough to go on searching?</description>
+        </Condition>
+        <Action ID="BeginArea">
+            <input_port name="area" type="std::string">search area (a place on the CoBot's map)</input_port>
+            <description>Open the record of a visit of a search area (result.json's `areas`).</description>
+        </Action>
+        <Action ID="CentreOnMarker">
+            <input_port name="marker" type="std::string">marker name from the mission config</input_port>
+            <input_port name="threshold_px" type="double" default="50.0">success radius around the image centre</input_port>
+            <input_port name="hold_frames" type="int" default="3">consecutive frames within the threshold</input_port>
+            <input_port name="lost_timeout" type="double" default="2.0">seconds without the marker before failing</input_port>
+            <input_port name="descend_to" type="double" default="0.0">also descend to this altitude (m) while centring; 0 = hold</input_port>
+            <description>Fly over the named marker's centre by P control on its pixel error (paper eq. 1-4).</description>
+        </Action>
+        <Action ID="ChargeBattery">
+            <input_port name="to_pct" type="double" default="95.0">battery percent to charge to</input_port>
+            <description>Charge the landed drone on the CoBot's dock.</description>
+        </Action>
+        <Action ID="CoBotNavigate">
+            <input_port name="goal" type="std::string">place on the CoBot's map</input_port>
+            <description>Drive the CoBot to a named place of its map, carrying the landed drone.</description>
+        </Action>
+        <Action ID="EndArea">
+            <input_port name="marker" type="std::string">marker name from the mission config</input_port>
+            <description>Close the record of the current area visit with its outcome.</description>
+        </Action>
+        <Action ID="FollowPattern">
+            <input_port name="pattern" type="std::string">registered pattern name</input_port>
+            <input_port name="distance" type="double" default="0.0">forward: metres ahead</input_port>
+            <input_port name="side" type="double" default="0.0">square: side in metres</input_port>
+            <input_port name="width" type="double" default="0.0">lawnmower: width across the rows (m)</input_port>
+            <input_port name="length" type="double" default="0.0">lawnmower: row length (m)</input_port>
+            <input_port name="spacing" type="double" default="0.0">lawnmower: distance between rows (m)</input_port>
+            <input_port name="step" type="double" default="0.0">expanding_square: first leg length (m)</input_port>
+            <input_port name="legs" type="int" default="0">expanding_square: number of legs</input_port>
+            <input_port name="turn" type="std::string" default="left">left (counter-clockwise) or right</input_port>
+            <input_port name="points" type="std::string" default="">waypoints: 'x,y; x,y' body-frame metres from the start</input_port>
+            <input_port name="offset_px" type="double" default="100.0">imagined marker's distance from the image centre</input_port>
+            <input_port name="frame" type="std::string" default="takeoff">the legs' frame: takeoff (the take-off heading, whatever a leaf did to the yaw since) or heading (the heading when this flight starts)</input_port>
+            <description>Fly a registered search pattern's legs one after another.</description>
+        </Action>
+        <Action ID="GoToLastSighting">
+            <input_port name="marker" type="std::string">marker name from the mission config</input_port>
+            <description>Fly back to where a marker was last seen, on visual odometry.</description>
+        </Action>
+        <Action ID="Hover">
+            <input_port name="duration" type="double">seconds</input_port>
+            <input_port name="marker" type="std::string" default="">hold over this marker while it is in view (optional)</input_port>
+            <description>Hover for `duration` seconds of mission time, optionally holding over a marker.</description>
+        </Action>
+        <Action ID="Land">
+            <description>Land on whatever is below.</description>
+        </Action>
+        <Action ID="LawnmowerForArea">
+            <input_port name="area" type="std::string">search area of the building map</input_port>
+            <input_port name="spacing" type="double" default="0.8">distance between the rows (m)</input_port>
+            <input_port name="margin" type="double" default="0.5">the rows stop this far short of the far wall (m)</input_port>
+            <output_port name="width" type="double">lawnmower: width across the rows (m)</output_port>
+            <output_port name="length" type="double">lawnmower: row length (m)</output_port>
+            <output_port name="turn" type="std::string">lawnmower: the side the rows step to</output_port>
+            <description>Size the lawnmower that covers a search area of the building map.</description>
+        </Action>
+        <Action ID="LocateMarker">
+            <input_port name="marker" type="std::string">marker name from the mission config</input_port>
+            <input_port name="area" type="std::string" default="">the search area, for the report</input_port>
+            <description>Put the named marker on the building map.</description>
+        </Action>
+        <Condition ID="MarkerCentred">
+            <input_port name="marker" type="std::string">marker name from the mission config</input_port>
+            <description>Has the drone centred over the named marker in this mission?</description>
+        </Condition>
+        <Condition ID="MarkerVisible">
+            <input_port name="marker" type="std::string">marker name from the mission config</input_port>
+            <description>Is the named marker in this tick's frame?</description>
+        </Condition>
+        <Action ID="ReverseTrajectory">
+            <input_port name="include" type="std::string" default="all">all (legs and centring) or legs (imagined-target legs only, the paper's)</input_port>
+            <input_port name="offset_px" type="double" default="100.0">odometry: the imagined marker toward the start at most this far out</input_port>
+            <description>Fly back to where the trajectory started: the paper's way home (section 4.3).</description>
+        </Action>
+        <Action ID="TakeOff">
+            <input_port name="altitude" type="double" default="1.0">metres above the surface below</input_port>
+            <description>Take off and climb to `altitude` above what is below.</description>
+        </Action>
+        <SubTree ID="SearchArea">
+            <input_port name="area"/>
+        </SubTree>
+    </TreeNodesModel>
+</root>
