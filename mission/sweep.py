@@ -141,6 +141,7 @@ class SweepResult:
     summary: dict
     interrupted: bool = False
     versions: dict = field(default_factory=dict)
+    stopped_by: str | None = None        # SIGINT (Ctrl-C) or SIGTERM, when interrupted
 
 
 def trial_seeds(seed: int, n: int) -> list[int]:
@@ -646,6 +647,7 @@ def run_sweep(spec: SweepSpec, out: Path, *, jobs: int | None = None,
             _scene(spec.world_name)
         _config(spec.config_path)
     previous_term = _terminate_as_interrupt()
+    stopped_by = None
     try:
         if jobs == 1 and executor == "process":
             for w in work:
@@ -657,8 +659,9 @@ def run_sweep(spec: SweepSpec, out: Path, *, jobs: int | None = None,
                     completed, pending = wait(pending, return_when=FIRST_COMPLETED)
                     for f in completed:
                         done(f.result())
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         interrupted = True
+        stopped_by = "SIGTERM" if exc.args == ("SIGTERM",) else "SIGINT"
     finally:
         jsonl.close()
         if previous_term is not None:
@@ -676,7 +679,7 @@ def run_sweep(spec: SweepSpec, out: Path, *, jobs: int | None = None,
     save_plot(summary, rows, out / "summary.png")
     if log_dir is not None and not any(log_dir.iterdir()):
         log_dir.rmdir()
-    return SweepResult(spec, out, rows, summary, interrupted, summary["versions"])
+    return SweepResult(spec, out, rows, summary, interrupted, summary["versions"], stopped_by)
 
 
 def _terminate_as_interrupt() -> Any:

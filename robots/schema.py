@@ -211,7 +211,7 @@ class _SafeLoader(yaml.SafeLoader):
 _SafeLoader.add_constructor(_INT_TAG, _SafeLoader.construct_bounded_int)
 
 
-def _file_kind(mode: int) -> str | None:
+def file_kind(mode: int) -> str | None:
     """What a file that is not a regular file is, for the message; None for a regular file."""
     kinds = ((stat.S_ISDIR, "a directory"), (stat.S_ISCHR, "a character device"),
              (stat.S_ISBLK, "a block device"), (stat.S_ISFIFO, "a named pipe (FIFO)"),
@@ -230,7 +230,7 @@ def read_bounded(path: str | Path, limit: int = MAX_YAML_BYTES, what: str = "a Y
     try:
         # stat before opening: opening a device can act on it (a tape rewinds), a FIFO
         # blocks until someone writes; refuse those without touching them.
-        kind = _file_kind(os.stat(path).st_mode)
+        kind = file_kind(os.stat(path).st_mode)
         if kind is not None:
             raise ConfigError(f"{path}: is {kind}, not a regular file; expected {what}")
         # O_NONBLOCK: should the path become a FIFO between stat and open, the open returns
@@ -238,7 +238,7 @@ def read_bounded(path: str | Path, limit: int = MAX_YAML_BYTES, what: str = "a Y
         fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY | os.O_CLOEXEC)
         with os.fdopen(fd, "rb") as handle:
             info = os.fstat(handle.fileno())
-            kind = _file_kind(info.st_mode)
+            kind = file_kind(info.st_mode)
             if kind is not None:
                 raise ConfigError(f"{path}: is {kind}, not a regular file; expected {what}")
             if info.st_size > limit:

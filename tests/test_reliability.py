@@ -142,3 +142,17 @@ def test_the_watchdog_leaves_ordinary_ticks_alone(tmp_path):
     code, result = _run(tmp_path, _tree(tmp_path, '<Hover duration="1.0"/>'))
     assert code == 0 and result["status"] == "succeeded", result["reason"]
 
+
+
+@pytest.mark.parametrize("command", [["tree", "validate"], ["run"]])
+def test_a_tree_path_that_is_a_fifo_is_refused_without_blocking(tmp_path, command):
+    import os
+    fifo = tmp_path / "tree.xml"
+    os.mkfifo(fifo)
+    extra = ["--no-log", "--out", str(tmp_path / "run")] if command == ["run"] else []
+    # Opened for reading, a FIFO with no writer blocks for ever: the timeout is the test.
+    done = subprocess.run([sys.executable, "-m", "mission.cli", *command, str(fifo), *extra],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2
+    assert done.stderr.strip() == f"cosearch: {fifo}: is a named pipe (FIFO), not a regular file; expected a tree XML file"
+    assert not (tmp_path / "run").exists()

@@ -79,7 +79,7 @@ def test_sigterm_stops_the_sweep_and_its_workers_keeping_the_finished_rows(tmp_p
     assert workers, "the sweep started no workers"
     proc.send_signal(signal.SIGTERM)
     _out, err = proc.communicate(timeout=120)
-    assert proc.returncode == 130 and "interrupted after" in err and "Traceback" not in err
+    assert proc.returncode == 143 and "interrupted after" in err and "Traceback" not in err   # 128 + SIGTERM
     gone, alive = psutil.wait_procs(workers, timeout=10)
     assert not alive, f"workers left running: {[p.pid for p in alive]}"
     done = [json.loads(line) for line in rows.read_text().splitlines()]

@@ -144,7 +144,7 @@ def run_sweep_command(args: argparse.Namespace) -> int:
         print(metric_notes())
         if interrupted:
             print(f"cosearch sweep: interrupted; finished trials kept in {out}/", file=sys.stderr)
-            return EXIT_INTERRUPTED
+            return interrupted_exit(results)
         print(f"  output        {out}/ (paper_table.md, summary.json, one folder per experiment)")
         return EXIT_OK    # the table is the product; failed trials are part of it
 
@@ -180,7 +180,7 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     if result.interrupted:
         print(f"cosearch sweep: interrupted after {s['trials_done']} of {spec.trials} trials; rows kept",
               file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return interrupted_exit([result])
     return EXIT_OK if s["success_rate"] == 1.0 else EXIT_FAILED
 
 
@@ -240,5 +240,14 @@ def _fault_sweeps(args: argparse.Namespace, task: str, out: Path, jobs: int, poo
     print(f"  output        {out}/ (faults_table.md, summary.json, one folder per fault)")
     if interrupted:
         print("cosearch sweep: interrupted; finished trials kept", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return interrupted_exit(results)
     return EXIT_OK if all(r.summary["success_rate"] == 1.0 for r in results) else EXIT_FAILED
+
+
+def interrupted_exit(results) -> int:
+    """128 + the signal that stopped the sweep, as a shell reports it: 130 for Ctrl-C
+    (SIGINT), 143 for SIGTERM (a service manager's stop)."""
+    import signal
+
+    stopped = next((r.stopped_by for r in reversed(results) if r.stopped_by), None)
+    return 128 + int(getattr(signal, stopped)) if stopped else EXIT_INTERRUPTED

@@ -3,6 +3,8 @@ nesting limits, and the DTD/entity refusal (defusedxml). Nothing here knows node
 
 from __future__ import annotations
 
+import os
+
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -11,6 +13,8 @@ from xml.etree.ElementTree import ParseError
 
 from defusedxml import DefusedXmlException
 from defusedxml.ElementTree import DefusedXMLParser
+
+from robots.schema import file_kind
 
 MAX_BYTES = 1_000_000      # a mission tree is a few kB; this is generous
 MAX_ELEMENTS = 20_000      # elements in the file
@@ -83,10 +87,19 @@ def read_source(path_or_text: str | Path, source: str | None = None) -> tuple[st
     path = Path(path_or_text)
     source = str(path)
     try:
+        # A FIFO blocks the open and a device may act on it: refuse them before opening, and
+        # open without blocking should the path change between the two.
+        kind = file_kind(os.stat(path).st_mode)
+        if kind is not None:
+            raise TreeError(f"{source}: is {kind}, not a regular file; expected a tree XML file")
         size = path.stat().st_size
         if size > MAX_BYTES:
             raise TreeError(f"{source}: line 1: the file is {size} bytes, larger than the {MAX_BYTES} byte limit")
-        with path.open("rb") as handle:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY | os.O_CLOEXEC)
+        with os.fdopen(fd, "rb") as handle:
+            kind = file_kind(os.fstat(handle.fileno()).st_mode)
+            if kind is not None:
+                raise TreeError(f"{source}: is {kind}, not a regular file; expected a tree XML file")
             data = handle.read(MAX_BYTES + 1)
     except OSError as exc:
         raise TreeError(f"{source}: cannot read the file ({exc.strerror or exc})") from None
