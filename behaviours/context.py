@@ -187,6 +187,8 @@ class MissionContext:
     # The floor seen, per area, on the drone's own pose estimate (map anchor + odometry):
     # what a search may call covered. Built from map_areas by start_coverage().
     coverage: dict[str, SeenGrid] = field(default_factory=dict)
+    # Each StateChart node's configuration, transitions and activities this tick (/chart/status).
+    charts: dict[str, dict] = field(default_factory=dict)
     coverage_target_pct: float = 98.0           # an area is searched once this share of its floor is seen
     object_size_m: float = 0.2                  # the searched object's size: seen means seen whole
     search_altitude_m: float = 1.0              # the altitude coverage is planned for

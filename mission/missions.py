@@ -33,8 +33,12 @@ from robots.sim.world import World
 
 
 def mission_registry() -> NodeRegistry:
-    """BT.CPP built-ins plus the mission leaves."""
-    return register_mission_leaves(default_registry())
+    """BT.CPP built-ins, the mission leaves and the StateChart node."""
+    from mission.statechart_node import StateChart
+
+    registry = register_mission_leaves(default_registry())
+    registry.register(StateChart)
+    return registry
 
 
 def tree_names() -> list[str]:

@@ -162,7 +162,14 @@ class MissionResult:
 
 
 def _leaves(root: Behaviour) -> list[MissionLeaf]:
-    return [node for node in root.iterate() if isinstance(node, MissionLeaf)]
+    """The tree's mission leaves, and those a StateChart node's states run."""
+    out = []
+    for node in root.iterate():
+        if isinstance(node, MissionLeaf):
+            out.append(node)
+        for inner in getattr(node, "activity_nodes", lambda: [])():
+            out.extend(_leaves(inner))
+    return out
 
 
 def _searches(root: Behaviour, marker: str) -> bool:

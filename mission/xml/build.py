@@ -160,13 +160,35 @@ def checked_document(path_or_text: str | Path | bytes, registry: NodeRegistry, m
 
 
 def load_tree(path_or_text: str | Path | bytes, registry: NodeRegistry, main_tree: str | None = None,
-              source: str | None = None) -> Behaviour:
+              source: str | None = None, charts: dict[str, str] | None = None) -> Behaviour:
     """Load a BT.CPP v4 file (a path, or XML text starting with '<') into a py_trees tree;
     with `source`, `path_or_text` is XML text (str or bytes) named `source` in errors.
 
     Everything `checked_document` checks is checked, and `check_loops` on the built tree.
     Raises TreeError (one sentence with file and line) for anything wrong in the file."""
+    if isinstance(path_or_text, (str, Path)) and source is None and str(path_or_text).endswith(".scxml"):
+        return load_chart_root(Path(path_or_text), registry, charts)
     document, main = checked_document(path_or_text, registry, main_tree, source)
     root = build_tree(document, registry, main)
     check_loops(root, document.source)      # a loop that can be seen to never yield
+    load_charts(root, registry, charts)
     return root
+
+
+def load_chart_root(path: Path, registry: NodeRegistry, charts: dict[str, str] | None = None) -> Behaviour:
+    """A chart file as a mission of its own: a StateChart node over it (cosearch run
+    chart.scxml)."""
+    from mission.statechart_node import StateChart
+
+    node = StateChart(name=path.stem, src=str(path.resolve()))
+    node.load(registry, (charts or {}).get(str(path.resolve())))
+    return node
+
+
+def load_charts(root: Behaviour, registry: NodeRegistry, charts: dict[str, str] | None = None) -> None:
+    """Read and check every StateChart node's chart now, with the tree's registry (so a
+    chart's activities may be the user's leaves); `charts` (a log's attachments: path ->
+    text) stands in for the files."""
+    for node in root.iterate():
+        if type(node).__name__ == "StateChart" and hasattr(node, "load"):
+            node.load(registry, (charts or {}).get(str(node.chart_path())))
