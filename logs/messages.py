@@ -46,6 +46,7 @@ TRUTH = "/sim/truth"
 LOG = "/log"
 LOCATED = "/map/located"                       # SceneUpdate: markers the mission put on the map
 COVERAGE = "/map/coverage"                     # Grid: each search area's floor seen (RGBA cells)
+CHART_STATUS = "/chart/status"                 # each StateChart node's configuration and transitions
 
 # Frame ids (tf tree: world -> cobot, world -> drone -> camera).
 WORLD_FRAME = "world"
@@ -122,7 +123,17 @@ SCHEMAS: dict[str, dict[str, Any]] = {
         "drone_velocity": {"type": "array", "items": _NUM},
         "cobot": _obj(None, {"x": _NUM, "y": _NUM, "theta": _NUM}),
     }, "Simulation only: where everything really was (never read by the controller)."),
+    "cosearch.ChartStatus": _obj("cosearch.ChartStatus", {
+        "tick": _INT, "snapshot": {"type": "boolean"},
+        "charts": {"type": "object", "additionalProperties": _obj(None, {
+            "active": {"type": "array", "items": _STR},
+            "transitions": {"type": "array", "items": {"type": "array", "items": _STR}},
+            "activities": {"type": "object", "additionalProperties": _STR}})},
+    }, "Each StateChart node's active states (document order), the transitions taken on the tick "
+       "(event, source, target) and its running activities' statuses: written when a chart changed, "
+       "and every CHART_SNAPSHOT_TICKS as a snapshot."),
 }
+CHART_SNAPSHOT_TICKS = 30          # a /chart/status snapshot a second at 30 fps
 
 TOPIC_SCHEMAS = {
     DETECTIONS: "cosearch.Detections", CMD_VEL: "cosearch.VelocityCommand", BT_STATUS: "cosearch.TreeStatus",

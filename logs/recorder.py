@@ -238,6 +238,8 @@ class McapRecorder:
         self._located_seen: set[str] = set()
         self._coverage = GridChannel(m.COVERAGE, context=ctx)
         self._coverage_sent: dict[str, tuple[int, int]] = {}    # area -> (cells seen, log time) last written
+        self._charts: Channel | None = None          # /chart/status, made when a chart first runs
+        self._charts_last: dict[str, Any] = {}
         self._json = {topic: Channel(topic, schema=m.SCHEMAS[name], message_encoding="json", context=ctx)
                       for topic, name in m.TOPIC_SCHEMAS.items()}
         self.metadata = {**run_metadata(**dict(metadata or {})), "replayable": "true",
@@ -318,6 +320,7 @@ class McapRecorder:
         self._write_events(tick.context, t)
         self._write_located(tick.context, t)
         self._write_coverage(tick.context, t)
+        self._write_charts(tick.context, i, t)
         snapshot = any(unit.keyframe for unit in video)
         status = self._status.message(i, tick.root, snapshot)
         self._json[m.BT_STATUS].log(m.dumps(status), log_time=t)   # last: the tick is complete
@@ -403,6 +406,28 @@ class McapRecorder:
                 texts=[TextPrimitive(pose=Pose(position=Vector3(x=where.x, y=where.y, z=0.4), orientation=level),
                                      billboard=True, font_size=14.0, scale_invariant=True,
                                      color=Color(r=1.0, g=1.0, b=1.0, a=1.0), text=label)])]), log_time=t)
+
+    def _write_charts(self, context: RecordedContext, i: int, t: int) -> None:
+        """/chart/status: when a chart's configuration, transitions or activities changed,
+        and a snapshot every CHART_SNAPSHOT_TICKS."""
+        charts = getattr(context, "charts", None)
+        if not charts:
+            return
+        # A chart not ticked on this tick keeps its last record: its transitions are not new.
+        fresh = {n: c["transitions"] if c.get("stamp_ns") == t else [] for n, c in charts.items()}
+        changed = any(fresh[n] or self._charts_last.get(n) != (c["active"], c["activities"])
+                      for n, c in charts.items())
+        snapshot = i % m.CHART_SNAPSHOT_TICKS == 0
+        if not (changed or snapshot):
+            return
+        if self._charts is None:
+            self._charts = Channel(m.CHART_STATUS, schema=m.SCHEMAS["cosearch.ChartStatus"],
+                                   message_encoding="json", context=self.context)
+        self._charts_last = {n: (c["active"], c["activities"]) for n, c in charts.items()}
+        message = {"tick": i, "snapshot": snapshot,
+                   "charts": {n: {"active": list(c["active"]), "transitions": [list(x) for x in fresh[n]],
+                                  "activities": dict(c["activities"])} for n, c in charts.items()}}
+        self._charts.log(m.dumps(message), log_time=t)
 
     def _write_coverage(self, context: RecordedContext, t: int) -> None:
         """Each area's floor seen, as a Grid the 3-D panel draws on the map (green seen, red

@@ -46,8 +46,11 @@ def tree_names() -> list[str]:
 
 
 def tree_path(name_or_path: str) -> Path:
-    """A bundled tree's XML file by name (`cobot_search`), or the given path."""
-    return bundled_path(name_or_path, "trees", ".xml", "tree", (".xml",))
+    """A bundled tree's XML file (`cobot_search`) or chart's SCXML file (`square_chart`) by
+    name, or the given path (a tree .xml or a chart .scxml)."""
+    if name_or_path in bundled_names("charts", ".scxml"):
+        return bundled_path(name_or_path, "charts", ".scxml", "chart", (".scxml",))
+    return bundled_path(name_or_path, "trees", ".xml", "tree", (".xml", ".scxml"))
 
 
 def speed_model(profile: PlatformProfile) -> SpeedModel:

@@ -62,10 +62,14 @@ def _profile_yaml(name_or_path: str) -> str | None:
     return read_bounded(path).decode("utf-8") if path.is_file() else None
 
 
+CHART_ATTACHMENT_PREFIX = "chart:"      # chart:<src>: the SCXML a StateChart node ran
+
+
 def mission_attachments(mission: Mission) -> dict[str, str]:
     """mission.xml, config.yaml, profile.yaml (so the replay needs no bundled file),
-    world.yaml when the world came from a file, and map_areas.json, the building map's
-    search areas the leaves read (mission.missions.map_areas_json), when it has any."""
+    world.yaml when the world came from a file, map_areas.json, the building map's
+    search areas the leaves read (mission.missions.map_areas_json), when it has any, and
+    chart:<src> for each chart a StateChart node runs."""
     out = {"mission.xml": mission.tree_xml, "config.yaml": _config_yaml(mission.config)}
     if mission.context.map_areas:
         out[MAP_AREAS_ATTACHMENT] = map_areas_json(mission.context.map_areas)
@@ -75,6 +79,10 @@ def mission_attachments(mission: Mission) -> dict[str, str]:
     source = Path(mission.world.source) if mission.world is not None else None
     if source is not None and source.is_file():
         out["world.yaml"] = read_bounded(source).decode("utf-8")
+    for node in mission.root.iterate():        # the charts StateChart nodes run, by their src
+        text = getattr(node, "chart_text", None)
+        if text is not None:
+            out[CHART_ATTACHMENT_PREFIX + node.raw_port("src")] = text
     return out
 
 

@@ -24,6 +24,7 @@ from behaviours import MapArea
 from mission.missions import MAP_AREAS_ATTACHMENT, build_context, map_areas_from_json, mission_registry
 from mission.registry import NodeRegistry
 from mission.runner import MissionRunner, Tick
+from mission.recording import CHART_ATTACHMENT_PREFIX
 from mission.xml import load_tree
 from perception.portable import NUMERICS
 from robots.profiles import PlatformProfile, load_profile, parse_profile, profile_names
@@ -79,7 +80,9 @@ def load_logged_mission(log: McapLog, tree: str | Path | None = None, registry: 
     else:
         if "mission.xml" not in files:
             raise LogError(f"{where}: the log has no mission.xml attachment; give the tree with --tree")
-        root = load_tree(files["mission.xml"], registry, source=f"{where}:mission.xml")
+        charts = {name[len(CHART_ATTACHMENT_PREFIX):]: text.decode("utf-8") if isinstance(text, bytes) else text
+                  for name, text in files.items() if name.startswith(CHART_ATTACHMENT_PREFIX)}
+        root = load_tree(files["mission.xml"], registry, source=f"{where}:mission.xml", charts=charts)
         described = "mission.xml (attached)"
     check_tree_markers(config, root)
     return root, config, profile, described

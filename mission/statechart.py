@@ -66,6 +66,7 @@ class ChartDocument:
     source: str
     text: str                                       # the SCXML without cosearch invokes
     name: str
+    original: str = ""                              # the file as read (attached to logs)
     activities: dict[str, list[Activity]] = field(default_factory=dict)
     states: dict[str, int] = field(default_factory=dict)        # id -> line
     markers: tuple[str, ...] = ()                   # markers whose events the chart uses
@@ -94,6 +95,34 @@ def literal(expr: str, where: str) -> Any:
         raise TreeError(f"{where}: expected a literal (a number, 'text', true or false), got {expr!r}") from None
 
 
+def chart_outline(doc: ChartDocument) -> str:
+    """The chart as an indented outline: each state (parallel, final, history marked), its
+    activity and its transitions, in document order."""
+    from xml.etree import ElementTree
+
+    root = ElementTree.fromstring(doc.text)
+    lines = [f"statechart {doc.name!r} ({doc.source})"]
+
+    def walk(element, depth: int) -> None:
+        for child in element:
+            tag = child.tag.replace(SCXML_NS, "")
+            pad = "    " * depth
+            if tag in STATE_TAGS or tag == "history":
+                kind = "" if tag == "state" else f" [{tag}]"
+                lines.append(f"{pad}{child.get('id')}{kind}")
+                for activity in doc.activities.get(child.get("id"), []):
+                    params = " ".join(f"{k}={v!r}" for k, v in activity.params.items())
+                    lines.append(f"{pad}    runs {activity.src} as {activity.id!r}" + (f" ({params})" if params else ""))
+                walk(child, depth + 1)
+            elif tag == "transition":
+                on = child.get("event") or "(eventless)"
+                cond = f" if {child.get('cond')}" if child.get("cond") else ""
+                lines.append(f"{pad}{on}{cond} -> {child.get('target', '(internal)')}")
+
+    walk(root, 1)
+    return "\n".join(lines) + "\n"
+
+
 def read_chart(path_or_text: str | Path, source: str | None = None) -> ChartDocument:
     """Read and check an SCXML chart (a path, or the text with `source`); TreeError with
     file and line for: not SCXML, a missing or unknown initial state, a transition to an
@@ -102,9 +131,10 @@ def read_chart(path_or_text: str | Path, source: str | None = None) -> ChartDocu
     not cosearch's or has no src."""
     name, content = read_source(path_or_text, source)
     root = parse_xml(name, content)
+    original = content.decode("utf-8", "replace") if isinstance(content, bytes) else content
     if _tag(root) != "scxml":
         raise TreeError(f"{name}: line {root.line}: expected an <scxml> document, got <{_tag(root)}>")
-    doc = ChartDocument(source=name, text="", name=root.attrs.get("name") or Path(name).stem)
+    doc = ChartDocument(source=name, text="", name=root.attrs.get("name") or Path(name).stem, original=original)
     parents: dict[str, str | None] = {}
     transitions: list[tuple[str, XmlElement]] = []
 
@@ -287,4 +317,4 @@ class ChartModel:
         object.__getattribute__(self, "_data")[name] = value
 
 
-__all__ = ["Activity", "ChartDocument", "ChartModel", "load_chart_class", "read_chart"]
+__all__ = ["Activity", "ChartDocument", "ChartModel", "chart_outline", "load_chart_class", "read_chart"]

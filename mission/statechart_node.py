@@ -75,6 +75,7 @@ class StateChart(Leaf):
         activity once, so a bad src or param fails now, with the chart's file and line."""
         path = self.chart_path()
         self.document = read_chart(text, str(path)) if text is not None else read_chart(path)
+        self.chart_text = self.document.original
         self._class = load_chart_class(self.document)
         self._registry = registry
         # Built once now: a bad src or port fails here; the runner reads what they search for.
@@ -220,5 +221,6 @@ class StateChart(Leaf):
         if charts is None:
             return
         charts[self.name] = {"active": self._active_in_order(), "transitions": list(self._trace.transitions),
-                             "activities": {a: n.status.value for a, n in self._running.items()}}
+                             "activities": {a: n.status.value for a, n in self._running.items()},
+                             "stamp_ns": self.now_ns() if self.now_ns is not None else 0}
         self._trace.transitions.clear()

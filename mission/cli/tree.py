@@ -10,6 +10,7 @@ from typing import TextIO
 
 from mission.cli.common import EXIT_OK, EXIT_USAGE, add_leaves_option, cli_registry
 from mission.registry import NodeRegistry
+from mission.xml.build import load_charts
 from mission.xml import (TreeError, build_tree, check_loops, checked_document, count_nodes, export_tree, render_tree, to_dot,
                          tree_nodes_model)
 
@@ -70,9 +71,13 @@ def run_tree_command(args: argparse.Namespace, registry: NodeRegistry, out: Text
             return EXIT_OK
         if command not in ("validate", "show", "export"):
             raise TreeError("cosearch tree: expected an action, validate, show, export or nodes (see --help)")
-        document, main = checked_document(_tree_file(args.file), registry, args.main_tree)
+        path = _tree_file(args.file)
+        if str(path).endswith(".scxml"):
+            return _chart_command(command, args, path, registry, out)
+        document, main = checked_document(path, registry, args.main_tree)
         root = build_tree(document, registry, main)
         check_loops(root, document.source)
+        load_charts(root, registry)
         if command == "validate":
             out.write(f"{document.source}: OK, tree {main!r}, {count_nodes(root)} nodes, "
                       f"{len(document.trees)} BehaviorTree{'s' if len(document.trees) != 1 else ''}\n")
@@ -91,4 +96,27 @@ def run_tree_command(args: argparse.Namespace, registry: NodeRegistry, out: Text
     except (TreeError, ValueError) as exc:
         print(f"cosearch: {exc}" if not str(exc).startswith("cosearch") else str(exc), file=err)
         return EXIT_USAGE
+    return EXIT_OK
+
+
+def _chart_command(command: str, args: argparse.Namespace, path, registry: NodeRegistry, out: TextIO) -> int:
+    """`tree validate|show|export` of a chart: its check, its states, or the tree around it."""
+    from mission.statechart import chart_outline
+    from mission.xml.build import load_chart_root
+
+    node = load_chart_root(path, registry)
+    doc = node.document
+    activities = sum(len(a) for a in doc.activities.values())
+    if command == "validate":
+        out.write(f"{doc.source}: OK, chart {doc.name!r}, {len(doc.states)} states, {activities} "
+                  f"activit{'ies' if activities != 1 else 'y'}\n")
+    elif command == "show":
+        out.write(chart_outline(doc))
+    else:
+        text = export_tree(node, registry)
+        if args.out is None:
+            out.write(text)
+        else:
+            args.out.write_text(text, encoding="utf-8")
+            out.write(f"wrote {args.out}\n")
     return EXIT_OK

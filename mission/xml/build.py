@@ -185,10 +185,17 @@ def load_chart_root(path: Path, registry: NodeRegistry, charts: dict[str, str] |
     return node
 
 
+def _chart_text(node: Behaviour, charts: dict[str, str] | None) -> str | None:
+    """A log's copy of the node's chart (keyed by its src), if the replay has one."""
+    if not charts:
+        return None
+    return charts.get(node.raw_port("src"), charts.get(str(node.chart_path())))
+
+
 def load_charts(root: Behaviour, registry: NodeRegistry, charts: dict[str, str] | None = None) -> None:
     """Read and check every StateChart node's chart now, with the tree's registry (so a
     chart's activities may be the user's leaves); `charts` (a log's attachments: path ->
     text) stands in for the files."""
     for node in root.iterate():
         if type(node).__name__ == "StateChart" and hasattr(node, "load"):
-            node.load(registry, (charts or {}).get(str(node.chart_path())))
+            node.load(registry, _chart_text(node, charts))
