@@ -31,7 +31,7 @@ class _Trace:
         self.transitions: list[tuple[str, str, str]] = []
 
     def after_transition(self, event: Any, source: Any, target: Any) -> None:
-        self.transitions.append((str(event), source.id, target.id))
+        self.transitions.append((str(event) if event else "", source.id, target.id))
 
     def on_exit_state(self, state: Any) -> None:
         self.node._leave(state.id)
