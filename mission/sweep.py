@@ -163,8 +163,8 @@ def validate(spec: SweepSpec) -> None:
         raise SweepError(f"--controller: expected paper or improved, got {spec.controller!r}")
     if spec.keep_logs not in KEEP_LOGS:
         raise SweepError(f"--keep-logs: expected failed, all or none, got {spec.keep_logs!r}")
-    if spec.task not in TASKS and not spec.task.endswith(".xml"):
-        raise SweepError(f"--task {spec.task!r}: expected {', '.join(TASKS)} or a tree .xml file")
+    if spec.task not in TASKS and not spec.task.endswith((".xml", ".scxml")):
+        raise SweepError(f"--task {spec.task!r}: expected {', '.join(TASKS)}, a tree .xml or a chart .scxml file")
     if spec.task not in TASKS and not Path(spec.task).is_file():
         raise SweepError(f"--task {spec.task}: no such tree file")
     if spec.config is not None and not Path(spec.config).is_file():

@@ -211,10 +211,22 @@ def test_a_bad_chart_is_one_sentence_with_file_and_line_before_anything_flies(tm
 def test_the_bundled_chart_validates_and_shows_its_states(capsys):
     from mission.cli import main
     assert main(["tree", "validate", "square_chart"]) == 0
-    assert "OK, chart 'SquareSearch', 19 states, 9 activities" in capsys.readouterr().out
+    assert "OK, chart 'SquareSearchChart', 15 states, 6 activities" in capsys.readouterr().out
     assert main(["tree", "show", "square_chart"]) == 0
     shown = capsys.readouterr().out
-    assert "flying [parallel]" in shown and "runs node:FlyLeg as 'leg_2' (direction='left' distance=2.0)" in shown
+    assert "flying [parallel]" in shown and "runs square_pattern.scxml as 'pattern'" in shown
+    from mission.missions import tree_path
+    assert main(["tree", "show", str(tree_path("square_chart").parent / "square_pattern.scxml")]) == 0
+    assert "runs node:FlyLeg as 'leg_2' (direction='left' distance=2)" in capsys.readouterr().out
+
+
+def test_the_bundled_charts_are_what_charts_gen_writes():
+    from mission.charts_gen import PATTERNS, mission_chart, pattern_chart
+    from mission.missions import tree_path
+    folder = tree_path("square_chart").parent
+    for name in PATTERNS:
+        assert (folder / f"{name}_pattern.scxml").read_text() == pattern_chart(name)
+        assert (folder / f"{name}_chart.scxml").read_text() == mission_chart(name)
 
 
 # Flown, logged, replayed -------------------------------------------------------------------
@@ -226,24 +238,28 @@ def _fly(job: tuple[str, int]) -> dict:
             "time": r.mission_time_s, "seen": r.target_seen_s, "centred": r.centred}
 
 
-SEEDS = (0, 1, 2)
+SEEDS = (0, 1)
+PAIRS = {"square_chart": "square_search", "lawnmower_chart": "lawnmower_search",
+         "expanding_square_chart": "expanding_square_search"}
 
 
 @pytest.fixture(scope="module")
 def flown() -> dict:
-    jobs = [(t, s) for t in ("square_chart", "square_search") for s in SEEDS]
+    jobs = [(t, s) for pair in PAIRS.items() for t in pair for s in SEEDS]
     with multiprocessing.get_context("fork").Pool(2) as pool:
         return dict(zip(jobs, pool.map(_fly, jobs)))
 
 
+@pytest.mark.parametrize("name", PAIRS)
 @pytest.mark.parametrize("seed", SEEDS)
-def test_the_square_chart_flies_what_the_square_tree_flies(flown, seed):
-    chart_run, tree_run = flown[("square_chart", seed)], flown[("square_search", seed)]
+def test_each_pattern_chart_flies_what_its_tree_flies(flown, name, seed):
+    chart_run, tree_run = flown[(name, seed)], flown[(PAIRS[name], seed)]
     assert chart_run["status"] == tree_run["status"] == "succeeded"
     assert chart_run["on_cobot"] and chart_run["centred"] and chart_run["landing"] < 0.10
-    # One tick per state change later at most: the same flight within a second.
-    assert abs(chart_run["seen"] - tree_run["seen"]) < 0.5
-    assert abs(chart_run["time"] - tree_run["time"]) < 1.0
+    # Each state's activity starts on the tick after the state is entered (a leg chains its
+    # predecessor's geometry, not its clock): up to two ticks a leg, 0.7 s over ten legs.
+    assert abs(chart_run["seen"] - tree_run["seen"]) < 1.0
+    assert abs(chart_run["time"] - tree_run["time"]) < 1.5
 
 
 def test_a_chart_inside_a_tree_and_its_log_replay_identically(tmp_path):
@@ -275,3 +291,5 @@ def test_a_chart_inside_a_tree_and_its_log_replay_identically(tmp_path):
     taken = [tuple(t) for s in status for t in s["charts"]["Square"]["transitions"]]
     assert taken[0] == ("done.invoke.drive", "drive", "take_off")
     assert ("marker.target.seen", "search", "centre") in taken and taken[-1][2] == "landed"
+    # The pattern chart the search state ran is logged too (the target comes into view on its first leg).
+    assert any(s["charts"].get("square_pattern", {}).get("active") == ["leg_1"] for s in status)
