@@ -30,7 +30,8 @@ def foxglove_layout() -> fl.Layout:
         fl.StateTransitionsSeries(value=f"{m.BT_STATUS}.root_status", label="tree"),
         fl.StateTransitionsSeries(value=f"{m.CMD_VEL}.source", label="command from"),
         fl.StateTransitionsSeries(value=f"{m.NAVDATA}.state", label="flight state"),
-        fl.StateTransitionsSeries(value=f"{m.COBOT}.state", label="CoBot")]))
+        fl.StateTransitionsSeries(value=f"{m.COBOT}.state", label="CoBot"),
+        fl.StateTransitionsSeries(value=f"{m.CHART_STATUS}.state", label="statechart")]))
     # The 3-D scene: /tf frames, the markers a mission put on the building map, and the
     # floor each area's search has seen (green) and not yet (red).
     scene = fl.ThreeDeePanel(config=fl.ThreeDeeConfig(

@@ -125,11 +125,13 @@ SCHEMAS: dict[str, dict[str, Any]] = {
     }, "Simulation only: where everything really was (never read by the controller)."),
     "cosearch.ChartStatus": _obj("cosearch.ChartStatus", {
         "tick": _INT, "snapshot": {"type": "boolean"},
+        "state": _STR,
         "charts": {"type": "object", "additionalProperties": _obj(None, {
             "active": {"type": "array", "items": _STR},
             "transitions": {"type": "array", "items": {"type": "array", "items": _STR}},
             "activities": {"type": "object", "additionalProperties": _STR}})},
-    }, "Each StateChart node's active states (document order), the transitions taken on the tick "
+    }, "Each StateChart node's active states (document order), `state` its innermost one (one line "
+       "for a state timeline), the transitions taken on the tick "
        "(event, source, target) and its running activities' statuses: written when a chart changed, "
        "and every CHART_SNAPSHOT_TICKS as a snapshot."),
 }
@@ -139,6 +141,14 @@ TOPIC_SCHEMAS = {
     DETECTIONS: "cosearch.Detections", CMD_VEL: "cosearch.VelocityCommand", BT_STATUS: "cosearch.TreeStatus",
     NAVDATA: "cosearch.NavData", COBOT: "cosearch.CoBotStatus", TRUTH: "cosearch.GroundTruth",
 }
+
+
+def parse_chart_transitions(message: dict[str, Any] | None) -> tuple[tuple[str, str, str, str], ...]:
+    """The (chart, event, source, target) transitions of a /chart/status message."""
+    if not message:
+        return ()
+    return tuple((name, *map(str, t)) for name, chart in sorted(message.get("charts", {}).items())
+                 for t in chart.get("transitions", ()))
 
 
 def dumps(message: dict[str, Any]) -> bytes:

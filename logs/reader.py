@@ -53,7 +53,7 @@ _FOOTER_LEN = 1 + 8 + 8 + 8 + 4     # opcode, length, summary_start, summary_off
 
 
 # What a replay reads: what the tree saw, what it did (the rest is for people).
-REPLAY_TOPICS = [m.IMAGE, m.NAVDATA, m.COBOT, m.CMD_VEL, m.BT_STATUS]
+REPLAY_TOPICS = [m.IMAGE, m.NAVDATA, m.COBOT, m.CMD_VEL, m.BT_STATUS, m.CHART_STATUS]
 
 
 class LogError(ValueError):
@@ -91,6 +91,8 @@ class LoggedTick:
     events: tuple[tuple[int, str, str], ...] = ()     # (level, node, text) of /log
     link: LinkStatus = LinkStatus()    # the link ages the supervisor saw (live backends)
     video: tuple[bytes, ...] = ()      # the tick's H.264 access units, as logged
+    # Each StateChart node's transitions on the tick: ((chart, event, source, target), ...).
+    chart_transitions: tuple[tuple[str, str, str, str], ...] = ()
 
     @property
     def observation(self) -> Observation:
@@ -477,7 +479,7 @@ class McapLog:
             tree_status=self._status.update(by_topic[m.BT_STATUS]),
             detections=m.parse_detections(det) if det is not None else {},
             truth=m.parse_truth(truth) if truth is not None else None, events=tuple(events),
-            link=m.parse_link(nav), video=units)
+            link=m.parse_link(nav), video=units, chart_transitions=m.parse_chart_transitions(by_topic.get(m.CHART_STATUS)))
 
     # Summary ------------------------------------------------------------------------------
     def info(self) -> LogInfo:

@@ -425,6 +425,7 @@ class McapRecorder:
                                    message_encoding="json", context=self.context)
         self._charts_last = {n: (c["active"], c["activities"]) for n, c in charts.items()}
         message = {"tick": i, "snapshot": snapshot,
+                   "state": "; ".join(f"{n}: {c['active'][-1] if c['active'] else '-'}" for n, c in charts.items()),
                    "charts": {n: {"active": list(c["active"]), "transitions": [list(x) for x in fresh[n]],
                                   "activities": dict(c["activities"])} for n, c in charts.items()}}
         self._charts.log(m.dumps(message), log_time=t)

@@ -138,7 +138,7 @@ class Divergence:
 
     tick: int
     stamp_ns: int
-    what: str            # "status" | "command" | "source" | "end"
+    what: str            # "status" | "command" | "source" | "transition" | "end"
     node: str            # the node's path (status), the issuing node (command), or ""
     expected: str        # what the log says
     actual: str          # what the replayed tree did
@@ -164,6 +164,8 @@ class Divergence:
             return f"{where}: {self._node_text()}" + (f"; {self.command}" if self.command else "")
         if self.what == "end":
             return f"{where}: {self.actual}; the log says {self.expected}"
+        if self.what == "transition":
+            return f"{where}: {self.node} took {self.actual}, the log {self.expected}"
         if self.status is not None:
             return (f"{where}: {self.status._node_text(f' at tick {self.status.tick}')}, after the {self.what} "
                     f"from {self.node} differed: replay {self.actual}, log {self.expected}")

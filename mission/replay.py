@@ -192,9 +192,30 @@ class _Comparer:
             text = (f"command from {command.node}: replay {command.actual}, log {command.expected}"
                     if command is not None else "")
             self._stop(dataclasses.replace(status, command=text))
+        chart = self._transition(tick)
+        if chart is not None:
+            self._stop(chart)
         if command is None and tick.source != logged.source:
             command = Divergence(logged.index, logged.stamp_ns, "source", tick.source, logged.source, tick.source)
         self.divergence = command       # None: identical so far; else look ahead for a status
+
+    def _transition(self, tick: Tick) -> Divergence | None:
+        """The first statechart transition that differs from the log's on this tick."""
+        logged = self.backend.current.chart_transitions
+        charts = getattr(tick.context, "charts", None) or {}
+        mine = tuple((name, *t) for name, c in sorted(charts.items()) if c.get("stamp_ns") == tick.stamp_ns
+                     for t in c["transitions"])
+        if mine == logged:
+            return None
+        for i in range(max(len(mine), len(logged))):
+            a = mine[i] if i < len(mine) else None
+            b = logged[i] if i < len(logged) else None
+            if a != b:
+                text = lambda t: "none" if t is None else f"{t[1] or '(eventless)'}: {t[2]} -> {t[3]}"
+                chart = (b or a)[0]
+                return Divergence(self.backend.current.index, self.backend.current.stamp_ns, "transition",
+                                  f"chart {chart}", text(b), text(a))
+        return None
 
     def _status(self, tick: Tick) -> Divergence | None:
         """A status divergence on this tick (None if every node's status matches the log)."""

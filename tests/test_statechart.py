@@ -293,3 +293,32 @@ def test_a_chart_inside_a_tree_and_its_log_replay_identically(tmp_path):
     assert ("marker.target.seen", "search", "centre") in taken and taken[-1][2] == "landed"
     # The pattern chart the search state ran is logged too (the target comes into view on its first leg).
     assert any(s["charts"].get("square_pattern", {}).get("active") == ["leg_1"] for s in status)
+
+
+def test_a_replay_divergence_names_the_first_transition_that_differs(tmp_path):
+    import shutil
+    from mission.missions import tree_path
+    from mission.recording import record_mission
+    from mission.replay import check
+    folder = tree_path("square_chart").parent
+    log = tmp_path / "square.mcap"
+    result = record_mission(sim_mission("square_chart", "office", seed=1), log)
+    assert result.status == "succeeded"
+    # The same flight, but the drive now ends in a `ready` state that passes on at once:
+    # every command is the same, one transition is not.
+    edited = tmp_path / "edited"
+    edited.mkdir()
+    for name in ("square_pattern.scxml", "return_home.xml"):
+        shutil.copy(folder / name, edited / name)
+    text = (folder / "square_chart.scxml").read_text()
+    text = text.replace('<transition event="done.invoke.drive" target="take_off"/>',
+                        '<transition event="done.invoke.drive" target="ready"/>')
+    text = text.replace('<state id="take_off">', '<state id="ready"><transition target="take_off"/></state>\n'
+                                                  '  <state id="take_off">')
+    (edited / "square_chart.scxml").write_text(text)
+    report = check(log, tree=edited / "square_chart.scxml")
+    assert not report.identical
+    d = report.first_divergence
+    assert d.what == "transition" and d.node == "chart square_chart"
+    assert d.describe().endswith("chart square_chart took done.invoke.drive: drive -> ready, "
+                                 "the log done.invoke.drive: drive -> take_off")
