@@ -123,6 +123,59 @@ def chart_outline(doc: ChartDocument) -> str:
     return "\n".join(lines) + "\n"
 
 
+def chart_dot(doc: ChartDocument) -> str:
+    """The chart as Graphviz DOT: compound states as clusters (parallel ones dashed), atomic
+    states as boxes with their activity, finals as double circles, transitions as edges
+    labelled with their event (and condition)."""
+    from xml.etree import ElementTree
+
+    root = ElementTree.fromstring(doc.text)
+    out = [f'digraph "{doc.name}" {{', "  compound=true; rankdir=LR; node [fontname=Helvetica, fontsize=10];",
+           "  edge [fontname=Helvetica, fontsize=9];"]
+    anchor: dict[str, str] = {}       # a compound state's edges attach to its first atomic descendant
+    edges: list[str] = []
+
+    def quote(text: str) -> str:
+        return '"' + text.replace('"', r'\"') + '"'
+
+    def walk(element, depth: int) -> str | None:
+        first = None
+        pad = "  " * depth
+        for child in element:
+            tag = child.tag.replace(SCXML_NS, "")
+            if tag not in STATE_TAGS and tag != "history":
+                continue
+            sid = child.get("id")
+            inner = [c for c in child if c.tag.replace(SCXML_NS, "") in STATE_TAGS]
+            if inner:
+                style = "dashed" if tag == "parallel" else "rounded"
+                out.append(f"{pad}subgraph {quote('cluster_' + sid)} {{ label={quote(sid)}; style={style};")
+                anchor[sid] = walk(child, depth + 1) or sid
+                out.append(f"{pad}}}")
+            else:
+                acts = doc.activities.get(sid, [])
+                label = sid + "".join(f"\\n{a.src}" for a in acts)
+                shape = "doublecircle" if tag == "final" else "circle" if tag == "history" else "box"
+                out.append(f"{pad}{quote(sid)} [label={quote(label)}, shape={shape}, style=rounded];")
+                anchor[sid] = sid
+            first = first or anchor[sid]
+            for t in child:
+                if t.tag.replace(SCXML_NS, "") != "transition" or not t.get("target"):
+                    continue
+                label = (t.get("event") or "") + (f" [{t.get('cond')}]" if t.get("cond") else "")
+                for target in t.get("target").split():
+                    edges.append((sid, target, label))
+        return first
+
+    walk(root, 1)
+    for source, target, label in edges:
+        a, b = anchor.get(source, source), anchor.get(target, target)
+        extra = (f", ltail={quote('cluster_' + source)}" if a != source else "") + \
+                (f", lhead={quote('cluster_' + target)}" if b != target else "")
+        out.append(f"  {quote(a)} -> {quote(b)} [label={quote(label)}{extra}];")
+    return "\n".join(out + ["}"]) + "\n"
+
+
 def read_chart(path_or_text: str | Path, source: str | None = None) -> ChartDocument:
     """Read and check an SCXML chart (a path, or the text with `source`); TreeError with
     file and line for: not SCXML, a missing or unknown initial state, a transition to an
@@ -317,4 +370,4 @@ class ChartModel:
         object.__getattribute__(self, "_data")[name] = value
 
 
-__all__ = ["Activity", "ChartDocument", "ChartModel", "chart_outline", "load_chart_class", "read_chart"]
+__all__ = ["Activity", "ChartDocument", "ChartModel", "chart_dot", "chart_outline", "load_chart_class", "read_chart"]

@@ -322,3 +322,15 @@ def test_a_replay_divergence_names_the_first_transition_that_differs(tmp_path):
     assert d.what == "transition" and d.node == "chart square_chart"
     assert d.describe().endswith("chart square_chart took done.invoke.drive: drive -> ready, "
                                  "the log done.invoke.drive: drive -> take_off")
+
+
+def test_a_chart_exports_as_dot_with_its_nesting_and_every_transition(capsys):
+    from mission.cli import main
+    from mission.missions import tree_path
+    assert main(["tree", "export", "square_chart", "--dot"]) == 0
+    dot = capsys.readouterr().out
+    assert 'subgraph "cluster_flying" { label="flying"; style=dashed;' in dot      # the parallel state
+    assert 'subgraph "cluster_task" { label="task"; style=rounded;' in dot
+    assert '"landed" [label="landed", shape=doublecircle' in dot
+    text = tree_path("square_chart").read_text()
+    assert dot.count(" -> ") == text.count("<transition ")

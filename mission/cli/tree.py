@@ -101,7 +101,7 @@ def run_tree_command(args: argparse.Namespace, registry: NodeRegistry, out: Text
 
 def _chart_command(command: str, args: argparse.Namespace, path, registry: NodeRegistry, out: TextIO) -> int:
     """`tree validate|show|export` of a chart: its check, its states, or the tree around it."""
-    from mission.statechart import chart_outline
+    from mission.statechart import chart_dot, chart_outline
     from mission.xml.build import load_chart_root
 
     node = load_chart_root(path, registry)
@@ -113,7 +113,7 @@ def _chart_command(command: str, args: argparse.Namespace, path, registry: NodeR
     elif command == "show":
         out.write(chart_outline(doc))
     else:
-        text = export_tree(node, registry)
+        text = chart_dot(doc) if args.dot else export_tree(node, registry)
         if args.out is None:
             out.write(text)
         else:
