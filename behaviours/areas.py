@@ -36,8 +36,7 @@ class LawnmowerForArea(MissionLeaf):
         name = self.port("area")
         area = self.context.map_areas.get(name)
         if area is None:
-            known = ", ".join(self.context.map_areas) or "none"
-            return self._fail(f"the building map has no search area {name!r} (its areas: {known})")
+            return self._fail(unknown_area(self.context, name))
         spacing, margin = self.port("spacing"), self.port("margin")
         if spacing <= 0 or margin < 0:
             return self._fail(f"spacing must be > 0 and margin >= 0, got {spacing:g} and {margin:g}")
@@ -55,6 +54,12 @@ class LawnmowerForArea(MissionLeaf):
         self.feedback_message = message
         self.log(message, "error")
         return Status.FAILURE
+
+
+def unknown_area(context, name: str) -> str:
+    """The sentence for an area the building map does not have."""
+    known = ", ".join(context.map_areas) or "none"
+    return f"the building map has no search area {name!r} (its areas: {known})"
 
 
 def lawnmower_for(area: MapArea, spacing: float, margin: float) -> tuple[float, float, str] | None:

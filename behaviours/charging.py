@@ -51,15 +51,20 @@ class BatteryCovers(MissionLeaf):
         except ValueError as exc:
             self.feedback_message = str(exc)
             return Status.FAILURE
-        battery = self.observation.navdata.battery_pct
-        left = battery - needed
-        if left >= self.context.battery_reserve_pct:
-            self.feedback_message = f"battery {battery:.0f} % covers {needed:.1f} %"
-            return Status.SUCCESS
-        self.feedback_message = (f"battery {battery:.0f} % minus {needed:.1f} % for the area is below the "
-                                 f"{self.context.battery_reserve_pct:g} % reserve")
-        self.log(self.feedback_message + ": charging first", "warning")
-        return Status.FAILURE
+        return battery_covers(self, needed, "the area")
+
+
+def battery_covers(leaf: MissionLeaf, needed_pct: float, what: str) -> Status:
+    """SUCCESS when the battery minus `needed_pct` keeps the reserve; else FAILURE, logged
+    (the tree charges first). Shared by BatteryCovers and BatteryFor."""
+    battery = leaf.observation.navdata.battery_pct
+    if battery - needed_pct >= leaf.context.battery_reserve_pct:
+        leaf.feedback_message = f"battery {battery:.0f} % covers {needed_pct:.1f} %"
+        return Status.SUCCESS
+    leaf.feedback_message = (f"battery {battery:.0f} % minus {needed_pct:.1f} % for {what} is below the "
+                             f"{leaf.context.battery_reserve_pct:g} % reserve")
+    leaf.log(leaf.feedback_message + ": charging first", "warning")
+    return Status.FAILURE
 
 
 class ChargeBattery(MissionLeaf):

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 from control import (AttitudeHistory, ImageFrameController, PaperController, PatternRegistry, SpeedModel, Trajectory, default_patterns,
                      make_controller, rotate)
-from control.coverage import Footprint
+from control.coverage import Footprint, rectangle
 from perception import Vision
 from perception.coverage import SeenGrid, footprint_on_map
 from robots.interfaces import CoBot, Drone
@@ -111,10 +111,7 @@ class MapArea:
     @property
     def polygon(self) -> tuple[tuple[float, float], ...]:
         """The outline (the bounding box's corners when the map drew none)."""
-        if self.outline:
-            return self.outline
-        (x0, y0), (x1, y1) = self.min_xy, self.max_xy
-        return ((x0, y0), (x1, y0), (x1, y1), (x0, y1))
+        return self.outline or rectangle(self.min_xy, self.max_xy)
 
     @property
     def all_stops(self) -> tuple[MapStop, ...]:

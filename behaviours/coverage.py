@@ -8,8 +8,9 @@ import math
 
 from py_trees.common import Status
 
+from behaviours.areas import unknown_area
 from behaviours.base import Port
-from behaviours.charging import FLIGHT_ALLOWANCE_S
+from behaviours.charging import FLIGHT_ALLOWANCE_S, battery_covers
 from behaviours.context import MapArea, MissionContext
 from behaviours.mission_leaf import MissionLeaf
 from behaviours.search import _ImaginedFlight
@@ -101,9 +102,8 @@ class SearchAreas(MissionLeaf):
         names = split_names(self.port("only")) or list(self.context.map_areas)
         unknown = [n for n in names if n not in self.context.map_areas]
         if unknown or not names:
-            known = ", ".join(self.context.map_areas) or "none"
-            return self._fail(f"the building map has no search area {unknown[0]!r} (its areas: {known})"
-                              if unknown else "the building map has no search areas")
+            return self._fail(unknown_area(self.context, unknown[0]) if unknown
+                              else "the building map has no search areas")
         order = self.port("order")
         if order not in ("route", "listed"):
             return self._fail(f"port 'order' expects route or listed, got {order!r}")
@@ -149,8 +149,7 @@ class PlanCoverage(MissionLeaf):
         name = self.port("area")
         area = self.context.map_areas.get(name)
         if area is None:
-            known = ", ".join(self.context.map_areas) or "none"
-            return self._fail(f"the building map has no search area {name!r} (its areas: {known})")
+            return self._fail(unknown_area(self.context, name))
         try:
             stop, plan = best_plan(area, self.context.footprint(self.port("altitude")), self.port("overlap"))
         except PlanError as exc:
@@ -268,14 +267,7 @@ class BatteryFor(MissionLeaf):
     def update(self) -> Status:
         full_s = self.context.battery_flight_time_s
         needed = 0.0 if full_s is None else 100.0 * self.port("seconds") / full_s
-        battery = self.observation.navdata.battery_pct
-        if battery - needed >= self.context.battery_reserve_pct:
-            self.feedback_message = f"battery {battery:.0f} % covers {needed:.1f} %"
-            return Status.SUCCESS
-        self.feedback_message = (f"battery {battery:.0f} % minus {needed:.1f} % for the flight is below the "
-                                 f"{self.context.battery_reserve_pct:g} % reserve")
-        self.log(self.feedback_message + ": charging first", "warning")
-        return Status.FAILURE
+        return battery_covers(self, needed, "the flight")
 
 
 class AreaCovered(MissionLeaf):

@@ -115,6 +115,12 @@ class CoveragePlan:
         return self.free_area_m2 / self.sweep_width_m
 
 
+def rectangle(min_xy: Point, max_xy: Point) -> tuple[Point, ...]:
+    """The four corners of an axis-aligned rectangle, counter-clockwise from its minimum."""
+    (x0, y0), (x1, y1) = min_xy, max_xy
+    return ((x0, y0), (x1, y0), (x1, y1), (x0, y1))
+
+
 class PlanError(ValueError):
     """The area cannot be covered as drawn (narrower than the footprint, nothing free)."""
 

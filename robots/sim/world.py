@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from control.coverage import rectangle
 from robots.schema import ConfigError, Fields, load_yaml
 
 TEXTURES = ("carpet", "tiles", "wood")
@@ -135,10 +136,7 @@ class Area:
     @property
     def polygon(self) -> tuple[tuple[float, float], ...]:
         """The outline (the bounding box's corners when none was drawn)."""
-        if self.outline:
-            return self.outline
-        (x0, y0), (x1, y1) = self.min_xy, self.max_xy
-        return ((x0, y0), (x1, y0), (x1, y1), (x0, y1))
+        return self.outline or rectangle(self.min_xy, self.max_xy)
 
     def contains(self, x: float, y: float) -> bool:
         if not (self.min_xy[0] <= x <= self.max_xy[0] and self.min_xy[1] <= y <= self.max_xy[1]):
