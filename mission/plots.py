@@ -122,10 +122,14 @@ PHASE_COLOURS = ("#e8590c", "#2b8a3e", "#1971c2", "#ae3ec9", "#f08c00", "#0c8599
 
 def phase_of(tick) -> str:
     """The phase of a tick: the running leaf's type, with the marker it works on
-    (`CentreOnMarker target` and `CentreOnMarker home` are different phases)."""
+    (`CentreOnMarker target` and `CentreOnMarker home` are different phases); in a
+    statechart, its first active atomic state in document order (`state centre`)."""
     tip = tick.root.tip()
     if tip is None:
         return "-"
+    chart = (getattr(tick.context, "charts", None) or {}).get(tip.name) if type(tip).__name__ == "StateChart" else None
+    if chart is not None:           # a statechart: coloured by its first active atomic state
+        return f"state {chart['atomic'][0]}" if chart.get("atomic") else "StateChart"
     ports = [p.name for p in getattr(tip, "PORTS", ())]
     marker = tip.raw_port("marker") if "marker" in ports else None
     if is_reference(marker):        # `{pad}` names a key; the legend shows the marker it holds

@@ -220,7 +220,9 @@ class StateChart(Leaf):
         charts = getattr(self.context, "charts", None)
         if charts is None:
             return
+        atomic = {s.id for s in self._machine.configuration if not getattr(s, "states", None)}
         charts[self.name] = {"active": self._active_in_order(), "transitions": list(self._trace.transitions),
+                             "atomic": [s for s in self.document.states if s in atomic],
                              "activities": {a: n.status.value for a, n in self._running.items()},
                              "stamp_ns": self.now_ns() if self.now_ns is not None else 0}
         self._trace.transitions.clear()
