@@ -84,7 +84,7 @@ def random_building(seed: int, rooms: int | None = None) -> World:
 def place_target(world: World, seed: int, size_m: float = TARGET_SIZE_M) -> World:
     """The world with its target (a pink square, added when it has none) moved to a point
     drawn uniformly over a uniformly drawn area's free floor: wholly inside the room, not
-    under a keep-out part."""
+    under a keep-out part, nor under the CoBot parked at the area's stop."""
     if not world.areas:
         raise ValueError(f"world {world.name!r} has no areas to put the target in")
     rng = np.random.default_rng([seed, 0x7A26E7])
@@ -93,6 +93,11 @@ def place_target(world: World, seed: int, size_m: float = TARGET_SIZE_M) -> Worl
     free = Polygon(area.polygon).buffer(-half, join_style="mitre")
     if area.keep_outs:
         free = free.difference(unary_union([Polygon(k) for k in area.keep_outs]).buffer(half, join_style="mitre"))
+    # Not under the CoBot where it parks to serve the area: its deck hides the floor there.
+    parked = world.cobot.deck_diameter_m / 2 + half
+    for place in area.places or (area.place,):
+        p = world.places[place]
+        free = free.difference(Point(p.x, p.y).buffer(parked))
     x0, y0, x1, y1 = free.bounds
     for _ in range(10_000):
         x, y = float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1))

@@ -238,3 +238,18 @@ def test_a_room_one_battery_cannot_fly_is_split_into_flights_back_to_the_cobot()
     assert len(flights) >= 2 and sum(len(f) for f in flights) == len(plan.rows)
     usable = 200.0 * 0.8
     assert all(flight_seconds(plan.stop, f, speed) <= usable for f in flights if len(f) > 1)
+
+
+def test_a_random_target_never_lies_under_the_parked_cobot():
+    import math as m
+    from mission.random_search import place_target
+    from mission.worlds import resolve_world
+    building = resolve_world("building")
+    reach = building.cobot.deck_diameter_m / 2 + 0.1
+    # 31719822 put it 13 cm from the storage stop before the rule (a sweep's one failure).
+    for seed in [31719822, *range(60)]:
+        world = place_target(building, seed)
+        t = world.marker("target")
+        area = next(a for a in world.areas if a.contains(t.x, t.y))
+        stop = world.places[area.place]
+        assert m.dist((t.x, t.y), (stop.x, stop.y)) >= reach - 1e-9
