@@ -253,3 +253,18 @@ def test_a_random_target_never_lies_under_the_parked_cobot():
         area = next(a for a in world.areas if a.contains(t.x, t.y))
         stop = world.places[area.place]
         assert m.dist((t.x, t.y), (stop.x, stop.y)) >= reach - 1e-9
+
+
+def test_the_coverage_table_row_counts_misses_and_names_what_the_report_said(tmp_path):
+    from mission.coverage_report import row
+    (tmp_path / "summary.json").write_text(json.dumps({
+        "task": "object-search", "world": "building", "sweep_seed": 0,
+        "object_search": {"flights_landed_on_cobot": "9/9"}}))
+    trial = {"true_area": "lab", "found_in": "lab", "map_error_m": 0.05, "time_to_find_s": 100.0,
+             "searched_truth_min_pct": 99.5, "searched_path_ratio_max": 1.8, "status": "succeeded", "seed": 1}
+    miss = {**trial, "found_in": None, "seed": 7, "status": "incomplete", "areas_short": "lab:battery",
+            "map_error_m": None}
+    (tmp_path / "trials.jsonl").write_text("\n".join(json.dumps(t) for t in (trial, trial, miss)) + "\n")
+    cells = [c.strip() for c in row(tmp_path).strip("|").split("|")]
+    assert cells[1] == "3" and cells[2] == "**2/3** (1 missed: seed 7: incomplete, lab:battery)"
+    assert cells[3] == "5.0 / 5.0 / 5.0" and cells[5] == "9/9" and cells[6] == "99.50 %"
