@@ -15,6 +15,8 @@ from robots.interfaces import FlightState, Observation
 
 # Below this the camera sees too little floor to count (the climb off the deck, landing).
 MIN_SEEN_ALTITUDE_M = 0.4
+# The path flown is measured between points this far apart (a tenth of the row spacing).
+PATH_STEP_M = 0.05
 
 
 @dataclass(frozen=True)
@@ -61,9 +63,13 @@ class CoverageWatch:
         visit = self.context.visit
         airborne = nav.state != FlightState.LANDED
         if truth_xy is not None and visit is not None and airborne:
-            if self._last_xy is not None:
+            # The path between points PATH_STEP_M apart: a sum over every tick would count
+            # the hover's centimetre jitter thirty times a second as distance flown.
+            if self._last_xy is None:
+                self._last_xy = truth_xy
+            elif math.dist(truth_xy, self._last_xy) >= PATH_STEP_M:
                 self.flown[visit.area] = self.flown.get(visit.area, 0.0) + math.dist(truth_xy, self._last_xy)
-            self._last_xy = truth_xy
+                self._last_xy = truth_xy
         else:
             self._last_xy = None
         if nav.state != FlightState.FLYING or nav.altitude_m < MIN_SEEN_ALTITUDE_M:

@@ -118,6 +118,9 @@ def test_a_target_in_no_area_ends_not_found_only_after_every_area_was_covered(fl
         assert c["searched"] and c["seen_pct"] >= 98.0 and c["short_because"] is None
         assert c["truth_pct"] >= 98.0, c                 # the truth agrees with the drone's estimate
         assert c["flights"] == 1
+        # The whole flight (out, two rows, straight home, centring on the pad) in a 1 m room
+        # whose rows alone are the bound: 1.6x measured, not the room flown twice.
+        assert c["flown_m"] < 1.8 * c["bound_m"], c
     assert all(v["coverage_pct"] >= 98.0 for v in r["areas"])
 
 
