@@ -64,9 +64,10 @@ def _fly(job: tuple) -> dict:
     if name == "drain":
         from robots.sim.faults import parse_fault
         faults = [parse_fault("battery_drain:after=takeoff,at=4")]
-    tree = object_search(AREAS) if name != "every" else object_search()
+    tree = object_search(AREAS) if name not in ("every", "only_b") else object_search()
     mission = sim_mission(tree, _world(markers), seed=seed, faults=faults,
-                          time_limit_s=60.0 if name == "short" else None)
+                          time_limit_s=60.0 if name == "short" else None,
+                          areas=["room_b"] if name == "only_b" else None)
     landings = []
     mission.runner.observers.append(lambda tick: landings.append(mission.sim.landing))
     r = mission.run()
@@ -79,7 +80,7 @@ def _fly(job: tuple) -> dict:
 
 
 JOBS = [("found", 0), ("found", 1), ("nowhere", 0), ("drain", 0), ("corner", 0), ("door", 0), ("far", 0),
-        ("short", 0), ("every", 3)]
+        ("short", 0), ("every", 3), ("only_b", 0)]
 
 
 @pytest.fixture(scope="module")
@@ -141,6 +142,12 @@ def test_a_search_the_time_limit_cuts_short_returns_to_the_cobot_and_says_what_i
     left = [c for c in r["coverage"].values() if not c["searched"]]
     assert left and all(c["short_because"] in ("time limit", "not visited (time limit)") for c in left)
     assert "not fully searched" in r["reason"] and left[0]["area"] in r["reason"]
+
+
+def test_areas_given_on_the_command_line_are_the_only_ones_searched(flown):
+    r = flown[("only_b", 0)]
+    assert r["status"] == "succeeded" and [v["area"] for v in r["areas"]] == ["room_b"]
+    assert list(r["coverage"]) == ["room_b"]
 
 
 def test_the_bundled_search_takes_every_area_of_the_world_in_route_order(flown):
