@@ -10,7 +10,7 @@ from behaviours.cobot import CoBotNavigate
 from behaviours.coverage import COVERAGE_LEAVES, AreaCovered, BatteryFor, FlyCoverage, PlanCoverage, SearchAreas
 from behaviours.context import BLACKBOARD_KEYS, AreaVisit, Location, MapAnchor, MapArea, MapStop, MissionContext, MissionEvent, Sighting
 from behaviours.flight import Hover, Land, TakeOff
-from behaviours.mapping import AnchorOnPad, LocateMarker
+from behaviours.mapping import AnchorOnPad, CloseLoopOnPad, LocateMarker
 from behaviours.markers import CentreOnMarker, MarkerVisible
 from behaviours.mission_leaf import MissionLeaf
 from behaviours.safety import BatteryOk, TimeOk
@@ -18,7 +18,7 @@ from behaviours.search import LEG_DIRECTIONS, FlyLeg, FollowPattern, GoToLastSig
 
 MISSION_LEAVES = (CoBotNavigate, TakeOff, FlyLeg, FollowPattern, MarkerVisible, CentreOnMarker, Hover,
                   ReverseTrajectory, GoToLastSighting, Land, BatteryOk, BeginArea, EndArea, MarkerCentred,
-                  AnchorOnPad, LocateMarker, BatteryCovers, ChargeBattery, LawnmowerForArea, TimeOk) + COVERAGE_LEAVES
+                  AnchorOnPad, LocateMarker, BatteryCovers, ChargeBattery, LawnmowerForArea, TimeOk, CloseLoopOnPad) + COVERAGE_LEAVES
 
 
 def register_mission_leaves(registry):
@@ -31,7 +31,7 @@ def register_mission_leaves(registry):
     return registry
 
 
-__all__ = ["MISSION_LEAVES", "AnchorOnPad", "AreaCovered", "BatteryFor", "FlyCoverage", "PlanCoverage", "SearchAreas",
+__all__ = ["MISSION_LEAVES", "AnchorOnPad", "CloseLoopOnPad", "AreaCovered", "BatteryFor", "FlyCoverage", "PlanCoverage", "SearchAreas",
            "TimeOk", "AreaVisit", "BatteryCovers", "BeginArea", "ChargeBattery", "EndArea",
            "LawnmowerForArea", "Location", "LocateMarker", "MapAnchor", "MapArea", "MapStop", "MarkerCentred", "BatteryOk", "MissionLeaf", "CentreOnMarker", "CoBotNavigate", "FlyLeg", "FollowPattern", "GoToLastSighting", "Hover", "Land",
            "MarkerVisible", "MissionContext", "MissionEvent", "ReverseTrajectory", "Sighting", "TakeOff",

@@ -82,6 +82,8 @@ class Location:
     x: float
     y: float
     stamp_ns: int
+    path_m: float = 0.0          # odometry path flown since the flight's anchor when it was placed
+    corrected_m: float = 0.0     # how far closing the loop on the pad moved it (CloseLoopOnPad)
 
 
 @dataclass(frozen=True)
@@ -155,6 +157,7 @@ class MissionContext:
     # did, configs/paper.yaml).
     centre: str = "principal_point"
     odometry_position: tuple[float, float] | None = None   # integrated VO (forward, left), m
+    odometry_path_m: float = 0.0    # the odometry's path length this flight (the runner adds each step)
     # Ticks whose odometry step lay on a rounding edge of its quantisation (perception.portable):
     # where a replay under another library version could round apart.
     rounding_edges: list[int] = field(default_factory=list)

@@ -39,6 +39,7 @@ class TakeOff(MissionLeaf):
             self.context.leg_trajectory = Trajectory()
             if self.context.odometry_position is not None:
                 self.context.odometry_position = (0.0, 0.0)
+            self.context.odometry_path_m = 0.0
             self.context.map_anchor = None          # each flight is anchored anew (AnchorOnPad)
             if self.context.visit is not None:
                 self.context.visit.took_off_ns = self._start

@@ -106,7 +106,7 @@ class LocateMarker(MissionLeaf):
         fwd, left = self.context.metres_from_pixel(found.u, found.v, self.observation.navdata.altitude_m)
         x, y = anchor.to_map((odometry[0] + fwd, odometry[1] + left))
         area = self.port("area") or None
-        self.context.located[marker] = Location(marker, area, x, y, self.now())
+        self.context.located[marker] = Location(marker, area, x, y, self.now(), path_m=self.context.odometry_path_m)
         self.context.end_search(self.now())
         where = f" in {area!r}" if area else ""
         self.log(f"{marker} found{where} at ({x:.2f}, {y:.2f}) m")
@@ -115,3 +115,41 @@ class LocateMarker(MissionLeaf):
 
     def searched_marker(self) -> str | None:
         return self.raw_port("marker")
+
+
+class CloseLoopOnPad(MissionLeaf):
+    """Close the flight's loop on the pad: correct what it put on the map for the odometry's drift.
+
+    Ports: marker (the located marker to correct, default `target`). Run after the drone has
+    centred on the pad and landed on it (the end of the way home): there the odometry says
+    the drone is at map `anchor.to_map(odometry)`, while it is truly over the CoBot's pose;
+    the difference is the drift accumulated over the flight's path. A marker located in this
+    flight is moved back by that drift in proportion to the path flown when it was located
+    (drift grows with the distance flown). Reads the map anchor, the odometry and
+    @cobot_status. SUCCESS (with nothing to do when no marker was located this flight, or
+    the flight has no anchor)."""
+
+    PORTS = (Port("marker", str, "target", "the located marker to correct"),)
+
+    def update(self) -> Status:
+        anchor, odometry = self.context.map_anchor, self.context.odometry_position
+        located = self.context.located.get(self.port("marker"))
+        path = self.context.odometry_path_m
+        if anchor is None or odometry is None or located is None or located.corrected_m or path <= 0:
+            self.feedback_message = "nothing to correct"
+            return Status.SUCCESS
+        visit = self.context.visit
+        if visit is not None and visit.took_off_ns is not None and located.stamp_ns < visit.took_off_ns:
+            self.feedback_message = "located on an earlier flight"
+            return Status.SUCCESS
+        pose = self.cobot_status.pose
+        ex, ey = (a - b for a, b in zip(anchor.to_map(odometry), (pose.x, pose.y)))
+        share = min(max(located.path_m / path, 0.0), 1.0)
+        x, y = located.x - share * ex, located.y - share * ey
+        moved = math.hypot(x - located.x, y - located.y)
+        self.context.located[located.marker] = Location(located.marker, located.area, x, y, located.stamp_ns,
+                                                        located.path_m, corrected_m=max(moved, 1e-9))
+        self.log(f"closed the loop on the pad: drift {math.hypot(ex, ey) * 100:.1f} cm over {path:.1f} m; "
+                 f"{located.marker} moved {moved * 100:.1f} cm to ({x:.2f}, {y:.2f}) m")
+        self.feedback_message = f"{located.marker} at ({x:.2f}, {y:.2f}) m"
+        return Status.SUCCESS

@@ -21,7 +21,7 @@ from py_trees.behaviour import Behaviour
 
 from behaviours import (AnchorOnPad, AreaCovered, BatteryFor, BatteryOk, BeginArea, CentreOnMarker, ChargeBattery,
                         CoBotNavigate, EndArea, FlyCoverage, FlyLeg, FollowPattern, GoToLastSighting, Hover, Land,
-                        LocateMarker, MarkerCentred, MarkerVisible, PlanCoverage, ReverseTrajectory, SearchAreas,
+                        LocateMarker, MarkerCentred, MarkerVisible, PlanCoverage, CloseLoopOnPad, ReverseTrajectory, SearchAreas,
                         TakeOff, TimeOk)
 from mission.bt import (Fallback, ForceFailure, ForceSuccess, Inverter, LoopString, ReactiveFallback,
                         ReactiveSequence, RetryUntilSuccessful, ScriptNode, Sequence, SubTree, Switch3,
@@ -303,6 +303,7 @@ def search_area(dock: str = "dock") -> Behaviour:
                        ForceSuccess(ReactiveSequence([BatteryOk(name="BatteryOk"), TimeOk(name="TimeOk"), search],
                                                      name="SearchWhileBatteryAndTimeOk"), name="SearchOnce"),
                        return_home_and_land(),
+                       CloseLoopOnPad(name="CorrectForDrift", marker="target"),
                        EndArea(name="EndArea", marker="target"),
                        Fallback([MarkerCentred(name="TargetCentred", marker="target"),
                                  AreaCovered(name="FloorSeen", area="{area}")], name="AreaDone")],

@@ -451,6 +451,7 @@ class MissionRunner:
             if step is not None and obs.navdata.state == FlightState.FLYING and turned <= TURNING_RAD_PER_TICK:
                 dx, dy = self.context.body_to_map(step.dx, step.dy)
                 x, y = x + dx, y + dy
+                self.context.odometry_path_m += math.hypot(dx, dy)
             self.context.odometry_position = (x, y)
         self._watchdog.arm()
         try:

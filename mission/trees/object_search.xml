@@ -125,6 +125,7 @@
                         </Fallback>
                         <Land/>
                     </Sequence>
+                    <CloseLoopOnPad name="CorrectForDrift" marker="target"/>
                     <EndArea marker="target"/>
                     <Fallback name="AreaDone">
                         <MarkerCentred name="TargetCentred" marker="target"/>
@@ -167,6 +168,10 @@
         <Action ID="ChargeBattery">
             <input_port name="to_pct" type="double" default="95.0">battery percent to charge to</input_port>
             <description>Charge the landed drone on the CoBot's dock.</description>
+        </Action>
+        <Action ID="CloseLoopOnPad">
+            <input_port name="marker" type="std::string" default="target">the located marker to correct</input_port>
+            <description>Close the flight's loop on the pad: correct what it put on the map for the odometry's drift.</description>
         </Action>
         <Action ID="CoBotNavigate">
             <input_port name="goal" type="std::string">place on the CoBot's map</input_port>
