@@ -356,3 +356,27 @@ def test_a_pad_out_of_view_after_take_off_is_looked_for_before_the_flight_is_anc
     assert not any("anchored on the CoBot's pose" in t for t in texts)
     x, y, odometry = at_anchor[0]
     assert math.dist(mission.context.map_anchor.to_map(odometry), (x, y)) < 0.10
+
+
+def test_closing_the_loop_on_the_pad_moves_the_target_back_by_its_share_of_the_drift():
+    from behaviours import CloseLoopOnPad, Location, MissionContext
+    from behaviours.base import reset_blackboard, set_entry
+    from robots.interfaces import CoBotState, CoBotStatus, Pose2D
+    reset_blackboard()
+    context = MissionContext(drone=None, cobot=None, vision=None)
+    # Anchored at the CoBot (10, 5) facing east; back over the pad the odometry says the drone
+    # is 0.2 m east and 0.1 m north of it: that is the flight's drift, 8 m of path flown.
+    context.map_anchor = MapAnchor(10.0, 5.0, 0.0, (0.0, 0.0))
+    context.odometry_position = (0.2, 0.1)
+    context.odometry_path_m = 8.0
+    context.located["target"] = Location("target", "lab", 12.0, 7.0, 100, path_m=2.0)
+    set_entry("/cobot_status", CoBotStatus(place="lab", pose=Pose2D(10.0, 5.0, 0.0), state=CoBotState.IDLE))
+    leaf = CloseLoopOnPad()
+    leaf.setup(context=context, now_ns=lambda: 200)
+    leaf.tick_once()
+    fixed = context.located["target"]
+    # Located a quarter of the way along: a quarter of the drift comes off.
+    assert (fixed.x, fixed.y) == pytest.approx((12.0 - 0.05, 7.0 - 0.025))
+    assert fixed.corrected_m == pytest.approx(math.hypot(0.05, 0.025))
+    leaf.tick_once()                       # once per location: a second pass changes nothing
+    assert context.located["target"] == fixed
