@@ -98,9 +98,9 @@ def literal(expr: str, where: str) -> Any:
 def chart_outline(doc: ChartDocument) -> str:
     """The chart as an indented outline: each state (parallel, final, history marked), its
     activity and its transitions, in document order."""
-    from xml.etree import ElementTree
+    from defusedxml.ElementTree import fromstring
 
-    root = ElementTree.fromstring(doc.text)
+    root = fromstring(doc.text)
     lines = [f"statechart {doc.name!r} ({doc.source})"]
 
     def walk(element, depth: int) -> None:
@@ -127,9 +127,9 @@ def chart_dot(doc: ChartDocument) -> str:
     """The chart as Graphviz DOT: compound states as clusters (parallel ones dashed), atomic
     states as boxes with their activity, finals as double circles, transitions as edges
     labelled with their event (and condition)."""
-    from xml.etree import ElementTree
+    from defusedxml.ElementTree import fromstring
 
-    root = ElementTree.fromstring(doc.text)
+    root = fromstring(doc.text)
     out = [f'digraph "{doc.name}" {{', "  compound=true; rankdir=LR; node [fontname=Helvetica, fontsize=10];",
            "  edge [fontname=Helvetica, fontsize=9];"]
     anchor: dict[str, str] = {}       # a compound state's edges attach to its first atomic descendant

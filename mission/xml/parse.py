@@ -89,6 +89,8 @@ def read_source(path_or_text: str | Path, source: str | None = None) -> tuple[st
     try:
         # A FIFO blocks the open and a device may act on it: refuse them before opening, and
         # open without blocking should the path change between the two.
+        if path.is_dir():
+            raise IsADirectoryError(21, "Is a directory")
         kind = file_kind(os.stat(path).st_mode)
         if kind is not None:
             raise TreeError(f"{source}: is {kind}, not a regular file; expected a tree XML file")
