@@ -12,6 +12,7 @@ from py_trees.common import Status
 from behaviours.base import Port, PortError, is_reference
 from behaviours.context import Location, MapAnchor
 from behaviours.mission_leaf import MissionLeaf
+from control.coverage import inside
 
 class AnchorOnPad(MissionLeaf):
     """Anchor this flight's visual odometry on the building map.
@@ -77,7 +78,8 @@ class AnchorOnPad(MissionLeaf):
 class LocateMarker(MissionLeaf):
     """Put the named marker on the building map.
 
-    Ports: marker; area (the area searched, for the report). Reads @observation and the
+    Ports: marker; area (the area searched: the report's area when the located position
+    lies in none of the building map's areas, else the one it lies in). Reads @observation and the
     mission's visual odometry and map anchor (AnchorOnPad). SUCCESS when the marker is in
     this frame and is placed: map anchor composed with the odometry since take-off plus
     the marker's offset in the image (the located position is kept for result.json, /tf
@@ -105,7 +107,10 @@ class LocateMarker(MissionLeaf):
             return Status.RUNNING
         fwd, left = self.context.metres_from_pixel(found.u, found.v, self.observation.navdata.altitude_m)
         x, y = anchor.to_map((odometry[0] + fwd, odometry[1] + left))
-        area = self.port("area") or None
+        # The area the map says the object lies in: seen from one room near another's wall
+        # (the simulator has no walls) it is in that other room; else the area searched.
+        area = next((name for name, a in self.context.map_areas.items() if inside(a.polygon, x, y)),
+                    self.port("area") or None)
         self.context.located[marker] = Location(marker, area, x, y, self.now(), path_m=self.context.odometry_path_m)
         self.context.end_search(self.now())
         where = f" in {area!r}" if area else ""

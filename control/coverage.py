@@ -259,6 +259,11 @@ def narrowest_width(outline: Sequence[Point]) -> float:
     return float(sides.min())
 
 
+def inside(polygon: Sequence[Point], x: float, y: float) -> bool:
+    """Is the map point (x, y) in the polygon (its boundary included)?"""
+    return Polygon(polygon).covers(shapely.Point(x, y))
+
+
 def line_inside(a: Point, b: Point, outline: Sequence[Point], tolerance_m: float = 0.05) -> bool:
     """Does the straight flight a -> b stay inside the room (within `tolerance_m`)?"""
     return Polygon(outline).buffer(tolerance_m).covers(LineString([a, b]))

@@ -268,3 +268,30 @@ def test_the_coverage_table_row_counts_misses_and_names_what_the_report_said(tmp
     cells = [c.strip() for c in row(tmp_path).strip("|").split("|")]
     assert cells[1] == "3" and cells[2] == "**2/3** (1 missed: seed 7: incomplete, lab:battery)"
     assert cells[3] == "5.0 / 5.0 / 5.0" and cells[5] == "9/9" and cells[6] == "99.50 %"
+
+
+def test_a_target_seen_from_the_next_room_is_reported_in_the_room_it_lies_in():
+    # Random building seed 3631545258: the target lay 0.1 m inside room3's wall, seen while
+    # room1 was searched (the simulator has no walls); the map put it 8.8 cm off, in room3.
+    from behaviours import LocateMarker, MissionContext
+    from behaviours.base import reset_blackboard, set_entry
+    from behaviours.context import MapAnchor
+    from robots.interfaces import FlightState, NavData, Observation
+    room1 = MapArea("room1", (1.0, 0.5), NORTH, (0.0, 0.0), (2.0, 2.0))
+    room3 = MapArea("room3", (3.0, 0.5), NORTH, (2.2, 0.0), (4.0, 2.0))
+    context = MissionContext(drone=None, cobot=None, vision=None, camera=CAM,
+                             map_areas={"room1": room1, "room3": room3})
+    context.map_anchor = MapAnchor(1.0, 0.5, NORTH, (0.0, 0.0))
+    context.odometry_position = (1.0, -1.3)         # 1 m north, 1.3 m east of the stop: x 2.3, in room3
+
+    class Found:
+        u, v = CAM.cx, CAM.cy                       # straight below
+    reset_blackboard()
+    set_entry("/observation", Observation(np.zeros((360, 640, 3), np.uint8), 0,
+                                          NavData(altitude_m=1.0, battery_pct=90.0, state=FlightState.FLYING)))
+    leaf = LocateMarker(marker="target", area="room1")
+    leaf.setup(context=context, now_ns=lambda: 0)
+    leaf.detect = lambda marker: Found()
+    leaf.tick_once()
+    located = context.located["target"]
+    assert (located.x, located.y) == pytest.approx((2.3, 1.5)) and located.area == "room3"
