@@ -47,6 +47,7 @@ LOG = "/log"
 LOCATED = "/map/located"                       # SceneUpdate: markers the mission put on the map
 COVERAGE = "/map/coverage"                     # Grid: each search area's floor seen (RGBA cells)
 CHART_STATUS = "/chart/status"                 # each StateChart node's configuration and transitions
+SAFE_LANDING = "/mission/safe_landing"         # ends a tick flown after the tree stopped, in place of /bt/status
 
 # Frame ids (tf tree: world -> cobot, world -> drone -> camera).
 WORLD_FRAME = "world"
@@ -134,6 +135,11 @@ SCHEMAS: dict[str, dict[str, Any]] = {
        "for a state timeline), the transitions taken on the tick "
        "(event, source, target) and its running activities' statuses: written when a chart changed, "
        "and every CHART_SNAPSHOT_TICKS as a snapshot."),
+    "cosearch.SafeLanding": _obj("cosearch.SafeLanding", {
+        "tick": _INT, "reason": _STR, "since_s": _NUM, "state": {"enum": [s.value for s in FlightState]},
+    }, "A tick of the runner's safety landing, flown after the tree stopped (a signal, a time limit, a "
+       "run-time error, the supervisor): the tree is not ticked, the drone is landed where it is. Written "
+       "last in such a tick, in place of /bt/status, so a replay of the tree ends before it."),
 }
 CHART_SNAPSHOT_TICKS = 30          # a /chart/status snapshot a second at 30 fps
 

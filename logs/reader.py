@@ -53,7 +53,7 @@ _FOOTER_LEN = 1 + 8 + 8 + 8 + 4     # opcode, length, summary_start, summary_off
 
 
 # What a replay reads: what the tree saw, what it did (the rest is for people).
-REPLAY_TOPICS = [m.IMAGE, m.NAVDATA, m.COBOT, m.CMD_VEL, m.BT_STATUS, m.CHART_STATUS]
+REPLAY_TOPICS = [m.IMAGE, m.NAVDATA, m.COBOT, m.CMD_VEL, m.BT_STATUS, m.CHART_STATUS, m.SAFE_LANDING]
 
 
 class LogError(ValueError):
@@ -93,6 +93,10 @@ class LoggedTick:
     video: tuple[bytes, ...] = ()      # the tick's H.264 access units, as logged
     # Each StateChart node's transitions on the tick: ((chart, event, source, target), ...).
     chart_transitions: tuple[tuple[str, str, str, str], ...] = ()
+    # "tree", or "landing": a tick of the runner's safety landing after the tree stopped
+    # (its tree_status is the tree's last), `landing_reason` saying why.
+    phase: str = "tree"
+    landing_reason: str = ""
 
     @property
     def observation(self) -> Observation:
@@ -118,6 +122,7 @@ class LogInfo:
     replayable: bool = True
     incomplete_ticks: int = 0           # trailing ticks with part of their messages (truncated)
     notes: list[str] = field(default_factory=list)
+    landing_ticks: int = 0              # ticks of the runner's safety landing, after the tree's (not in `ticks`)
 
     @property
     def duration_s(self) -> float:
@@ -130,7 +135,7 @@ class LogInfo:
                 "truncated": self.truncated, "ticks": self.ticks, "duration_s": self.duration_s,
                 "topics": self.topics, "schemas": self.schemas, "metadata": self.metadata,
                 "attachments": self.attachments, "result": self.result, "replayable": self.replayable,
-                "incomplete_ticks": self.incomplete_ticks, "notes": self.notes}
+                "incomplete_ticks": self.incomplete_ticks, "landing_ticks": self.landing_ticks, "notes": self.notes}
 
 
 def _describe(exc: BaseException) -> str:
@@ -419,6 +424,9 @@ class McapLog:
         self._video = _VideoTrack(self._frame_view())
         self._want_video = topics is None or m.IMAGE in topics
         self._status = m.TreeStatusTracker()
+        self._tree_status: m.TreeStatus | None = None
+        if topics is not None and m.SAFE_LANDING not in topics:   # a landing tick is complete without /bt/status
+            topics = [*topics, m.SAFE_LANDING]
         for channel, message, decoded in self._decoded(topics):
             if stamp is not None and message.log_time != stamp:
                 tick = self._assemble(stamp, group)
@@ -452,13 +460,15 @@ class McapLog:
                 raw = decoded                  # a format 1.x RawImage
             else:
                 by_topic[topic] = decoded
-        needed = (m.BT_STATUS, m.CMD_VEL, m.NAVDATA, m.COBOT)
-        if any(t not in by_topic for t in needed):
+        landing = by_topic.get(m.SAFE_LANDING) if m.BT_STATUS not in by_topic else None
+        needed = (m.CMD_VEL, m.NAVDATA, m.COBOT)
+        if any(t not in by_topic for t in needed) or (m.BT_STATUS not in by_topic and landing is None) or (
+                landing is not None and self._tree_status is None):
             # Only the last tick of a cut file can lack its status; count, do not guess.
             self.incomplete_ticks += 1
             return None
         nav = by_topic[m.NAVDATA]
-        index = int(by_topic[m.BT_STATUS]["tick"])
+        index = int((landing or by_topic[m.BT_STATUS])["tick"])
         frame_state = nav["frame"]
         units = tuple(bytes(d.data) for topic, d, _ in group if topic == m.IMAGE and hasattr(d, "format"))
         frame = None
@@ -472,11 +482,14 @@ class McapLog:
         command, source = m.parse_command(by_topic[m.CMD_VEL])
         det = by_topic.get(m.DETECTIONS)
         truth = by_topic.get(m.TRUTH)
+        if landing is None:
+            self._tree_status = self._status.update(by_topic[m.BT_STATUS])
         return LoggedTick(
             index=index, stamp_ns=stamp, frame=frame, frame_state=frame_state,
             frame_stamp_ns=int(nav["frame_stamp_ns"]), navdata=m.parse_navdata(nav),
             cobot_status=m.parse_cobot(by_topic[m.COBOT]), command=command, source=source,
-            tree_status=self._status.update(by_topic[m.BT_STATUS]),
+            tree_status=self._tree_status, phase="landing" if landing is not None else "tree",
+            landing_reason=str(landing["reason"]) if landing is not None else "",
             detections=m.parse_detections(det) if det is not None else {},
             truth=m.parse_truth(truth) if truth is not None else None, events=tuple(events),
             link=m.parse_link(nav), video=units, chart_transitions=m.parse_chart_transitions(by_topic.get(m.CHART_STATUS)))
@@ -492,7 +505,7 @@ class McapLog:
         schemas: dict[str, str] = {}
         notes: list[str] = []
         start = end = None
-        ticks = 0
+        ticks = landing = 0
         if self.indexed and self.summary is not None and self.summary.statistics is not None:
             stats = self.summary.statistics
             for cid, count in stats.channel_message_counts.items():
@@ -503,11 +516,14 @@ class McapLog:
                 topics[channel.topic] = count
                 schema = self.summary.schemas.get(channel.schema_id)
                 schemas[channel.topic] = schema.name if schema else ""
-            ticks = topics.get(m.BT_STATUS, 0)
+            ticks, landing = topics.get(m.BT_STATUS, 0), topics.get(m.SAFE_LANDING, 0)
             start, end = (stats.message_start_time, stats.message_end_time) if stats.message_count else (None, None)
         else:
             for t in self.ticks():
-                ticks += 1
+                if t.phase == "landing":
+                    landing += 1
+                else:
+                    ticks += 1
                 start = t.stamp_ns if start is None else start
                 end = t.stamp_ns
             topics, schemas = self._count_topics()
@@ -525,7 +541,7 @@ class McapLog:
                        ticks=ticks, start_ns=start, end_ns=end, topics=dict(sorted(topics.items())),
                        schemas=dict(sorted(schemas.items())), metadata=meta, attachments=attachments, result=result,
                        replayable=run.get("replayable", "true") == "true", incomplete_ticks=self.incomplete_ticks,
-                       notes=notes)
+                       notes=notes, landing_ticks=landing)
 
     def _count_topics(self) -> tuple[dict[str, int], dict[str, str]]:
         topics: dict[str, int] = {}

@@ -135,6 +135,10 @@ class RecordedTick(Protocol):
     context: RecordedContext
     truth: GroundTruth | None
     link: LinkStatus
+    # "tree" for a tick of the tree; "landing" for one of the runner's safety landing after
+    # the tree stopped, whose `landing_reason` says why.
+    phase: str
+    landing_reason: str
 
 
 def _stamp(ns: int) -> Timestamp:
@@ -215,6 +219,8 @@ class McapRecorder:
         self.calibration = calibration
         self.context = context or Context()       # held for the recorder's whole life
         self.ticks = 0
+        self.landing_ticks = 0
+        self._landing_start_ns: int | None = None
         self.closed = False
         self._events_seen = 0
         self._server: Any = None
@@ -240,6 +246,7 @@ class McapRecorder:
         self._coverage_sent: dict[str, tuple[int, int]] = {}    # area -> (cells seen, log time) last written
         self._charts: Channel | None = None          # /chart/status, made when a chart first runs
         self._charts_last: dict[str, Any] = {}
+        self._landing: Channel | None = None         # /mission/safe_landing, made when a safety landing starts
         self._json = {topic: Channel(topic, schema=m.SCHEMAS[name], message_encoding="json", context=ctx)
                       for topic, name in m.TOPIC_SCHEMAS.items()}
         self.metadata = {**run_metadata(**dict(metadata or {})), "replayable": "true",
@@ -321,10 +328,20 @@ class McapRecorder:
         self._write_located(tick.context, t)
         self._write_coverage(tick.context, t)
         self._write_charts(tick.context, i, t)
-        snapshot = any(unit.keyframe for unit in video)
-        status = self._status.message(i, tick.root, snapshot)
-        self._json[m.BT_STATUS].log(m.dumps(status), log_time=t)   # last: the tick is complete
-        self.ticks += 1
+        if tick.phase == "landing":       # the tree is stopped: no status, the landing instead
+            if self._landing is None:
+                self._landing_start_ns = t
+                self._landing = Channel(m.SAFE_LANDING, schema=m.SCHEMAS["cosearch.SafeLanding"],
+                                        message_encoding="json", context=self.context)
+            self._landing.log(m.dumps(
+                {"tick": i, "reason": tick.landing_reason, "since_s": (t - self._landing_start_ns) * 1e-9,
+                 "state": obs.navdata.state.value}), log_time=t)
+            self.landing_ticks += 1
+        else:
+            snapshot = any(unit.keyframe for unit in video)
+            status = self._status.message(i, tick.root, snapshot)
+            self._json[m.BT_STATUS].log(m.dumps(status), log_time=t)   # last: the tick is complete
+            self.ticks += 1
         if self._writer is not None and t - self._flushed_ns >= FLUSH_PERIOD_NS:
             # A kill loses at most the last second of mission, however slow the chunk fills.
             self._writer.flush()

@@ -5,6 +5,7 @@ the logged observations tick by tick and `ReplayBackend` is the mission clock of
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 
@@ -91,7 +92,8 @@ class ReplayBackend:
     replayed = True
 
     def __init__(self, ticks: Iterator[LoggedTick], source: str = "the log") -> None:
-        self.cursor = _Cursor(ticks, source)
+        # The tree's ticks only: a safety landing after them is the runner's, not the tree's.
+        self.cursor = _Cursor(itertools.takewhile(lambda tick: tick.phase == "tree", ticks), source)
         self.drone = ReplayDrone(self.cursor)
         self.cobot = ReplayCoBot(self.cursor)
 

@@ -117,6 +117,8 @@ class Tick:
     context: MissionContext
     truth: Any = None
     link: LinkStatus = LinkStatus()
+    phase: str = "tree"               # "landing": the runner's safety landing, the tree stopped
+    landing_reason: str = ""
 
 
 @dataclass
@@ -386,14 +388,16 @@ class MissionRunner:
                     self.root.stop(Status.INVALID)     # halt whatever runs (BT.CPP halt)
                     status, reason = "timeout", f"mission time limit of {self.time_limit_ns * 1e-9:g} s"
                     break
-        except BaseException:
-            self._safe_landing()   # Ctrl-C or a bug: land first, then let it propagate
+        except BaseException as exc:
+            # Ctrl-C or a bug: land first (unlogged: the fault may be the recorder's), then
+            # let it propagate.
+            self._safe_landing(f"{type(exc).__name__}", observed=False)
             raise
         finally:
             self._watchdog.stop()
             stop_watch.set()
             wall = time.perf_counter() - wall
-        self._safe_landing()
+        self._safe_landing(reason)
         return status, reason, wall
 
     def _catch_signals(self) -> dict[int, Any]:
@@ -545,19 +549,40 @@ class MissionRunner:
     def _centres_on(self, marker: str) -> bool:
         return any(leaf.centring_marker() == marker for leaf in _leaves(self.root))
 
-    def _safe_landing(self) -> None:
+    def _safe_landing(self, reason: str, observed: bool = True) -> None:
         """Make sure the drone ends on the ground: land and wait (mission time: simulated or
-        wall) for navdata to say it is down."""
+        wall) for navdata to say it is down. While `observed`, each tick of the landing goes
+        to the observers (phase "landing": the log holds the landing, after the tree's
+        ticks); an observer that fails then is dropped, never the landing."""
         drone = self.backend.drone
-        if drone.read().navdata.state == FlightState.LANDED:
+        obs = drone.read()       # logged as the landing's first tick: a live video stream has no gaps
+        if obs.navdata.state == FlightState.LANDED:
             return
         drone.land()
         if self.backend.replayed:     # a log cannot fly on past its last tick
             return
+        self.context.log(self.backend.now_ns(), "runner", f"safety landing where the drone is ({reason})", "warning")
+        observers = list(self.observers) if observed else []
+        index = self.ticks
         deadline = self.backend.now_ns() + int(LANDING_GRACE_S * 1e9)
-        while drone.read().navdata.state != FlightState.LANDED and self.backend.now_ns() < deadline:
-            drone.send(VelocityCommand.hover())
+        while True:
+            down = obs.navdata.state == FlightState.LANDED or self.backend.now_ns() >= deadline
+            hover = VelocityCommand.hover()
+            if not down:
+                drone.send(hover)
+            if observers:             # the touch-down's tick too
+                tick = Tick(index, self.backend.now_ns(), obs, self.backend.cobot.read(), hover, "SafetyLanding",
+                            self.root, self.context, self.backend.truth(), drone.link(), "landing", reason)
+                for observer in list(observers):
+                    try:
+                        observer(tick)
+                    except Exception:   # noqa: BLE001 - a broken log must not keep the drone up
+                        observers.remove(observer)
+                index += 1
+            if down:
+                break
             self.backend.advance()
+            obs = drone.read()
 
     def _result(self, status: str, reason: str, start_ns: int, wall: float) -> MissionResult:
         landing = self.backend.landing()

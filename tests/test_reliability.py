@@ -16,8 +16,11 @@ from pathlib import Path
 
 import pytest
 
+from logs import messages as m
 from logs.reader import McapLog
 from mission.cli import main
+from mission.replay import check
+from robots.interfaces import FlightState
 
 TAKEOFF = '<root BTCPP_format="4"><BehaviorTree ID="M"><Sequence><TakeOff/>{body}<Land/></Sequence></BehaviorTree></root>'
 
@@ -58,9 +61,19 @@ def test_a_signal_lands_the_simulated_drone_and_keeps_the_result_and_the_log(tmp
     result = json.loads((out / "result.json").read_text())
     assert result["stopped_by"] == name and result["landed"] is True and result["status"] == "aborted"
     with McapLog(out / "mission.mcap") as log:
-        assert log.info().indexed
+        info = log.info()
+        assert info.indexed
         logged = {k: json.loads(v) for k, v in log.metadata()["cosearch.result"].items()}
+        landing = [t for t in log.ticks([m.NAVDATA, m.COBOT, m.CMD_VEL, m.BT_STATUS]) if t.phase == "landing"]
     assert logged["reason"] == f"stopped by {name}" and logged["landed"] is True
+    # The landing is in the log, after the tree's ticks, down to the touch-down; the tree's
+    # ticks replay as flown, the landing left out (the runner's, not the tree's).
+    assert info.ticks == logged["ticks"] and info.landing_ticks == len(landing) > 10
+    assert {t.landing_reason for t in landing} == {f"stopped by {name}"}
+    assert landing[0].navdata.state != FlightState.LANDED and landing[-1].navdata.state == FlightState.LANDED
+    assert landing[0].index == logged["ticks"] and all(t.source == "SafetyLanding" for t in landing)
+    report = check(out / "mission.mcap")
+    assert report.identical and report.ticks == logged["ticks"], report.summary()
 
 
 @pytest.mark.parametrize("body, node", [
@@ -156,3 +169,22 @@ def test_a_tree_path_that_is_a_fifo_is_refused_without_blocking(tmp_path, comman
     assert done.returncode == 2
     assert done.stderr.strip() == f"cosearch: {fifo}: is a named pipe (FIFO), not a regular file; expected a tree XML file"
     assert not (tmp_path / "run").exists()
+
+
+def test_an_observer_that_fails_during_the_safety_landing_never_keeps_the_drone_up():
+    """The landing's ticks go to the observers (the recorder); one that raises then (a full
+    disk, a closed log) is dropped and the landing goes on to the touch-down."""
+    from mission.missions import sim_mission
+
+    seen: list[str] = []
+
+    def breaks_on_the_landing(tick) -> None:
+        seen.append(tick.phase)
+        if tick.phase == "landing":
+            raise OSError("no space left on device")
+
+    mission = sim_mission("forward_return_land", observers=[breaks_on_the_landing], time_limit_s=8.0)
+    result = mission.run()
+    assert result.status == "timeout" and result.landed is True
+    assert seen.count("landing") == 1 and seen[-1] == "landing"   # asked once, then dropped
+    assert mission.sim.drone.read().navdata.state == FlightState.LANDED

@@ -95,6 +95,10 @@ def test_a_signal_during_a_real_flight_lands_and_closes_the_log(emulator, tmp_pa
     with McapLog(log) as mcap:          # a complete, indexed log that says why it stopped
         assert mcap.indexed
         meta = mcap.metadata()
+        landing = [t for t in mcap.ticks() if t.phase == "landing"]
+    # ... and holds the landing, down to the touch-down the drone reported.
+    assert landing and {t.landing_reason for t in landing} == {f"stopped by {sig.name}"}
+    assert landing[-1].navdata.state == FlightState.LANDED
     result = {k: json.loads(v) for k, v in meta["cosearch.result"].items()}
     assert result["status"] == "aborted" and result["reason"] == f"stopped by {name}"
     assert result["stopped_by"] == name

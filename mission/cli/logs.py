@@ -155,7 +155,9 @@ def _info(args: argparse.Namespace, out: TextIO) -> int:
     state = "truncated: " + "; ".join(n for n in info.notes if n.startswith("cut short")) if info.truncated else (
         "complete, indexed" if info.indexed else "complete (no index)")
     say(f"{info.path}: {info.size_bytes / 1e6:.1f} MB, {state}")
-    say(f"  {info.ticks} ticks over {info.duration_s:.2f} s of mission time"
+    say(f"  {info.ticks} ticks"
+        + (f" of the tree, then {info.landing_ticks} of the runner's safety landing," if info.landing_ticks else "")
+        + f" over {info.duration_s:.2f} s of mission time"
         + ("" if info.replayable else " (light mode: not replayable)"))
     say("  topics:")
     for topic, count in info.topics.items():
