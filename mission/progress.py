@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import sys
+import time
 
 from rich.console import Console
 from rich.live import Live
@@ -55,3 +56,23 @@ class MissionProgress:
         elif t >= self._next_plain_s:
             print(line, file=self.stream, flush=True)
             self._next_plain_s += PLAIN_EVERY_S
+
+
+class RealTimePacer:
+    """A runner observer that holds a simulated mission to the wall clock (at `speed` times
+    real time), so a person can watch it live (Groot2, Foxglove). Each tick waits until
+    its share of wall time has passed since the last; a pause (a breakpoint) is not made
+    up afterwards."""
+
+    def __init__(self, speed: float = 1.0) -> None:
+        self.speed = speed
+        self._last: tuple[int, float] | None = None     # (mission ns, wall s) of the last tick
+
+    def __call__(self, tick: Tick) -> None:
+        now = time.monotonic()
+        if self._last is not None:
+            due = self._last[1] + (tick.stamp_ns - self._last[0]) * 1e-9 / self.speed
+            if due > now:
+                time.sleep(due - now)
+                now = due
+        self._last = (tick.stamp_ns, now)

@@ -5,6 +5,7 @@ mission with it and always closes the log with the result, or why the run stoppe
 from __future__ import annotations
 
 import dataclasses
+import datetime as _dt
 import json
 from importlib import resources
 from pathlib import Path
@@ -15,7 +16,7 @@ import yaml
 from logs import messages as m
 from logs.recorder import LIVE_HOST, LIVE_PORT, McapRecorder
 from mission.config import MissionConfig, parse_config
-from mission.missions import MAP_AREAS_ATTACHMENT, HardwareMission, SimMission, map_areas_json
+from mission.missions import MAP_AREAS_ATTACHMENT, HardwareMission, SimMission, map_areas_json, mission_registry
 from mission.runner import MissionResult
 from perception import Vision
 from perception.portable import NUMERICS
@@ -109,6 +110,11 @@ def mission_recorder(mission: Mission, path: str | Path | None, **metadata: Any)
                         vision=Vision(mission.config.markers))
 
 
+def start_time_us(iso: str) -> int:
+    """A log's `start_time` (ISO 8601, UTC) as µs since the Unix epoch: a .btlog's first time stamp."""
+    return int(_dt.datetime.fromisoformat(iso).timestamp()) * 1_000_000
+
+
 def record_mission(mission: Mission, path: str | Path | None, *, live: bool = False,
                    live_host: str = LIVE_HOST, live_port: int = LIVE_PORT, **metadata: Any) -> MissionResult:
     """Run a mission (simulated or on hardware) with every tick recorded to `path`; returns
@@ -119,7 +125,11 @@ def record_mission(mission: Mission, path: str | Path | None, *, live: bool = Fa
     stopped, is written as `cosearch.result`, whatever happens; exceptions propagate."""
     recorder = mission_recorder(mission, path, **metadata)
     mission.runner.observers.append(recorder)
+    view, own_view = None, mission.runner.groot is None
     try:
+        if path is not None:    # Groot2's tree log beside the MCAP, from the same start time
+            view = mission.runner.groot_view(mission.registry or mission_registry())
+            view.write_btlog(Path(path).with_suffix(".btlog"), start_time_us(recorder.metadata["start_time"]))
         if live:
             recorder.live_server(live_host, live_port)
         result = mission.run()
@@ -134,3 +144,7 @@ def record_mission(mission: Mission, path: str | Path | None, *, live: bool = Fa
     finally:
         mission.runner.observers.remove(recorder)
         recorder.close()
+        if view is not None and own_view:
+            view.close()
+        elif view is not None and view.btlog is not None:   # a view the caller made (run --groot) is theirs
+            view.btlog.close()

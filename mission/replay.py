@@ -24,7 +24,7 @@ from behaviours import MapArea
 from mission.missions import MAP_AREAS_ATTACHMENT, build_context, map_areas_from_json, mission_registry
 from mission.registry import NodeRegistry
 from mission.runner import MissionRunner, Tick
-from mission.recording import CHART_ATTACHMENT_PREFIX
+from mission.recording import CHART_ATTACHMENT_PREFIX, start_time_us
 from mission.xml import load_tree
 from perception.portable import NUMERICS
 from robots.profiles import PlatformProfile, load_profile, parse_profile, profile_names
@@ -250,11 +250,13 @@ class _Comparer:
         raise _Diverged()
 
 
-def check(path: str | Path, tree: str | Path | None = None, registry: NodeRegistry | None = None
-          ) -> ReplayReport:
+def check(path: str | Path, tree: str | Path | None = None, registry: NodeRegistry | None = None, *,
+          btlog: str | Path | None = None) -> ReplayReport:
     """Re-run the logged mission's tree (or `tree`, an XML file) over the logged
     observations and compare every command and node status with the log. `registry`
-    (mission.registry.NodeRegistry) holds the nodes, your own leaves included.
+    (mission.registry.NodeRegistry) holds the nodes, your own leaves included. `btlog`:
+    also write the replayed tree's statuses as Groot2's FileLogger2 file there (the same
+    bytes the run wrote beside its log, when the replay is identical).
 
     Raises LogError for a file that cannot be replayed (missing, damaged, light mode, no
     attachments) and mission.xml's TreeError / robots.schema.ConfigError for a bad tree."""
@@ -271,6 +273,10 @@ def check(path: str | Path, tree: str | Path | None = None, registry: NodeRegist
         comparer = _Comparer(backend)
         runner = MissionRunner(root, context, backend, time_limit_s=config.mission_time_s, safety=config.safety,
                                odometry=odometry, observers=[comparer], wire_precision=portable)
+        if btlog is not None:
+            started = log.metadata().get("cosearch.run", {}).get("start_time")
+            view = runner.groot_view(registry if registry is not None else mission_registry())
+            view.write_btlog(btlog, start_time_us(started) if started else 0)
         ended = False
         try:
             runner.run()
@@ -283,6 +289,9 @@ def check(path: str | Path, tree: str | Path | None = None, registry: NodeRegist
             # not cause, only to name a node; whatever it raises then, the divergence stands.
             if not comparer.looking_ahead:
                 raise
+        finally:
+            if runner.groot is not None:
+                runner.groot.close()
         divergence = comparer.result()
         report = ReplayReport(str(path), comparer.ticks, divergence is None, divergence,
                               truncated=log.truncated, tree=described)

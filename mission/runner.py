@@ -28,12 +28,15 @@ from behaviours.mission_leaf import MissionLeaf
 from control import VelocityCommand, heading_change
 from mission.bt import tick_once
 from mission.coverage import CoverageWatch
+from mission.groot2.view import GrootView
+from mission.registry import NodeRegistry
 from mission.supervisor import SafetyLimits, SafetySupervisor
 from perception import VisualOdometry
 from robots.interfaces import CoBot, CoBotState, CoBotStatus, Drone, FlightState, LinkStatus, Observation
 from robots.sim.camera import floor_footprint
 
 LANDING_GRACE_S = 15.0     # how long the runner waits for a safety landing to finish
+LIVE_BREAKPOINT_HOLD_S = 60.0   # the longest a Groot2 breakpoint may hold a real drone in a hover
 # How long before the mission time limit @time_low rises: a search's way home (straight
 # back on odometry at 0.23-0.35 m/s from up to ~6 m), finding and centring on the pad and
 # landing, with room for one pad search (an expanding square of 8 legs).
@@ -327,11 +330,45 @@ class MissionRunner:
         self.supervisor = SafetySupervisor(backend.drone, safety or SafetyLimits(), backend.now_ns, context.log)
         self._abort: str | None = None
         self._flew = False      # a search needs the drone in the air (a blocked CoBot never gets it there)
+        self.groot: GrootView | None = None      # what Groot2 sees (groot_view)
+        self._held_since: float | None = None    # wall time a Groot2 breakpoint began to hold the tick
+
+    def groot_view(self, registry: NodeRegistry) -> GrootView:
+        """The Groot2 view of this run (made once): BT.CPP's UIDs and statuses, to which
+        a .btlog and a live publisher attach. Breakpoints hold the tick through
+        `hold_at_breakpoint` / `release_breakpoint`."""
+        if self.groot is None:
+            self.groot = GrootView(self.root, registry, self.backend.now_ns)
+        return self.groot
+
+    def hold_at_breakpoint(self, node: Behaviour) -> None:
+        """A Groot2 breakpoint holds the tick at `node`: the tick watchdog stands down. In
+        simulation the world waits with the tick; a real drone is hovered by the
+        supervisor's watch, and a hold is cut at LIVE_BREAKPOINT_HOLD_S."""
+        self._watchdog.disarm()
+        self._held_since = time.monotonic()
+        what = "the drone hovers" if self.backend.live else "the simulated world waits"
+        self.context.log(self.backend.now_ns(), "groot2", f"breakpoint at {node.name}: the tree waits, {what}", "info")
+
+    def release_breakpoint(self, node: Behaviour) -> None:
+        held = time.monotonic() - (self._held_since or time.monotonic())
+        self._held_since = None
+        self._watchdog.arm()
+        self.context.log(self.backend.now_ns(), "groot2", f"breakpoint at {node.name} released after {held:.1f} s", "info")
+
+    def breakpoint_over(self) -> bool:
+        """Must a held breakpoint let go: a stop signal, or a real drone held too long."""
+        if self._signal is not None:
+            return True
+        return self.backend.live and self._held_since is not None and \
+            time.monotonic() - self._held_since > LIVE_BREAKPOINT_HOLD_S
 
     def run(self) -> MissionResult:
         reset_blackboard()
         self.tree.setup(context=self.context, now_ns=self.backend.now_ns)
         start_ns = self._start_ns = self.backend.now_ns()
+        if self.groot is not None:
+            self.groot.started(start_ns)
         previous = self._catch_signals() if self.catch_signals else {}
         try:
             status, reason, wall = self._fly(start_ns)
@@ -459,7 +496,8 @@ class MissionRunner:
             self.context.odometry_position = (x, y)
         self._watchdog.arm()
         try:
-            tick_once(self.root)   # BT.CPP's Tree::tickOnce(): re-ticked at once on a wake-up
+            # BT.CPP's Tree::tickOnce(): re-ticked at once on a wake-up
+            tick_once(self.root, self.groot.ended if self.groot is not None else None)
         except (PortError, TickOverrun):
             raise
         except Exception as exc:   # a node's own failure (a script, a leaf, a user's module)

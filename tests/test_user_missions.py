@@ -278,8 +278,8 @@ def test_the_summary_names_a_log_written_elsewhere(tmp_path, capsys):
     out = tmp_path / "run"
     main(["run", str(write(tmp_path, TAKE_OFF_MISSING)), "--world", "paper", "--out", str(out), "--log", str(log)])
     line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("  run folder"))
-    assert line == f"  run folder    {out}/ (result.json, trajectory.png); log {log}"
-    assert log.is_file() and not (out / "flight.mcap").exists()
+    assert line == f"  run folder    {out}/ (result.json, trajectory.png); log {log} (and its .btlog for Groot2)"
+    assert log.is_file() and log.with_suffix(".btlog").is_file() and not (out / "flight.mcap").exists()
 
 
 def test_the_trajectory_legend_shows_the_marker_a_reference_holds():

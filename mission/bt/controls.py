@@ -15,7 +15,7 @@ every node in mission.bt:
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence as Seq
+from collections.abc import Callable, Iterator, Sequence as Seq
 from typing import Any, ClassVar
 
 import py_trees
@@ -26,15 +26,21 @@ from behaviours.base import Port, PortsMixin
 
 SKIPPED = Status.INVALID
 _WAKE_UP = "_cosearch_wake_up"
+RESET_LISTENER = "bt_on_reset"      # a node attribute: called with the node when its parent halts or resets it
 
 __all__ = ["Control", "Sequence", "ReactiveSequence", "SequenceWithMemory", "Fallback",
            "ReactiveFallback", "AsyncSequence", "AsyncFallback", "SKIPPED", "halt", "emit_wake_up", "take_wake_up", "tick_once"]
 
 
 def halt(child: Behaviour) -> None:
-    """BT.CPP haltChild: interrupt `child` if it is running."""
+    """BT.CPP haltChild: interrupt `child` if it is running. (BT.CPP also resets a finished
+    child to IDLE, where cosearch keeps its status; a listener that a Groot2 view puts on
+    the node hears it.)"""
     if child.status == Status.RUNNING:
         child.stop(Status.INVALID)
+    listener = child.__dict__.get(RESET_LISTENER)
+    if listener is not None:
+        listener(child)
 
 
 def _top(node: Behaviour) -> Behaviour:
@@ -55,16 +61,23 @@ def take_wake_up(root: Behaviour) -> bool:
     return bool(root.__dict__.pop(_WAKE_UP, False))
 
 
-def tick_once(root: Behaviour) -> Status:
+def tick_once(root: Behaviour, ended: Callable[[Behaviour], None] | None = None) -> Status:
     """BT.CPP Tree::tickOnce(): tick, then tick again at once for as long as the root is
     RUNNING and a node asked for a wake-up; there is no cap (a loop of synchronous
     children finishes within one call, as in BT.CPP). Like BT.CPP's wake-up semaphore, a
     request left from an earlier call is taken by this one. `root.tick_once()` alone is
-    BT.CPP's tickExactlyOnce(): each synchronous cycle of a loop takes one tick."""
-    root.tick_once()
-    while root.status == Status.RUNNING and take_wake_up(root):
-        root.tick_once()
-    return root.status
+    BT.CPP's tickExactlyOnce(): each synchronous cycle of a loop takes one tick.
+
+    `ended`, if given, is called with each node as it ends its tick, in order (what a
+    Groot2 view follows)."""
+    while True:
+        if ended is None:
+            root.tick_once()
+        else:
+            for node in root.tick():
+                ended(node)
+        if root.status != Status.RUNNING or not take_wake_up(root):
+            return root.status
 
 
 class Control(PortsMixin, py_trees.composites.Composite):

@@ -12,6 +12,7 @@ does (emitWakeUpSignal), so a plain py_trees tick is bounded and one cycle long,
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Callable, Iterator, Mapping
 from typing import Any, ClassVar
@@ -284,6 +285,26 @@ class RunOnce(SteppedDecorator):
         return status
 
 
+_INTEGER = re.compile(r"-?[0-9]+\Z")
+_REAL = re.compile(r"-?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?\Z|-?(?:inf|infinity|nan)\Z", re.IGNORECASE)
+
+
+def subtree_constant(value: Any) -> Any:
+    """A SubTree's literal port value as BT.CPP 4.10 stores it in the subtree's blackboard:
+    a whole number (no '.', 'e' or 'E') that fits 64 bits as an integer, else a number
+    std::from_chars reads whole as a double, else the string (so `factor="2.5"` can be
+    multiplied by a script)."""
+    if not isinstance(value, str):
+        return value
+    if not any(c in value for c in ".eE") and _INTEGER.match(value) and -2**63 <= int(value) < 2**63:
+        return int(value)
+    if _REAL.match(value):
+        number = float(value)
+        if not math.isinf(number) or "inf" in value.lower():    # from_chars refuses what overflows
+            return number
+    return value
+
+
 class SubTree(Decorator):
     """Runs another BehaviorTree in its own blackboard scope; returns the subtree's status.
 
@@ -300,6 +321,7 @@ class SubTree(Decorator):
                  remapping: Mapping[str, Any] | None = None, **more: Any) -> None:
         super().__init__(child, name if name is not None else tree_id)
         self.tree_id = tree_id
+        self.named = name is not None        # BT.CPP names the instance's path by it, even when equal to the ID
         self.autoremap = autoremap
         self.remapping: dict[str, Any] = {**(remapping or {}), **more}
         for key, value in self.remapping.items():
@@ -328,7 +350,7 @@ class SubTree(Decorator):
                 elif is_reference(value):
                     remaps[key] = reference_key(value)
                 else:
-                    constants[key] = value
+                    constants[key] = subtree_constant(value)
             self._scope = Scope(parent.child_namespace(self.name), parent, remaps, constants, self.autoremap)
         return self._scope
 

@@ -4,6 +4,7 @@
                                                               exit 0 identical, 1 diverged, 2 bad file
     cosearch log info LOG [--json]
     cosearch log export LOG --video out.mp4 [--raw]
+    cosearch log export LOG --btlog out.btlog [--leaves F.py]   Groot2's tree log, replayed from the MCAP
     cosearch log repair LOG --out FIXED.mcap
 
 A bad file or argument is one sentence on stderr and exit 2, never a traceback."""
@@ -45,11 +46,16 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
     fix = actions.add_parser("repair", help="rewrite a cut log (a killed run's) into a complete, indexed MCAP")
     fix.add_argument("log", type=Path)
     fix.add_argument("--out", type=Path, required=True, help="the repaired .mcap to write (a new file)")
-    export = actions.add_parser("export", help="the camera with the detections drawn, as a video")
+    export = actions.add_parser("export", help="the camera with the detections drawn, as a video; or the tree's "
+                                               "statuses as Groot2's .btlog")
     export.add_argument("log", type=Path)
-    export.add_argument("--video", type=Path, required=True, help="the .mp4 to write")
+    export.add_argument("--video", type=Path, default=None, help="the .mp4 to write")
     export.add_argument("--raw", action="store_true",
                         help="the H.264 the camera sent, remuxed without re-encoding (no detections drawn)")
+    export.add_argument("--btlog", type=Path, default=None,
+                        help="the .btlog to write: the tree replayed on the log, its statuses as BT.CPP's "
+                             "FileLogger2 writes them (Groot2 opens it)")
+    add_leaves_option(export)
 
 
 def run_log_command(args: argparse.Namespace, out: TextIO | None = None, err: TextIO | None = None) -> int:
@@ -183,6 +189,37 @@ def _info(args: argparse.Namespace, out: TextIO) -> int:
 
 
 def _export(args: argparse.Namespace, out: TextIO) -> int:
+    if (args.video is None) == (args.btlog is None):
+        raise LogError("log export: give one of --video OUT.mp4 or --btlog OUT.btlog")
+    if args.btlog is not None:
+        return _export_btlog(args, out)
+    return _export_video(args, out)
+
+
+def _export_btlog(args: argparse.Namespace, out: TextIO) -> int:
+    from mission.replay import check
+
+    target = args.btlog
+    if target.suffix != ".btlog":
+        raise LogError(f"--btlog {target}: expected a file name ending in .btlog (Groot2 opens no other)")
+    if target.exists():
+        raise LogError(f"--btlog {target}: already exists; give another path or remove it")
+    if not target.parent.is_dir():
+        raise LogError(f"--btlog {target}: the folder {target.parent} does not exist")
+    try:
+        report = check(args.log, registry=cli_registry(args), btlog=target)
+    except BaseException:
+        target.unlink(missing_ok=True)
+        raise
+    if not report.identical:
+        target.unlink(missing_ok=True)
+        raise LogError(f"{args.log}: its tree does not replay identically ({report.first_divergence.describe()}), "
+                       "so its statuses cannot be rebuilt for a .btlog")
+    print(f"wrote {target} ({report.ticks} ticks of the tree, replayed from {args.log})", file=out)
+    return EXIT_OK
+
+
+def _export_video(args: argparse.Namespace, out: TextIO) -> int:
     from logs import messages as m
     from logs.reader import REPLAY_TOPICS
     from logs.video import AnnotatedVideo, VideoError, check_video_path, remux_h264

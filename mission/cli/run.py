@@ -13,7 +13,7 @@ from pathlib import Path
 from mission.cli.common import UsageError, add_leaves_option, cli_registry, non_negative_int, path_named
 from robots.profiles import NOISE_LEVELS
 
-RUN_FILES = ("result.json", "trajectory.png", "coverage.png", "mission.mcap")   # what a run writes in its folder
+RUN_FILES = ("result.json", "trajectory.png", "coverage.png", "mission.mcap", "mission.btlog")   # what a run writes
 SPECIAL_FILESYSTEMS = (Path("/proc"), Path("/sys"), Path("/dev"))  # kernel views, not storage
 
 
@@ -66,6 +66,15 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                      help="inject a seeded fault in the simulator, repeatable: frame_drop, frozen_camera, "
                           "latency_spike, command_loss, gust, occluded_target, moved_target, cobot_blocked, "
                           "battery_drain (e.g. gust:speed=0.5,at=8)")
+    run.add_argument("--groot", action="store_true",
+                     help="serve Groot2 (BT.CPP 4.10's protocol) to watch the tree, read its blackboards, set "
+                          "breakpoints and replace nodes; a simulated mission then goes at real time")
+    run.add_argument("--groot-port", type=int, default=None, metavar="N",
+                     help="Groot2's port (default 1667; the breakpoint notices go out on N+1)")
+    run.add_argument("--groot-host", default=None, metavar="ADDRESS",
+                     help="the address to serve Groot2 on (default 127.0.0.1, this machine only; 0.0.0.0 lets "
+                          "any machine that reaches this one watch the tree and pause or fail nodes of the "
+                          "flying drone)")
     add_leaves_option(run)
 
 
@@ -77,6 +86,7 @@ def run_command(args: argparse.Namespace) -> int:
     from mission.xml import TreeError
 
     _check_log_options(args)
+    _check_groot_options(args)
     _check_run_folder(args)
     _check_video(args)
     registry = cli_registry(args)
@@ -98,7 +108,8 @@ def run_command(args: argparse.Namespace) -> int:
                               time_limit_s=args.time_limit, areas=areas)
     except TreeError as exc:
         raise UsageError(f"cosearch: {exc}") from None
-    out, log = _run_folder(args)
+    _serve_groot(mission, args, registry)
+    out, log = _run_folder_or_stop_groot(mission, args)
     from logs.video import MissionVideo, VideoError
 
     trace = FlightTrace()
@@ -189,8 +200,9 @@ def _area_lines(result) -> list[str]:
 def _files_line(out: Path, files: list[str], log: Path | None) -> str:
     """The run folder and what is in it; a log written elsewhere (--log) is named by its path."""
     inside = log is not None and log.parent.resolve() == out.resolve()
-    line = f"  run folder    {out}/ ({', '.join(files + ([log.name] if inside else []))})"
-    return line + (f"; log {log}" if log is not None and not inside else "")
+    logs = [log.name, log.with_suffix(".btlog").name] if log is not None else []
+    line = f"  run folder    {out}/ ({', '.join(files + (logs if inside else []))})"
+    return line + (f"; log {log} (and its .btlog for Groot2)" if log is not None and not inside else "")
 
 
 def _check_log_options(args: argparse.Namespace) -> None:
@@ -244,6 +256,9 @@ def _check_run_folder(args: argparse.Namespace) -> None:
     if log is not None and log.exists() and not args.force:
         raise UsageError(f"cosearch run: --log {log}: already exists; give another path, remove it, "
                          "or --force to replace it")
+    if log is not None and log.with_suffix(".btlog").exists() and not args.force:
+        raise UsageError(f"cosearch run: --log {log}: its Groot2 tree log {log.with_suffix('.btlog')} already "
+                         "exists; give another path, remove it, or --force to replace it")
     if args.log is not None:
         _check_writable("--log", args.log, args.log.parent)
 
@@ -304,12 +319,56 @@ def _run_folder(args: argparse.Namespace) -> tuple[Path, Path | None]:
         if args.force:        # nothing stale (an old log, an old plot) is left beside the new result
             for name in RUN_FILES:
                 (out / name).unlink(missing_ok=True)
-            for path in (log, args.video):
+            for path in (log, log.with_suffix(".btlog") if log is not None else None, args.video):
                 if path is not None:
                     path.unlink(missing_ok=True)
     except OSError as exc:    # (checked moments ago; this is a race or a full disk)
         raise UsageError(f"cosearch run: --out {out}: {exc.strerror or exc}") from None
     return out, log
+
+
+def _check_groot_options(args: argparse.Namespace) -> None:
+    if not args.groot:
+        for option, given in (("--groot-port", args.groot_port), ("--groot-host", args.groot_host)):
+            if given is not None:
+                raise UsageError(f"cosearch run: {option} serves Groot2: add --groot, or drop it")
+        return
+    if args.groot_port is not None and not 1 <= args.groot_port <= 65534:
+        raise UsageError(f"cosearch run: --groot-port {args.groot_port}: expected a port from 1 to 65534 "
+                         "(Groot2 uses it and the next one)")
+
+
+def _serve_groot(mission, args: argparse.Namespace, registry) -> None:
+    """With --groot: serve Groot2 before the flight (a port in use is refused here, with
+    nothing written); the publisher closes when the mission's log does (_fly)."""
+    if not args.groot:
+        return
+    from mission.groot2.publisher import DEFAULT_PORT, LOOPBACK, Groot2Error
+    from mission.progress import RealTimePacer
+
+    runner = mission.runner
+    view = runner.groot_view(registry)
+    try:
+        view.publish(args.groot_host or LOOPBACK, args.groot_port or DEFAULT_PORT, pause=runner.hold_at_breakpoint,
+                     resume=runner.release_breakpoint, interrupted=runner.breakpoint_over)
+    except Groot2Error as exc:
+        view.close()
+        raise UsageError(f"cosearch run: {exc}") from None
+    if mission.sim is not None:
+        runner.observers.append(RealTimePacer())
+    publisher = view.publisher
+    print(f"cosearch run: Groot2 can connect to {publisher.host}:{publisher.port}"
+          + (" (the simulation goes at real time)" if mission.sim is not None else ""),
+          file=sys.stderr if args.json else sys.stdout)
+
+
+def _run_folder_or_stop_groot(mission, args: argparse.Namespace) -> tuple[Path, Path | None]:
+    try:
+        return _run_folder(args)
+    except BaseException:
+        if mission.runner.groot is not None:
+            mission.runner.groot.close()
+        raise
 
 
 def _fly(mission, args: argparse.Namespace, log: Path | None, **metadata: str):
@@ -321,12 +380,16 @@ def _fly(mission, args: argparse.Namespace, log: Path | None, **metadata: str):
     # The command owns the process's signals: SIGINT, SIGTERM and SIGHUP end the flight
     # between two ticks with a landing and a result (mission.runner.STOP_SIGNALS).
     mission.runner.catch_signals = True
-    with MissionProgress(sys.stderr if args.json else sys.stdout) as progress:
-        mission.runner.observers.append(progress)
-        if log is None and not args.live:
-            return mission.run()
-        return record_mission(mission, log, live=args.live, **metadata,
-                              **leaf_log_metadata(mission.root, mission.registry))
+    try:
+        with MissionProgress(sys.stderr if args.json else sys.stdout) as progress:
+            mission.runner.observers.append(progress)
+            if log is None and not args.live:
+                return mission.run()
+            return record_mission(mission, log, live=args.live, **metadata,
+                                  **leaf_log_metadata(mission.root, mission.registry))
+    finally:
+        if mission.runner.groot is not None:
+            mission.runner.groot.close()
 
 
 def _run_hardware(args: argparse.Namespace, config, registry) -> int:
@@ -345,7 +408,8 @@ def _run_hardware(args: argparse.Namespace, config, registry) -> int:
         raise UsageError(f"cosearch: {exc}") from None
     except ValueError as exc:
         raise UsageError(f"cosearch run: {exc}") from None
-    out, log = _run_folder(args)
+    _serve_groot(mission, args, registry)
+    out, log = _run_folder_or_stop_groot(mission, args)
     print(f"cosearch run: {Path(tree).stem} on {args.drone} ({mission.profile.name}); Ctrl-C lands the drone",
           file=sys.stderr if args.json else sys.stdout)
     try:
