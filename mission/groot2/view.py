@@ -11,7 +11,7 @@ from pathlib import Path
 from py_trees.behaviour import Behaviour
 
 from logs.btlog import BtlogWriter
-from mission.groot2.publisher import DEFAULT_PORT, LOOPBACK, Groot2Publisher
+from mission.groot2.publisher import DEFAULT_PORT, HEARTBEAT_S, LOOPBACK, Groot2Publisher
 from mission.groot2.status import StatusTracker
 from mission.groot2.tree import GrootTree
 from mission.registry import NodeRegistry
@@ -49,10 +49,10 @@ class GrootView:
 
     def publish(self, host: str = LOOPBACK, port: int = DEFAULT_PORT, *,
                 pause: Callable[[Behaviour], None] | None = None, resume: Callable[[Behaviour], None] | None = None,
-                interrupted: Callable[[], bool] | None = None) -> Groot2Publisher:
+                interrupted: Callable[[], bool] | None = None, heartbeat_s: float = HEARTBEAT_S) -> Groot2Publisher:
         """Serve Groot2 (Groot2Error, one sentence, when the port cannot be had)."""
         self.publisher = Groot2Publisher(self.tree, self.tracker, host=host, port=port, pause=pause,
-                                         resume=resume, interrupted=interrupted).start()
+                                         resume=resume, interrupted=interrupted, heartbeat_s=heartbeat_s).start()
         return self.publisher
 
     def close(self) -> None:
