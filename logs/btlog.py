@@ -15,12 +15,24 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import BinaryIO
 
-__all__ = ["MAGIC", "BtlogError", "BtlogWriter", "Btlog", "read_btlog"]
+__all__ = ["MAGIC", "BtlogError", "BtlogWriter", "Btlog", "read_btlog", "pack_transition", "unpack_transitions"]
 
 MAGIC = b"BTCPP4-FileLogger2"
 PROTOCOL = 1
 _RECORD = 9
 MAX_XML_BYTES = 64 * 1024 * 1024
+
+
+def pack_transition(offset_us: int, uid: int, status: int) -> bytes:
+    """One 9-byte transition record (also Groot2's GET_TRANSITIONS body, record by record)."""
+    return (max(0, int(offset_us)) & 0xFFFF_FFFF_FFFF).to_bytes(6, "little") + struct.pack("<HB", uid, status)
+
+
+def unpack_transitions(body: bytes) -> tuple[tuple[int, int, int], ...]:
+    """The whole 9-byte records of `body` as (µs offset, uid, status)."""
+    whole = len(body) - len(body) % _RECORD
+    return tuple((int.from_bytes(body[i:i + 6], "little"), *struct.unpack_from("<HB", body, i + 6))
+                 for i in range(0, whole, _RECORD))
 
 
 class BtlogError(ValueError):
@@ -45,7 +57,7 @@ class BtlogWriter:
         """One transition, `offset_us` after the first time stamp."""
         if self._file is None:
             raise ValueError(f"{self.path}: the .btlog is closed")
-        self._file.write(max(0, int(offset_us)).to_bytes(6, "little") + struct.pack("<HB", uid, status))
+        self._file.write(pack_transition(offset_us, uid, status))
         self.transitions += 1
 
     def flush(self) -> None:
@@ -96,7 +108,4 @@ def read_btlog(path: str | Path) -> Btlog:
         text = xml.decode("utf-8")
     except UnicodeDecodeError:
         raise BtlogError(f"{path}: its tree XML is not UTF-8") from None
-    whole = len(body) - len(body) % _RECORD
-    transitions = tuple((int.from_bytes(body[i:i + 6], "little"), *struct.unpack_from("<HB", body, i + 6))
-                        for i in range(0, whole, _RECORD))
-    return Btlog(text, struct.unpack("<q", stamp)[0], transitions)
+    return Btlog(text, struct.unpack("<q", stamp)[0], unpack_transitions(body))

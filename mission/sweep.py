@@ -555,7 +555,7 @@ def _finished_rows(out: Path, spec: SweepSpec, fresh: bool) -> list[dict]:
         for name in (SWEEP_STATE, TRIAL_ROWS, "trials.csv", "summary.json", "summary.png"):
             (out / name).unlink(missing_ok=True)
         if (out / "logs").is_dir():
-            for log in (out / "logs").glob("seed-*.mcap"):
+            for log in [*(out / "logs").glob("seed-*.mcap"), *(out / "logs").glob("seed-*.btlog")]:
                 log.unlink()
         return []
     if not state.exists():
@@ -630,6 +630,7 @@ def run_sweep(spec: SweepSpec, out: Path, *, jobs: int | None = None,
     if log_dir is not None:
         for _spec, _i, s, _d in work:            # what an interrupted trial left is not a result
             (log_dir / f"seed-{s}.mcap").unlink(missing_ok=True)
+            (log_dir / f"seed-{s}.btlog").unlink(missing_ok=True)
     jsonl = (out / TRIAL_ROWS).open("a", encoding="utf-8")
 
     def done(row: dict) -> None:

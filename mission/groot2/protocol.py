@@ -19,8 +19,10 @@ from dataclasses import dataclass
 from enum import Enum
 from typing import Any
 
+from logs.btlog import pack_transition
+
 __all__ = ["PROTOCOL_ID", "RequestType", "RequestHeader", "ProtocolError", "Hook", "reply_header",
-           "tree_uuid", "transitions_body", "parse_transitions", "STATUS_NAMES", "status_of"]
+           "tree_uuid", "transitions_body", "STATUS_NAMES", "status_of"]
 
 PROTOCOL_ID = 2
 REQUEST_HEADER_SIZE = 6
@@ -81,19 +83,9 @@ def tree_uuid(rng: random.Random) -> bytes:
 
 
 def transitions_body(transitions: list[tuple[int, int, int]]) -> bytes:
-    """GET_TRANSITIONS' body (and .btlog's records): per transition 6 bytes of µs since
-    the recording began (LE), the uid (uint16 LE), the new status (uint8)."""
-    out = bytearray()
-    for t_us, uid, status in transitions:
-        out += (t_us & 0xFFFF_FFFF_FFFF).to_bytes(6, "little") + struct.pack("<HB", uid, status)
-    return bytes(out)
-
-
-def parse_transitions(body: bytes) -> list[tuple[int, int, int]]:
-    if len(body) % 9:
-        raise ValueError(f"a transitions body is 9 bytes a transition; {len(body)} bytes is not")
-    return [(int.from_bytes(body[i:i + 6], "little"), *struct.unpack_from("<HB", body, i + 6))
-            for i in range(0, len(body), 9)]
+    """GET_TRANSITIONS' body: the .btlog's 9-byte records (µs since the recording began,
+    uid, new status), one a transition."""
+    return b"".join(pack_transition(*t) for t in transitions)
 
 
 STATUS_NAMES = {"IDLE": 0, "RUNNING": 1, "SUCCESS": 2, "FAILURE": 3, "SKIPPED": 4}

@@ -58,10 +58,6 @@ class GrootNode:
     parent: "GrootNode | None"
     subtree: str              # the instance name of the subtree instance it belongs to
 
-    @property
-    def is_leaf(self) -> bool:
-        return not isinstance(self.node, SubTree) and not list(self.node.children)
-
 
 @dataclass
 class GrootSubtree:
@@ -90,7 +86,6 @@ class GrootTree:
         self.subtrees: list[GrootSubtree] = []
         self.nodes: list[GrootNode] = []            # by UID - 1
         self._by_object: dict[int, GrootNode] = {}
-        self._subtree_of: dict[int, int] = {}    # a SubTree node's uid -> the index of the instance it runs
         self._create(self.main_id, "", "", root, None)
 
     # Creation order ----------------------------------------------------------------------
@@ -119,7 +114,6 @@ class GrootTree:
         if isinstance(node, SubTree):
             own = node.name if node.named else f"{node.tree_id}::{uid}"
             instance = f"{subtree.instance_name}/{own}" if subtree.instance_name else own
-            self._subtree_of[uid] = len(self.subtrees)
             self._create(node.tree_id, instance, instance + "/", node.decorated, entry)
         else:
             for child in node.children:
