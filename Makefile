@@ -6,8 +6,10 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
+# The docs extra has its own stamp, so that make test never installs it.
+DOCS_STAMP := $(VENV)/.installed-docs
 
-.PHONY: demo test bench fuzz clean lock check-latest
+.PHONY: demo test bench fuzz docs clean lock check-latest
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -24,6 +26,14 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) -m bench
+
+$(DOCS_STAMP): $(STAMP) pyproject.toml constraints.txt
+	$(PY) -m pip install --quiet -c constraints.txt -e '.[docs]'
+	touch $(DOCS_STAMP)
+
+# The documentation site (mkdocs.yml, docs/) into site/; every warning is an error.
+docs: $(DOCS_STAMP)
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --site-dir site
 
 # The fuzz campaign: every fuzz test (XML, YAML, MCAP and CLI mutations, scripts) with
 # FUZZ_SCALE times the examples make test gives it; prints the inputs tried. 0 tracebacks and
@@ -45,4 +55,4 @@ check-latest:
 	PYTHON=$(PYTHON) bash .ci/versions check-latest
 
 clean:
-	rm -rf $(VENV) .venv-latest runs build *.egg-info
+	rm -rf $(VENV) .venv-latest runs build site *.egg-info

@@ -1,5 +1,6 @@
-"""The README's Python API example runs as written (from the repository root's point of
-view: it reads docs/examples/spin_leaves.py and writes into runs/api-demo/, git-ignored)."""
+"""The Python API example of docs/python-api.md (moved there from the README) runs as
+written (from the repository root's point of view: it reads docs/examples/spin_leaves.py and
+writes into runs/api-demo/, git-ignored)."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def readme_example() -> str:
-    section = ROOT.joinpath("README.md").read_text().split("## Python API", 1)[1]
+    section = ROOT.joinpath("docs", "python-api.md").read_text().split("# The Python API", 1)[1]
     return re.search(r"```python\n(.*?)```", section, re.S).group(1)
 
 
