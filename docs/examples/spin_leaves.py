@@ -1,5 +1,5 @@
 """A leaf of your own: `Spin` turns the drone on the spot. Use it from XML with
-`cosearch run my_tree.xml --leaves docs/examples/spin_leaves.py` (README, "Your own leaves")."""
+`cosearch run my_tree.xml --leaves docs/examples/spin_leaves.py` (docs/leaves.md)."""
 
 import math
 
