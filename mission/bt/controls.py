@@ -74,8 +74,15 @@ def tick_once(root: Behaviour, ended: Callable[[Behaviour], None] | None = None)
         if ended is None:
             root.tick_once()
         else:
-            for node in root.tick():
-                ended(node)
+            ticking = root.tick()
+            for node in ticking:
+                try:
+                    ended(node)
+                except BaseException as exc:
+                    # Raised where the tree is (a watchdog's stop lands here often): the
+                    # traceback then runs through the nodes being ticked, as without `ended`.
+                    ticking.throw(exc)
+                    raise
         if root.status != Status.RUNNING or not take_wake_up(root):
             return root.status
 
