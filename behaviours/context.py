@@ -143,6 +143,17 @@ class AreaVisit:
 
 
 @dataclass
+class Milestones:
+    """When the mission passed the points a clock starts or stops at (mission ns), kept by
+    the leaves that pass them (the paper's clocks, result.json's centring times)."""
+
+    took_off_ns: int | None = None             # the first TakeOff succeeded
+    land_commanded_ns: int | None = None       # the first Land sent its land command
+    # marker -> (started, centred) of each CentreOnMarker that centred on it, in order
+    centrings: dict[str, list[tuple[int, int]]] = field(default_factory=dict)
+
+
+@dataclass
 class MissionContext:
     drone: Drone
     cobot: CoBot
@@ -165,6 +176,7 @@ class MissionContext:
     leg_trajectory: Trajectory = field(default_factory=Trajectory)  # the imagined-target legs only
     sightings: dict[str, Sighting] = field(default_factory=dict)
     centred: dict[str, int] = field(default_factory=dict)    # marker -> mission time centred
+    milestones: Milestones = field(default_factory=Milestones)
     last_seen: dict[str, tuple[float, float]] = field(default_factory=dict)  # marker -> odometry (fwd, left) m
     events: list[MissionEvent] = field(default_factory=list)
     commands_conflicting: int = 0

@@ -55,6 +55,8 @@ class TakeOff(MissionLeaf):
         error = self._target - nav.altitude_m
         if abs(error) <= ALTITUDE_TOLERANCE_M:
             self.feedback_message = f"flying at {nav.altitude_m:.2f} m"
+            if self.context.milestones.took_off_ns is None:
+                self.context.milestones.took_off_ns = self.now()
             return Status.SUCCESS
         # Altitude changes are not part of the search trajectory: not recorded.
         self.command(VelocityCommand(vz=CLIMB_GAIN_PER_M * error), record=False)
@@ -73,6 +75,8 @@ class Land(MissionLeaf):
         if self.observation.navdata.state != FlightState.LANDED:
             self.context.drone.land()
             self.log("landing")
+            if self.context.milestones.land_commanded_ns is None:
+                self.context.milestones.land_commanded_ns = self.now()
 
     def update(self) -> Status:
         state = self.observation.navdata.state

@@ -108,6 +108,7 @@ class CentreOnMarker(MissionLeaf):
                 self._inside = min(self._inside, self.port("hold_frames") - 1)
         if self._inside >= self.port("hold_frames"):
             self.context.centred.setdefault(marker, self.now())
+            self.context.milestones.centrings.setdefault(marker, []).append((self._start, self.now()))
             self.feedback_message = f"centred on {marker} ({error:.0f} px)"
             self.log(f"centred on {marker!r} after {(self.now() - self._start) * 1e-9:.2f} s")
             return Status.SUCCESS      # no command: the next node (or the runner's hover) flies

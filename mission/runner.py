@@ -153,6 +153,11 @@ class MissionResult:
     target_located_s: float | None = None                 # when it was put on the map
     stopped_by: str | None = None                         # the signal that stopped the mission (SIGTERM, ...)
     coverage: list[dict] = field(default_factory=list)    # per search area: floor seen (mission.coverage)
+    took_off_s: float | None = None                       # the first TakeOff succeeded
+    land_commanded_s: float | None = None                 # the first Land commanded the landing
+    # marker -> [started, centred] of each centring on it, and how long each took (s)
+    centrings: dict[str, list[tuple[float, float]]] = field(default_factory=dict)
+    centring_s: dict[str, list[float]] = field(default_factory=dict)
 
     @property
     def exit_code(self) -> int:
@@ -657,7 +662,19 @@ class MissionRunner:
             target_true_area=self.backend.area_at(*truth) if truth is not None else None,
             target_map_error_m=float(math.dist((located.x, located.y), truth)) if located and truth else None,
             target_located_s=(located.stamp_ns - start_ns) * 1e-9 if located is not None else None,
-            coverage=[c.to_dict() for c in self.coverage.report(self.time_low, truth is not None)])
+            coverage=[c.to_dict() for c in self.coverage.report(self.time_low, truth is not None)],
+            **_milestones(self.context.milestones, start_ns))
+
+
+def _milestones(milestones, start_ns: int) -> dict:
+    """The context's milestones for MissionResult: seconds from the mission start."""
+    def since(ns: int | None) -> float | None:
+        return None if ns is None else (ns - start_ns) * 1e-9
+
+    centrings = {marker: [(since(a), since(b)) for a, b in spans] for marker, spans in milestones.centrings.items()}
+    return {"took_off_s": since(milestones.took_off_ns), "land_commanded_s": since(milestones.land_commanded_ns),
+            "centrings": centrings,
+            "centring_s": {marker: [(b - a) * 1e-9 for a, b in spans] for marker, spans in milestones.centrings.items()}}
 
 
 def _visit_dict(visit, start_ns: int) -> dict:

@@ -16,13 +16,14 @@ paper's log stamped them), the time comparable to the paper's section 6 table. E
 exists twice: `paper-X` is the paper's protocol (its bundled `paper_*` tree, configs/
 paper.yaml), `X` is cosearch's own method (its tree, the default config). The clocks:
 - centre, paper-centre: from the first tick of centring (the marker in view after
-  take-off) to centred, the "centred on 'target' after X s" event ("time taken to reach
-  the center of marker", 6.1);
-- forward, paper-forward: from the start of the forward leg (the tick after TakeOff
-  succeeded) to centred over the target (within 50 px, 6.2);
+  take-off) to centred, the first centring on the target ("time taken to reach the
+  center of marker", 6.1);
+- forward, paper-forward: from the start of the forward leg (TakeOff succeeded) to
+  centred over the target (within 50 px, 6.2);
 - forward-return, paper-forward-return: from the start of the forward leg to the Land
-  command over home (the "landing" event; the firmware's blind descent that follows is
-  in mission_time_s);
+  command over home (the firmware's blind descent that follows is in mission_time_s).
+  The times are the milestones the leaves keep (behaviours.context.Milestones, in
+  MissionResult), not the wording of any log line;
 - cobot or a tree file: not defined (empty).
 The paper's log stamps whole seconds ("due to the precision of timestamp being 1ms [sic:
 1 s], it is possible that 0.9ms is considered as 0ms", 6.1), so paper_clock_s =
@@ -40,7 +41,6 @@ import logging
 import math
 import os
 import platform
-import re
 import signal
 import subprocess
 import sys
@@ -209,37 +209,34 @@ def _registry(leaves: tuple[str, ...]):
     return registry
 
 
-_CENTRED = re.compile(r"centred on 'target' after ([0-9.]+) s")
-
-
-def paper_interval(task: str, result, leg_start_s: float | None) -> tuple[float, float] | None:
-    """(start, stop) mission seconds of the paper's clock for this task (module docstring)."""
+def paper_interval(task: str, result) -> tuple[float, float] | None:
+    """(start, stop) mission seconds of the paper's clock for this task (module docstring),
+    from the milestones the leaves keep (MissionResult.took_off_s, centrings,
+    land_commanded_s)."""
     if result.status != "succeeded":
         return None
     experiment = task.removeprefix("paper-")
-    for e in result.events if experiment == "centre" else ():
-        m = _CENTRED.search(e["text"])
-        if m:
-            return e["t_s"] - float(m.group(1)), e["t_s"]
-    if leg_start_s is None or experiment not in ("forward", "forward-return"):
+    target = result.centrings.get("target", [])
+    if experiment == "centre":
+        return tuple(target[0]) if target else None
+    if result.took_off_s is None:
         return None
-    for e in result.events:
-        if experiment == "forward" and _CENTRED.search(e["text"]):
-            return leg_start_s, e["t_s"]
-        if experiment == "forward-return" and e["text"] == "landing" and result.landed:
-            return leg_start_s, e["t_s"]
+    if experiment == "forward" and target:
+        return result.took_off_s, target[0][1]
+    if experiment == "forward-return" and result.land_commanded_s is not None and result.landed:
+        return result.took_off_s, result.land_commanded_s
     return None
 
 
-def paper_time(task: str, result, leg_start_s: float | None) -> float | None:
+def paper_time(task: str, result) -> float | None:
     """The time comparable to the paper's number for this task, exact seconds."""
-    interval = paper_interval(task, result, leg_start_s)
+    interval = paper_interval(task, result)
     return None if interval is None else interval[1] - interval[0]
 
 
-def paper_clock(task: str, result, leg_start_s: float | None, seed: int) -> int | None:
+def paper_clock(task: str, result, seed: int) -> int | None:
     """The same time as the paper's whole-second log stamps would show it."""
-    interval = paper_interval(task, result, leg_start_s)
+    interval = paper_interval(task, result)
     if interval is None:
         return None
     phase = float(np.random.default_rng([seed, 0x1c1c]).random())
@@ -282,15 +279,6 @@ def run_trial(spec: SweepSpec, index: int, seed: int, log_dir: str | None) -> di
     from mission.recording import record_mission
 
     mission = _mission(spec, seed)
-    takeoff = [n for n in mission.root.iterate() if type(n).__name__ == "TakeOff"]
-    marks: dict[str, float] = {}
-
-    def watch(tick) -> None:
-        marks.setdefault("t0", tick.stamp_ns * 1e-9)
-        if "leg" not in marks and takeoff and takeoff[0].status.value == "SUCCESS":
-            marks["leg"] = tick.stamp_ns * 1e-9 - marks["t0"]
-
-    mission.runner.observers.append(watch)
     landings = object_sweep.LandingWatch(mission.sim)
     mission.runner.observers.append(landings)
     log = None
@@ -312,8 +300,8 @@ def run_trial(spec: SweepSpec, index: int, seed: int, log_dir: str | None) -> di
     return {
         "trial": index, "seed": seed, "success": success, "status": result.status,
         "reason": result.reason, "target_seen_s": result.target_seen_s,
-        "paper_time_s": paper_time(spec.task, result, marks.get("leg")),
-        "paper_clock_s": paper_clock(spec.task, result, marks.get("leg"), seed),
+        "paper_time_s": paper_time(spec.task, result),
+        "paper_clock_s": paper_clock(spec.task, result, seed),
         "mission_time_s": result.mission_time_s, "landing_error_m": result.landing_error_m,
         "landed_on_cobot": result.landed_on_cobot, "path_length_m": result.path_length_m,
         "ticks": result.ticks, "log": str(log) if log else "", "wall_time_s": result.wall_time_s, **extra,

@@ -217,19 +217,38 @@ def test_paper_clocks_start_and_stop_on_the_papers_events():
 
     from mission.sweep import paper_clock, paper_interval
 
-    events = [{"t_s": 2.0, "text": "taking off to 1.00 m"},
-              {"t_s": 11.2, "text": "centred on 'target' after 1.30 s"},
-              {"t_s": 20.4, "text": "landing"}]
-    result = SimpleNamespace(status="succeeded", events=events, landed=True)
-    assert paper_interval("paper-centre", result, 2.1) == pytest.approx((9.9, 11.2))
-    assert paper_interval("forward", result, 2.1) == (2.1, 11.2)
-    assert paper_interval("paper-forward-return", result, 2.1) == (2.1, 20.4)
-    assert paper_interval("cobot", result, 2.1) is None
-    assert paper_interval("forward", SimpleNamespace(status="failed", events=events, landed=False), 2.1) is None
-    clocks = [paper_clock("paper-centre", result, 2.1, seed) for seed in range(200)]
+    def result(**fields):
+        base = {"status": "succeeded", "landed": True, "took_off_s": 2.1, "land_commanded_s": 20.4,
+                "centrings": {"target": [(9.9, 11.2), (14.0, 15.0)], "home": [(18.0, 20.3)]},
+                "events": [{"t_s": 11.2, "text": "reworded: the log's wording is not read"}]}
+        return SimpleNamespace(**{**base, **fields})
+
+    assert paper_interval("paper-centre", result()) == (9.9, 11.2)            # the first centring
+    assert paper_interval("forward", result()) == (2.1, 11.2)
+    assert paper_interval("paper-forward-return", result()) == (2.1, 20.4)
+    assert paper_interval("cobot", result()) is None
+    assert paper_interval("forward", result(status="failed", landed=False)) is None
+    assert paper_interval("paper-forward-return", result(land_commanded_s=None)) is None
+    assert paper_interval("forward", result(centrings={"home": [(1.0, 2.0)]})) is None
+    clocks = [paper_clock("paper-centre", result(), seed) for seed in range(200)]
     assert set(clocks) == {1, 2}                              # 1.3 s in whole-second stamps
     assert sum(c == 2 for c in clocks) / len(clocks) == pytest.approx(0.3, abs=0.1)
-    assert clocks == [paper_clock("paper-centre", result, 2.1, seed) for seed in range(200)]
+    assert clocks == [paper_clock("paper-centre", result(), seed) for seed in range(200)]
+
+
+def test_a_flight_keeps_its_milestones_in_the_result():
+    """The clocks' start and stop points come from the leaves, in result.json too: TakeOff's
+    success, each centring (start, end, duration) and the Land command."""
+    from mission.missions import sim_mission
+
+    result = sim_mission("forward_return_land", "paper", seed=3).run()
+    assert result.status == "succeeded"
+    assert 0 < result.took_off_s < result.centrings["target"][0][0] < result.centrings["target"][0][1]
+    assert result.centrings["home"][-1][1] <= result.land_commanded_s < result.mission_time_s
+    assert result.centring_s["target"][0] == pytest.approx(
+        result.centrings["target"][0][1] - result.centrings["target"][0][0], abs=1e-9)
+    saved = result.to_dict()
+    assert saved["centring_s"] == result.centring_s and saved["took_off_s"] == result.took_off_s
 
 
 def test_an_object_search_summary_prints_its_own_lines():
