@@ -212,3 +212,34 @@ def test_halting_the_root_reaches_every_running_leaf() -> None:
     root.stop(Status.INVALID)
     assert [leaf.halts for leaf in leaves] == [1, 1, 1]
     assert all(leaf.status == Status.INVALID for leaf in leaves)
+
+
+# --- SKIPPED is its own outcome -------------------------------------------------------
+
+class EndsIdle(Scripted):
+    """A leaf whose update() returns INVALID: no status at all."""
+
+    def update(self) -> Status:
+        self.ticks += 1
+        return Status.INVALID
+
+
+@pytest.mark.parametrize("parent", [Sequence, Fallback, ReactiveSequence, ReactiveFallback])
+def test_a_child_that_ends_its_tick_invalid_is_an_error_not_a_skip(parent) -> None:
+    """BT.CPP throws when a child returns IDLE; cosearch used to count it as SKIPPED (both
+    read INVALID), so a Sequence would step over it and succeed."""
+    tree = parent([EndsIdle("S", name="Broken"), Scripted("S")])
+    with pytest.raises(RuntimeError, match=r"^Broken ended its tick with no status \(INVALID\)"):
+        tick(tree)
+
+
+def test_a_skipped_child_is_still_stepped_over() -> None:
+    from mission.bt import attach_conditions
+
+    skipped, after = Scripted("S", name="skipped"), Scripted("S")
+    attach_conditions(skipped, {"_skipIf": "true"})
+    seq = Sequence([skipped, after])
+    assert tick(seq) == S and skipped.ticks == 0 and after.ticks == 1
+    alone = Scripted("S")
+    attach_conditions(alone, {"_skipIf": "true"})
+    assert tick(Sequence([alone])) == Status.INVALID          # all skipped: the Sequence is SKIPPED

@@ -24,11 +24,12 @@ from py_trees.common import Status
 
 from behaviours.base import Port, PortsMixin
 
-SKIPPED = Status.INVALID
+SKIPPED = Status.INVALID      # a skipped node reads INVALID (BT.CPP keeps it IDLE) and is marked so
+_SKIPPED_MARK = "bt_skipped"
 _WAKE_UP = "_cosearch_wake_up"
 RESET_LISTENER = "bt_on_reset"      # a node attribute: called with the node when its parent halts or resets it
 
-__all__ = ["Control", "Sequence", "ReactiveSequence", "SequenceWithMemory", "Fallback",
+__all__ = ["TickFrame", "mark_skipped", "unmark_skipped", "check_ended", "Control", "Sequence", "ReactiveSequence", "SequenceWithMemory", "Fallback",
            "ReactiveFallback", "AsyncSequence", "AsyncFallback", "SKIPPED", "halt", "emit_wake_up", "take_wake_up", "tick_once"]
 
 
@@ -87,7 +88,50 @@ def tick_once(root: Behaviour, ended: Callable[[Behaviour], None] | None = None)
             return root.status
 
 
-class Control(PortsMixin, py_trees.composites.Composite):
+def mark_skipped(node: Behaviour) -> Status:
+    """`node` ends this tick SKIPPED (returns SKIPPED): its parent steps over it."""
+    node.__dict__[_SKIPPED_MARK] = True
+    node.status = SKIPPED
+    return SKIPPED
+
+
+def unmark_skipped(node: Behaviour) -> None:
+    """A new tick of `node` begins: last tick's SKIPPED no longer holds."""
+    node.__dict__.pop(_SKIPPED_MARK, None)
+
+
+def check_ended(child: Behaviour) -> None:
+    """A child that ends its tick INVALID without being SKIPPED (a leaf whose update()
+    returned INVALID) is an error, as BT.CPP's "A children should not return IDLE"."""
+    if child.status == Status.INVALID and not child.__dict__.get(_SKIPPED_MARK):
+        raise RuntimeError(f"{child.name} ended its tick with no status (INVALID): a node returns RUNNING, "
+                           "SUCCESS or FAILURE (SKIPPED only through _skipIf, _while and the nodes that skip)")
+
+
+class TickFrame:
+    """The tick every BT.CPP control and decorator shares: initialise unless RUNNING, run
+    `_run()` (a generator that ticks children, each through `_ticked`, and returns this
+    tick's status), then stay RUNNING or stop with the result; SKIPPED is marked."""
+
+    def tick(self) -> Iterator[Behaviour]:
+        unmark_skipped(self)
+        if self.status != Status.RUNNING:
+            self.initialise()
+        new_status = yield from self._run()
+        if new_status == Status.RUNNING:
+            self.status = Status.RUNNING
+        else:
+            self.stop(new_status)
+            if new_status == SKIPPED:
+                mark_skipped(self)
+        yield self
+
+    def _ticked(self, child: Behaviour) -> Iterator[Behaviour]:
+        yield from child.tick()
+        check_ended(child)
+
+
+class Control(TickFrame, PortsMixin, py_trees.composites.Composite):
     """Base of the BT.CPP controls: ports, the tick frame and halt handling.
 
     Subclasses implement `_run()`, a generator that ticks children (yielding what their
@@ -120,17 +164,7 @@ class Control(PortsMixin, py_trees.composites.Composite):
 
     def _tick_child(self, child: Behaviour) -> Iterator[Behaviour]:
         self.current_child = child
-        yield from child.tick()
-
-    def tick(self) -> Iterator[Behaviour]:
-        if self.status != Status.RUNNING:
-            self.initialise()
-        new_status = yield from self._run()
-        if new_status == Status.RUNNING:
-            self.status = Status.RUNNING
-        else:
-            self.stop(new_status)
-        yield self
+        yield from self._ticked(child)
 
     def stop(self, new_status: Status = Status.INVALID) -> None:
         if new_status == Status.INVALID:

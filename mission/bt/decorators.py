@@ -22,7 +22,7 @@ from py_trees.behaviour import Behaviour
 from py_trees.common import Access, Status
 
 from behaviours.base import Port, PortError, PortsMixin, Scope, is_reference, reference_key, scope_of
-from mission.bt.controls import SKIPPED, emit_wake_up, halt
+from mission.bt.controls import SKIPPED, TickFrame, emit_wake_up, halt
 
 __all__ = ["Decorator", "SteppedDecorator", "Inverter", "ForceSuccess", "ForceFailure", "KeepRunningUntilFailure",
            "RetryUntilSuccessful", "Repeat", "Timeout", "Delay", "RunOnce", "SubTree"]
@@ -31,7 +31,7 @@ _COMPLETED = (Status.SUCCESS, Status.FAILURE)
 _KEY_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 
 
-class Decorator(PortsMixin, py_trees.decorators.Decorator):
+class Decorator(TickFrame, PortsMixin, py_trees.decorators.Decorator):
     """Base of the BT.CPP decorators: one child, ports, the tick frame and halt handling.
 
     Subclasses either implement `update()` (the child is ticked first, as in py_trees) or
@@ -53,21 +53,11 @@ class Decorator(PortsMixin, py_trees.decorators.Decorator):
         self._clear()
 
     def _tick_child(self) -> Iterator[Behaviour]:
-        yield from self.decorated.tick()
+        yield from self._ticked(self.decorated)
 
     def _run(self) -> Iterator[Behaviour]:
         yield from self._tick_child()
         return self.update()
-
-    def tick(self) -> Iterator[Behaviour]:
-        if self.status != Status.RUNNING:
-            self.initialise()
-        new_status = yield from self._run()
-        if new_status == Status.RUNNING:
-            self.status = Status.RUNNING
-        else:
-            self.stop(new_status)
-        yield self
 
     def stop(self, new_status: Status = Status.INVALID) -> None:
         if new_status == Status.INVALID:

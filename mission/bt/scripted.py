@@ -27,7 +27,7 @@ from py_trees.common import Status
 
 from behaviours.base import Leaf, Port, PortError, PortsMixin, is_reference
 from behaviours.context import RUNNER_KEYS
-from mission.bt.controls import SKIPPED
+from mission.bt.controls import SKIPPED, mark_skipped, unmark_skipped
 from mission.bt.decorators import SteppedDecorator
 from mission.bt.loops import status_named
 from mission.bt.script import Environment, Script, ScriptError, describe, parse_script, truthy
@@ -258,10 +258,13 @@ def attach_conditions(node: Behaviour, sources: Mapping[str, str], enums: Mappin
     plain_stop = type(node).stop.__get__(node)
 
     def tick() -> Iterator[Behaviour]:
+        unmark_skipped(node)
         status = conditions.before(node)
         if status is not None:
-            node.status = status    # SKIPPED is INVALID: the parent steps over the node
-            if status != SKIPPED:
+            if status == SKIPPED:
+                mark_skipped(node)      # the parent steps over the node
+            else:
+                node.status = status
                 conditions.after(node, status)
             yield node
             return
