@@ -39,6 +39,7 @@ from typing import Any, ClassVar, Literal
 
 import py_trees
 from py_trees.common import Access, Status
+from robots.errors import CosearchError
 
 __all__ = [
     "REQUIRED", "Port", "PortError", "PortsMixin", "Leaf", "Scope",
@@ -80,7 +81,7 @@ _TRUE = {"true", "True", "TRUE", "1"}
 _FALSE = {"false", "False", "FALSE", "0"}
 
 
-class PortError(ValueError):
+class PortError(CosearchError):
     """A port is missing, unknown, of the wrong type, or unreadable; one sentence."""
 
 

@@ -14,6 +14,7 @@ import struct
 from dataclasses import dataclass
 from pathlib import Path
 from typing import BinaryIO
+from robots.errors import CosearchError
 
 __all__ = ["MAGIC", "BtlogError", "BtlogWriter", "Btlog", "read_btlog", "pack_transition", "unpack_transitions"]
 
@@ -35,7 +36,7 @@ def unpack_transitions(body: bytes) -> tuple[tuple[int, int, int], ...]:
                  for i in range(0, whole, _RECORD))
 
 
-class BtlogError(ValueError):
+class BtlogError(CosearchError):
     """A file that is not a FileLogger2 log, in one sentence."""
 
 

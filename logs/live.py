@@ -34,6 +34,7 @@ from typing import Any
 
 import foxglove
 from foxglove import Context
+from robots.errors import CosearchError
 
 LIVE_HOST = "127.0.0.1"
 LIVE_PORT = 8765
@@ -49,7 +50,7 @@ _CLOSE_TIMEOUT_S = 1.0              # for a relayed connection's goodbye when it
 _log = logging.getLogger("cosearch.live")
 
 
-class LiveViewError(RuntimeError):
+class LiveViewError(CosearchError, RuntimeError):
     """The live view cannot listen where asked; the message is one sentence for the user."""
 
 

@@ -47,6 +47,7 @@ from robots.interfaces import AccessUnit, CoBotStatus, FrameView, LinkStatus, Na
 from robots.conventions import apply_view
 from robots.video import H264Decoder, is_self_contained_keyframe
 from control import VelocityCommand
+from robots.errors import CosearchError
 
 MAGIC = b"\x89MCAP0\r\n"
 _FOOTER_LEN = 1 + 8 + 8 + 8 + 4     # opcode, length, summary_start, summary_offset_start, crc
@@ -56,7 +57,7 @@ _FOOTER_LEN = 1 + 8 + 8 + 8 + 4     # opcode, length, summary_start, summary_off
 REPLAY_TOPICS = [m.IMAGE, m.NAVDATA, m.COBOT, m.CMD_VEL, m.BT_STATUS, m.CHART_STATUS, m.SAFE_LANDING]
 
 
-class LogError(ValueError):
+class LogError(CosearchError):
     """A log that cannot be read as asked: missing, not MCAP, damaged, or not replayable."""
 
 

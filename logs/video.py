@@ -16,9 +16,10 @@ import numpy as np
 from perception.annotate import draw_detections
 from perception.vision import Detections
 from robots.video import H264Decoder, is_self_contained_keyframe
+from robots.errors import CosearchError
 
 
-class VideoError(ValueError):
+class VideoError(CosearchError):
     """The video cannot be written; the message is one sentence for the user."""
 
 

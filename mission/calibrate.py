@@ -25,7 +25,8 @@ from pathlib import Path
 
 import yaml
 
-from mission.sweep import PAPER_CONFIG, PAPER_RESULTS, SweepSpec, run_sweep
+from mission.sweep import PAPER_CONFIG, SweepSpec, run_sweep
+from mission.sweep_report import PAPER_RESULTS
 from robots.profiles import profile_names
 from robots.schema import load_yaml
 

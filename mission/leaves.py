@@ -17,12 +17,13 @@ from py_trees.behaviour import Behaviour
 
 from behaviours.base import Leaf
 from mission.registry import NodeRegistry
+from robots.errors import CosearchError
 
 # Modules of cosearch and py_trees: their nodes are part of the install, not a leaf module.
 _OURS = ("behaviours", "mission", "control", "perception", "robots", "logs", "py_trees")
 
 
-class LeafModuleError(ValueError):
+class LeafModuleError(CosearchError):
     """A leaves file that cannot be loaded; the message is one sentence naming the file."""
 
 

@@ -58,6 +58,7 @@ import numpy as np
 
 from mission import object_sweep
 from mission.sweep_report import paper_table, save_plot, task_metrics
+from robots.errors import CosearchError
 
 PAPER_CONFIG = Path(__file__).with_name("configs") / "paper.yaml"
 
@@ -90,7 +91,7 @@ def csv_fields(task: str, searches_objects: bool = False) -> tuple[str, ...]:
     return (*CSV_FIELDS, *object_sweep.FIELDS) if task == object_sweep.TASK or searches_objects else CSV_FIELDS
 
 
-class SweepError(ValueError):
+class SweepError(CosearchError):
     """A bad sweep request (unknown task, missing file); the message is one sentence."""
 
 

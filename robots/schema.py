@@ -15,9 +15,10 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from robots.errors import CosearchError
 
 
-class ConfigError(ValueError):
+class ConfigError(CosearchError):
     """A configuration file is wrong; the message is one sentence for the user."""
 
 

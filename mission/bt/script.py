@@ -38,6 +38,7 @@ import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol
+from robots.errors import CosearchError
 
 __all__ = ["ScriptError", "Variables", "Environment", "Script", "parse_script", "describe", "truthy", "MAX_SCRIPT_CHARS"]
 
@@ -67,7 +68,7 @@ _BINDING = {**{op: 2 for op in _ASSIGN}, "?": 4, "||": 6, "&&": 8, **{op: 10 for
 _PREFIX_BINDING = 20
 
 
-class ScriptError(ValueError):
+class ScriptError(CosearchError):
     """A script that does not parse or fails while running; `position` counts from 1."""
 
     def __init__(self, message: str, position: int | None = None) -> None:

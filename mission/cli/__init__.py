@@ -17,7 +17,7 @@ from typing import Any
 
 from mission.cli import drone, logs, run, sweep, tools, tree
 from mission.cli.common import EXIT_BROKEN_PIPE, EXIT_INTERRUPTED, EXIT_USAGE, Parser, UsageError
-from robots.schema import ConfigError
+from robots.errors import CosearchError
 
 COMMAND_MODULES = (run, sweep, logs, tree, tools, drone)
 
@@ -70,9 +70,6 @@ def _drop_stdout() -> None:
 
 
 def _main(argv: list[str] | None) -> int:
-    from mission.leaves import LeafModuleError
-    from mission.xml import TreeError
-
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -80,7 +77,7 @@ def _main(argv: list[str] | None) -> int:
             parser.print_help()
             return EXIT_USAGE
         return args.handler(args)
-    except (UsageError, ConfigError, TreeError, LeafModuleError) as exc:
+    except CosearchError as exc:      # every bad input of every command: one sentence, exit 2
         text = str(exc)
         print(text if text.startswith("cosearch") else f"cosearch: {text}", file=sys.stderr)
         return EXIT_USAGE

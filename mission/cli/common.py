@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable
 from pathlib import Path
+from robots.errors import CosearchError
 
 EXIT_OK = 0
 EXIT_FAILED = 1          # the mission (or a sweep trial) did not succeed, a replay diverged
@@ -14,7 +15,7 @@ EXIT_INTERRUPTED = 130   # Ctrl-C: the drone landed, finished work kept
 EXIT_BROKEN_PIPE = 141   # stdout's reader went away (`| head`): 128 + SIGPIPE, as a killed tool's
 
 
-class UsageError(Exception):
+class UsageError(CosearchError):
     """A bad command-line argument or input file; the message is one sentence."""
 
 

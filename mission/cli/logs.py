@@ -20,6 +20,7 @@ from typing import TextIO
 
 
 from logs.reader import LogError, McapLog
+from robots.errors import CosearchError
 from mission.cli.common import EXIT_FAILED, EXIT_OK, EXIT_USAGE, add_leaves_option, cli_registry
 
 _CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f]")
@@ -62,10 +63,6 @@ def run_log_command(args: argparse.Namespace, out: TextIO | None = None, err: Te
     """Run `replay` or `log ...` from parsed arguments; returns the exit code."""
     out = out or sys.stdout
     err = err or sys.stderr
-    from mission.leaves import LeafModuleError
-    from mission.xml import TreeError
-    from robots.schema import ConfigError
-
     try:
         if args.command == "replay":
             return _replay(args, out)
@@ -80,7 +77,7 @@ def run_log_command(args: argparse.Namespace, out: TextIO | None = None, err: Te
             return EXIT_USAGE
         print(f"cosearch: not a log command: {args.command}", file=err)
         return EXIT_USAGE
-    except (LogError, TreeError, ConfigError, LeafModuleError) as exc:
+    except CosearchError as exc:
         print(f"cosearch: {exc}", file=err)
         return EXIT_USAGE
 

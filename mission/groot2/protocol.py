@@ -20,6 +20,7 @@ from enum import Enum
 from typing import Any
 
 from logs.btlog import pack_transition
+from robots.errors import CosearchError
 
 __all__ = ["PROTOCOL_ID", "RequestType", "RequestHeader", "ProtocolError", "Hook", "reply_header",
            "tree_uuid", "transitions_body", "STATUS_NAMES", "status_of"]
@@ -44,7 +45,7 @@ class RequestType(Enum):
     GET_TRANSITIONS = "t"     # the transitions recorded since the last call, 9 bytes each
 
 
-class ProtocolError(ValueError):
+class ProtocolError(CosearchError):
     """A request that cannot be served; its text is the error reply's second frame."""
 
 

@@ -38,6 +38,7 @@ from mission.groot2.protocol import (Hook, ProtocolError, RequestHeader, Request
                                      status_of, transitions_body, tree_uuid)
 from mission.groot2.status import FAILURE, SUCCESS, StatusTracker
 from mission.groot2.tree import GrootTree
+from robots.errors import CosearchError
 
 __all__ = ["DEFAULT_PORT", "LOOPBACK", "Groot2Error", "Groot2Publisher", "blackboard_values"]
 
@@ -50,7 +51,7 @@ _PRE, _POST = 0, 1
 _STATUSES = {SUCCESS: Status.SUCCESS, FAILURE: Status.FAILURE}
 
 
-class Groot2Error(RuntimeError):
+class Groot2Error(CosearchError, RuntimeError):
     """The publisher cannot start (a port in use, an address not of this machine)."""
 
 

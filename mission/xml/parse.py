@@ -15,6 +15,7 @@ from defusedxml import DefusedXmlException
 from defusedxml.ElementTree import DefusedXMLParser
 
 from robots.schema import file_kind
+from robots.errors import CosearchError
 
 MAX_BYTES = 1_000_000      # a mission tree is a few kB; this is generous
 MAX_ELEMENTS = 20_000      # elements in the file
@@ -22,7 +23,7 @@ MAX_DEPTH = 64             # element nesting in the file
 _POSITION = re.compile(r":\s*line \d+, column \d+\s*$")
 
 
-class TreeError(ValueError):
+class TreeError(CosearchError):
     """A behaviour-tree file is wrong; the message is one sentence with file and line."""
 
 

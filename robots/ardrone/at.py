@@ -28,6 +28,7 @@ import threading
 from dataclasses import dataclass
 
 from control.command import VelocityCommand
+from robots.errors import CosearchError
 
 MAX_DATAGRAM = 1024
 
@@ -167,7 +168,7 @@ class ATEncoder:
 
 # Parsing: what the drone (our emulator) does with a datagram. ---------------------------
 
-class ATParseError(ValueError):
+class ATParseError(CosearchError):
     """A datagram or command that is not well-formed AT text."""
 
 

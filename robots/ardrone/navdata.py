@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 
 from robots.conventions import Conventions
 from robots.interfaces import FlightState, NavData
+from robots.errors import CosearchError
 
 NAVDATA_HEADER = 0x55667788
 NAVDATA_HEADERS = (0x55667788, 0x55667789)   # node-ar-drone's NAVDATA_HEADER1 and 2
@@ -52,7 +53,7 @@ _DEMO = struct.Struct("<IIfffifffI9f3fII9f3f")
 assert _DEMO.size + OPTION_HEADER_SIZE == DEMO_OPTION_SIZE
 
 
-class NavdataError(ValueError):
+class NavdataError(CosearchError):
     """A packet that is not well-formed navdata (bad header, sizes, checksum or values)."""
 
 

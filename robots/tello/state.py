@@ -12,12 +12,13 @@ from dataclasses import dataclass, fields
 from control.command import VelocityCommand
 from robots.conventions import Conventions
 from robots.interfaces import FlightState, NavData
+from robots.errors import CosearchError
 
 MAX_TOF_CM = 1000                 # SDK: `tof?` reads 30..1000 cm; larger values are out of range
 RC_LIMIT = 100                    # SDK: `rc` stick values are -100..100
 
 # The state string ------------------------------------------------------------------------
-class TelloStateError(ValueError):
+class TelloStateError(CosearchError):
     """A state datagram that is not a well-formed SDK 3.0 state string."""
 
 
