@@ -6,8 +6,9 @@ from control.attitude import AttitudeHistory
 from control.command import VelocityCommand
 from control.descent import DescentGains, DescentScaling
 from control.heading import heading_change, rotate, rotate_command
-from control.image_controller import ControllerGains, ControlTerms, ImageFrameController, make_controller
+from control.image_controller import ControllerGains, ControlTerms, ImageFrameController
 from control.paper_controller import PaperController
+from control.presets import make_controller
 from control.imagined import IMAGE_CENTRE, Direction, direction_of, imagined_target, unit_vector
 from control.patterns import (
     ExecutorState,

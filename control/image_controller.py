@@ -2,7 +2,7 @@
 
 The paper's law as published is control.paper_controller.PaperController; this module
 holds the gains both use and ImageFrameController, the improved PID behind the same
-interface. make_controller(name) returns either.
+interface. control.presets.make_controller(name) returns either.
 
 The drone sits at the image centre (cu, cv) = (320, 180); the target, a detected marker or an
 imagined point, is at (u, v). With the error e = target - current in pixels (eq. 1-2),
@@ -322,21 +322,4 @@ def level_pixel(uv: PixelPoint, attitude: tuple[float, float], focal_px: float) 
     right, v down)."""
     roll, pitch = attitude
     return (float(uv[0]) - focal_px * math.tan(roll), float(uv[1]) + focal_px * math.tan(pitch))
-
-
-_PRESETS = ("improved", "paper")
-
-
-def make_controller(name: str, **overrides):
-    """A fresh controller for a preset name: "paper" (PaperController, eq. 1-4) or
-    "improved" (ImageFrameController, the PID); `overrides` replace fields of its gains
-    (focal_px from the platform's camera, a leaf's threshold_px)."""
-    from control.paper_controller import PaperController   # it imports this module's gains
-
-    key = name.strip().lower() if isinstance(name, str) else name
-    if key == "paper":
-        return PaperController(dataclasses.replace(ControllerGains.paper(), **overrides))
-    if key == "improved":
-        return ImageFrameController(dataclasses.replace(ControllerGains.improved(), **overrides))
-    raise ValueError(f"Unknown controller {name!r}; expected one of: {', '.join(_PRESETS)}.")
 

@@ -21,7 +21,8 @@ from mission.hardware import HardwareBackend, drone_profile, open_drone
 from mission.registry import NodeRegistry, default_registry
 from mission.runner import MissionResult, MissionRunner, SimBackend, Tick
 from mission.worlds import resolve_world
-from mission.xml import export_tree, load_tree
+from mission.statechart_node import StateChart
+from mission.xml import export_tree, load_charts, load_tree
 from perception import Vision, VisualOdometry
 from robots.clock import WallClock
 from robots.interfaces import CoBot
@@ -34,8 +35,6 @@ from robots.sim.world import World
 
 def mission_registry() -> NodeRegistry:
     """BT.CPP built-ins, the mission leaves and the StateChart node."""
-    from mission.statechart_node import StateChart
-
     registry = register_mission_leaves(default_registry())
     registry.register(StateChart)
     return registry
@@ -183,6 +182,7 @@ def sim_mission(tree: str | Path | Behaviour = "cobot_search", world: str | Worl
     config = config.with_overrides(controller=controller, profile=profile)
     if isinstance(tree, Behaviour):
         root = tree
+        load_charts(root, registry)     # a StateChart built in Python: its chart, with these nodes
     else:
         root = load_tree(tree_path(str(tree)), registry)
     check_tree_markers(config, root)
@@ -236,6 +236,8 @@ def hardware_mission(tree: str | Path | Behaviour, url: str, *, controller: str 
     registry = registry or mission_registry()
     config = (config or load_config()).with_overrides(controller=controller, profile=profile or drone_profile(url))
     root = tree if isinstance(tree, Behaviour) else load_tree(tree_path(str(tree)), registry)
+    if isinstance(tree, Behaviour):
+        load_charts(root, registry)
     check_tree_markers(config, root)
     tree_xml = export_tree(root, registry)
     platform = load_profile(config.profile)

@@ -16,7 +16,8 @@ import numpy as np
 from shapely.geometry import Point, Polygon
 from shapely.ops import unary_union
 
-from robots.sim.world import World, parse_world
+from robots.sim.world import World
+from robots.sim.world_file import parse_world
 
 CORRIDOR_Y = (4.4, 5.6)            # the corridor's walls (m); rooms open off both sides
 ROOM_SIZE_M = (2.4, 5.0)           # room width and depth, each drawn uniformly

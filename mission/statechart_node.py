@@ -9,6 +9,7 @@ activities (innermost state last entered first) and stops the chart.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +20,7 @@ from behaviours.base import Leaf, Port, PortError
 from behaviours.context import BATTERY_LOW_KEY, COBOT_STATUS_KEY, OBSERVATION_KEY, TIME_LOW_KEY
 from mission.statechart import (FAILURE_FINALS, LINK_LOST_S, Activity, ChartDocument, ChartModel, load_chart_class,
                                 read_chart)
+from mission.bt import SubTree
 from mission.xml.parse import TreeError
 from robots.interfaces import CoBotState
 
@@ -50,6 +52,7 @@ class StateChart(Leaf):
     (MissionContext.charts)."""
 
     PORTS = (Port("src", str, description="the .scxml chart, relative to the tree file"),)
+    RUNS_CHART = True       # mission.xml.load_charts loads it with the tree's registry and loader
 
     def __init__(self, name: str | None = None, **ports: Any) -> None:
         super().__init__(name, **ports)
@@ -70,14 +73,18 @@ class StateChart(Leaf):
             return Path(where.rsplit(":", 1)[0]).parent / src
         return src
 
-    def load(self, registry: Any, text: str | None = None) -> ChartDocument:
+    def load(self, registry: Any, text: str | None = None,
+             load_tree: Callable[..., Behaviour] | None = None) -> ChartDocument:
         """Read and check the chart (from `text` when a log carries it) and build every
-        activity once, so a bad src or param fails now, with the chart's file and line."""
+        activity once, so a bad src or param fails now, with the chart's file and line.
+        `load_tree(path, registry, tree_id)` builds an activity that is a tree file
+        (mission.xml.load_charts gives its own)."""
         path = self.chart_path()
         self.document = read_chart(text, str(path)) if text is not None else read_chart(path)
         self.chart_text = self.document.original
         self._class = load_chart_class(self.document)
         self._registry = registry
+        self._load_tree = load_tree
         # Built once now: a bad src or port fails here; the runner reads what they search for.
         self._prototypes = [self._build(a) for acts in self.document.activities.values() for a in acts]
         return self.document
@@ -96,11 +103,12 @@ class StateChart(Leaf):
                     raise TreeError(f"{where}: invoke src {src!r}: unknown node {node_id!r}")
                 node = self._registry.get(node_id).build(activity.id, [], dict(activity.params))
             else:
-                from mission.bt import SubTree
-                from mission.xml import load_tree
+                if self._load_tree is None:
+                    raise TreeError(f"{where}: invoke src {src!r}: a tree file is built by the tree loader; load "
+                                    "the chart with mission.xml (load_tree or load_charts)")
                 file, _, tree_id = src.partition("#")
                 path = Path(file) if Path(file).is_absolute() else Path(self.document.source).parent / file
-                inner = load_tree(path, self._registry, tree_id or None)
+                inner = self._load_tree(path, self._registry, tree_id or None)
                 node = SubTree(tree_id or path.stem, inner, name=activity.id, **activity.params)
         except PortError as exc:
             raise TreeError(f"{where}: {exc}") from None
@@ -114,9 +122,9 @@ class StateChart(Leaf):
     def setup(self, **kwargs: Any) -> None:
         super().setup(**kwargs)
         self._setup_kwargs = kwargs
-        if self.document is None:       # built in Python: load with the mission's own nodes
-            from mission.missions import mission_registry
-            self.load(mission_registry())
+        if self.document is None:
+            raise TreeError(f"StateChart {self.name!r}: its chart is not loaded: mission.xml.load_charts(root, "
+                            "registry) loads a tree built in Python (sim_mission and hardware_mission do)")
 
     # Running ------------------------------------------------------------------------------
     def initialise(self) -> None:

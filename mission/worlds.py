@@ -5,7 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from mission.bundled import bundled_names, bundled_path
-from robots.sim.world import World, load_world
+from robots.sim.world import World
+from robots.sim.world_file import load_world
 
 
 def world_names() -> list[str]:

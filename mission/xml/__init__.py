@@ -22,13 +22,14 @@ literals and `_autoremap`; `" {k} "` is the reference `{k}`. Rejected with a cle
 message: `<include>` and BT.CPP 3's `SequenceStar`.
 """
 
-from mission.xml.build import MAX_NODES, MAX_TREE_DEPTH, build_tree, check_loops, checked_document, load_tree
+from mission.xml.build import (MAX_NODES, MAX_TREE_DEPTH, build_tree, check_loops, checked_document, load_charts,
+                               load_tree)
 from mission.xml.check import TreeDefinition, TreeDocument, TreeWarning, parse_document
 from mission.xml.export import export_tree, tree_nodes_model
 from mission.xml.parse import MAX_BYTES, MAX_DEPTH, MAX_ELEMENTS, TreeError, XmlElement
 from mission.xml.render import count_nodes, render_tree, to_dot
 from mission.xml.values import check_values
 
-__all__ = ["TreeError", "TreeWarning", "TreeDocument", "TreeDefinition", "XmlElement", "parse_document", "build_tree", "check_loops", "load_tree",
+__all__ = ["TreeError", "TreeWarning", "TreeDocument", "TreeDefinition", "XmlElement", "parse_document", "build_tree", "check_loops", "load_tree", "load_charts",
            "check_values", "checked_document", "export_tree", "tree_nodes_model", "to_dot", "render_tree", "count_nodes",
            "MAX_BYTES", "MAX_ELEMENTS", "MAX_DEPTH", "MAX_NODES", "MAX_TREE_DEPTH"]

@@ -178,10 +178,11 @@ def load_tree(path_or_text: str | Path | bytes, registry: NodeRegistry, main_tre
 def load_chart_root(path: Path, registry: NodeRegistry, charts: dict[str, str] | None = None) -> Behaviour:
     """A chart file as a mission of its own: a StateChart node over it (cosearch run
     chart.scxml)."""
-    from mission.statechart_node import StateChart
-
-    node = StateChart(name=path.stem, src=str(path.resolve()))
-    node.load(registry, (charts or {}).get(str(path.resolve())))
+    if "StateChart" not in registry:
+        raise TreeError(f"{path}: a chart runs in a StateChart node, which this registry does not hold "
+                        "(mission.missions.mission_registry() does)")
+    node = registry.get("StateChart").cls(name=path.stem, src=str(path.resolve()))
+    node.load(registry, (charts or {}).get(str(path.resolve())), load_tree=load_tree)
     return node
 
 
@@ -197,5 +198,5 @@ def load_charts(root: Behaviour, registry: NodeRegistry, charts: dict[str, str] 
     chart's activities may be the user's leaves); `charts` (a log's attachments: path ->
     text) stands in for the files."""
     for node in root.iterate():
-        if type(node).__name__ == "StateChart" and hasattr(node, "load"):
-            node.load(registry, _chart_text(node, charts))
+        if getattr(node, "RUNS_CHART", False):     # a StateChart node (mission.statechart_node)
+            node.load(registry, _chart_text(node, charts), load_tree=load_tree)

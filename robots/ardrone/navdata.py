@@ -30,7 +30,8 @@ from dataclasses import dataclass, field
 
 from robots.conventions import Conventions
 from robots.interfaces import FlightState, NavData
-from robots.errors import CosearchError
+from robots.ardrone.errors import NavdataError
+from robots.ardrone.options import OPTION_TAGS, option_fields
 
 NAVDATA_HEADER = 0x55667788
 NAVDATA_HEADERS = (0x55667788, 0x55667789)   # node-ar-drone's NAVDATA_HEADER1 and 2
@@ -51,10 +52,6 @@ _OPTION = struct.Struct("<HH")
 # detection_camera_type, drone_camera_rot (3x3), drone_camera_trans (3).
 _DEMO = struct.Struct("<IIfffifffI9f3fII9f3f")
 assert _DEMO.size + OPTION_HEADER_SIZE == DEMO_OPTION_SIZE
-
-
-class NavdataError(CosearchError):
-    """A packet that is not well-formed navdata (bad header, sizes, checksum or values)."""
 
 
 class DroneStateBits(enum.IntFlag):
@@ -255,7 +252,6 @@ class NavdataPacket:
 
     def option(self, name: str) -> dict[str, float | tuple] | None:
         """The fields of an option by name (robots.ardrone.options), None if not sent."""
-        from robots.ardrone.options import OPTION_TAGS, option_fields   # it imports NavdataError from here
         tag = OPTION_TAGS[name]
         return option_fields(tag, self.options[tag]) if tag in self.options else None
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import struct
 
-from robots.ardrone.navdata import NavdataError
+from robots.ardrone.errors import NavdataError
 
 # tag -> (option name, "field:code[count] ..."); codes are the struct module's.
 _SPECS: dict[int, tuple[str, str]] = {

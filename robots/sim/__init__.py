@@ -6,7 +6,8 @@ from robots.sim.cobot import SimCoBot, shortest_path
 from robots.sim.drone import LandingResult, SimDrone
 from robots.sim.faults import FAULT_KINDS, Fault, FaultError, FaultSchedule, parse_fault
 from robots.sim.simulator import GroundTruth, Scene, SimClock, Simulation
-from robots.sim.world import World, load_world, parse_world
+from robots.sim.world import World
+from robots.sim.world_file import load_world, parse_world
 
 __all__ = ["BottomCameraRenderer", "CameraPose", "FAULT_KINDS", "Fault", "FaultError", "FaultSchedule",
            "GroundTruth", "LandingResult", "Scene",

@@ -39,14 +39,12 @@ import json
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from robots.schema import ConfigError
-
-if TYPE_CHECKING:  # world.py imports this module to read a world's `faults:` section
-    from robots.sim.world import World
+from robots.sim.world import World
 
 TRIGGERS = ("start", "takeoff", "sighting")
 NS = 1_000_000_000
@@ -516,7 +514,7 @@ def _episodes(index: int, fault: Fault, rng: np.random.Generator) -> list[Episod
     return one()     # frozen_camera, occluded_target, cobot_blocked
 
 
-def schedule_for(world: "World", faults: Sequence[Fault], stream: np.random.SeedSequence) -> FaultSchedule:
+def schedule_for(world: World, faults: Sequence[Fault], stream: np.random.SeedSequence) -> FaultSchedule:
     """The world's own faults followed by `faults`, checked against its markers and drawn."""
     every = tuple(getattr(world, "faults", ())) + tuple(faults)
     check_markers(every, [m.name for m in world.markers], world.name)
