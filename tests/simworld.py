@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import copy
 
-from robots.sim.world import World, parse_world
+from robots.sim.world import World
+from robots.sim.world_file import parse_world
 
 BASE = {
     "name": "test",

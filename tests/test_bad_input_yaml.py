@@ -30,7 +30,7 @@ from mission.config import load_config, parse_config
 from robots.profiles import load_profile, parse_profile
 from robots.schema import (MAX_YAML_BYTES, MAX_YAML_INT_DIGITS, MAX_YAML_VALUES, ConfigError, load_yaml, parse_yaml,
                            read_bounded)
-from robots.sim.world import load_world, parse_world
+from robots.sim.world_file import load_world, parse_world
 from tests.badinput import (CONFIGS, HANG_S, PROFILES, ROOT, WORLDS, Outcome, assert_one_sentence, damaged_bytes,
                             fuzz_settings, run_cli)
 

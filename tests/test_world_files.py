@@ -12,7 +12,8 @@ from mission.cli import main
 from mission.worlds import resolve_world, world_names
 from robots.profiles import load_profile
 from robots.schema import ConfigError
-from robots.sim.world import MARKER_PAINT, OBJECT_PAINT, load_world
+from robots.sim.world import MARKER_PAINT, OBJECT_PAINT
+from robots.sim.world_file import load_world
 from tests.simworld import world_dict
 
 
