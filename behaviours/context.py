@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from control import (AttitudeHistory, ImageFrameController, PaperController, PatternRegistry, SpeedModel, Trajectory, default_patterns,
+from control import (AttitudeHistory, PidController, PaperController, PatternRegistry, SpeedModel, Trajectory, default_patterns,
                      make_controller, rotate)
 from control.coverage import Footprint, rectangle
 from perception import Vision
@@ -158,7 +158,7 @@ class MissionContext:
     drone: Drone
     cobot: CoBot
     vision: Vision
-    controller: str = "paper"                 # preset for every leaf's ImageFrameController
+    controller: str = "paper"                 # the preset of every leaf's controller (control.presets)
     speed: SpeedModel = field(default_factory=SpeedModel)
     patterns: PatternRegistry = field(default_factory=default_patterns)
     frame_period_s: float = 1 / 30
@@ -259,7 +259,7 @@ class MissionContext:
         grid = self.coverage.get(area)
         return None if grid is None else 100.0 * grid.fraction()
 
-    def make_controller(self, threshold_px: float | None = None) -> ImageFrameController | PaperController:
+    def make_controller(self, threshold_px: float | None = None) -> PidController | PaperController:
         """A fresh controller of this mission's preset, with the profile's focal length,
         the centre this mission centres on, and optionally its own threshold."""
         overrides: dict = {"focal_px": self.camera.fx}

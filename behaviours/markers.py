@@ -48,14 +48,16 @@ class CentreOnMarker(MissionLeaf):
     SUCCESS once the marker stayed within the threshold for hold_frames frames (and, with
     descend_to, the drone is within 5 cm of that altitude: centring on the way down
     leaves the firmware's blind landing less time to drift), FAILURE when the marker has
-    been out of view for longer than lost_timeout (the drone hovers while it is lost).
+    been out of view for longer than lost_timeout. While it is out of view the drone
+    steers on to where the odometry last put it (an overshoot, a gust), or hovers when
+    there is no odometry.
 
     While descending below the reference altitude a pixel-gain controller's error is
     scaled down by control.descent.DescentScaling (the paper's k would oscillate there)."""
 
     PORTS = (
         Port("marker", str, description="marker name from the mission config"),
-        Port("threshold_px", float, 50.0, "success radius around the image centre", minimum=0.0, maximum=1000.0),
+        Port("threshold_px", float, 50.0, "success radius (px) around the centring point: the camera's principal point (config centre)", minimum=0.0, maximum=1000.0),
         Port("hold_frames", int, 3, "consecutive frames within the threshold", minimum=1, maximum=100000),
         Port("lost_timeout", float, 2.0, "seconds without the marker before failing", minimum=0.0, maximum=3600.0),
         Port("descend_to", float, 0.0, "also descend to this altitude (m) while centring; 0 = hold",

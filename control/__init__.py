@@ -6,7 +6,7 @@ from control.attitude import AttitudeHistory
 from control.command import VelocityCommand
 from control.descent import DescentGains, DescentScaling
 from control.heading import heading_change, rotate, rotate_command
-from control.image_controller import ControllerGains, ControlTerms, ImageFrameController
+from control.image_controller import ControllerGains, ControlTerms, PidController
 from control.paper_controller import PaperController
 from control.presets import make_controller
 from control.imagined import IMAGE_CENTRE, Direction, direction_of, imagined_target, unit_vector
@@ -40,7 +40,7 @@ __all__ = [
     "rotate_command",
     "ControllerGains",
     "ControlTerms",
-    "ImageFrameController",
+    "PidController",
     "PaperController",
     "DescentGains",
     "DescentScaling",

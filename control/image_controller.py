@@ -1,7 +1,7 @@
 """Image-frame controllers: fly so the target pixel comes to the image centre.
 
 The paper's law as published is control.paper_controller.PaperController; this module
-holds the gains both use and ImageFrameController, the improved PID behind the same
+holds the gains both use and PidController, the improved PID behind the same
 interface. control.presets.make_controller(name) returns either.
 
 The drone sits at the image centre (cu, cv) = (320, 180); the target, a detected marker or an
@@ -49,7 +49,7 @@ PixelPoint = tuple[float, float]
 
 @dataclass(frozen=True)
 class ControllerGains:
-    """Configuration of an ImageFrameController. Use paper() or improved() unless tuning.
+    """Configuration of an PidController. Use paper() or improved() unless tuning.
 
     kp, ki, kd: gains on the body-frame error (forward, left); per pixel when metric is False,
         per metre when metric is True. ki is per unit error-second, kd per unit error/second.
@@ -172,7 +172,7 @@ def _pair(a: np.ndarray) -> tuple[float, float]:
     return (float(a[0]) + 0.0, float(a[1]) + 0.0)  # +0.0: no -0.0 in logs
 
 
-class ImageFrameController:
+class PidController:
     """Turns a target pixel into a VelocityCommand, one call per camera frame.
 
     State (integral, derivative memory) belongs to one approach to one target; call reset()

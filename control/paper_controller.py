@@ -25,7 +25,7 @@ from control.image_controller import ControllerGains, ControlTerms, PixelPoint
 class PaperController:
     """Equations 1-4: a P law on the pixel error, zero inside the hover threshold.
 
-    Same interface as ImageFrameController (command, within_threshold, error_px, reset,
+    Same interface as PidController (command, within_threshold, error_px, reset,
     gains, terms); only gains.kp, threshold_px, max_command and centre are used."""
 
     def __init__(self, gains: Optional[ControllerGains] = None) -> None:

@@ -1,11 +1,11 @@
 """The controller presets by name: "paper" (PaperController, the paper's equations 1-4)
-and "improved" (ImageFrameController, the PID), each with its gains."""
+and "improved" (PidController, the PID), each with its gains."""
 
 from __future__ import annotations
 
 import dataclasses
 
-from control.image_controller import ControllerGains, ImageFrameController
+from control.image_controller import ControllerGains, PidController
 from control.paper_controller import PaperController
 
 __all__ = ["PRESETS", "make_controller"]
@@ -15,11 +15,11 @@ PRESETS = ("improved", "paper")
 
 def make_controller(name: str, **overrides):
     """A fresh controller for a preset name: "paper" (PaperController, eq. 1-4) or
-    "improved" (ImageFrameController, the PID); `overrides` replace fields of its gains
+    "improved" (PidController, the PID); `overrides` replace fields of its gains
     (focal_px from the platform's camera, a leaf's threshold_px)."""
     key = name.strip().lower() if isinstance(name, str) else name
     if key == "paper":
         return PaperController(dataclasses.replace(ControllerGains.paper(), **overrides))
     if key == "improved":
-        return ImageFrameController(dataclasses.replace(ControllerGains.improved(), **overrides))
+        return PidController(dataclasses.replace(ControllerGains.improved(), **overrides))
     raise ValueError(f"Unknown controller {name!r}; expected one of: {', '.join(PRESETS)}.")

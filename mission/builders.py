@@ -72,10 +72,10 @@ def pattern_node(pattern: str, **params) -> Behaviour:
                          pattern=pattern, **params)
 
 
-def find_and_hover(pattern: Behaviour, marker: str = "target", hover_s: float = HOVER_OVER_TARGET_S,
+def find_and_centre(pattern: Behaviour, marker: str = "target", hover_s: float = HOVER_OVER_TARGET_S,
                    area: str | None = None, lost_timeout_s: float | None = None) -> Behaviour:
-    """Search with `pattern` until the marker is seen, centre over it and hover for
-    `hover_s` (0: no hover). A marker lost while centring (a gust) is looked for close by
+    """Search with `pattern` until the marker is seen, centre over it, then hover over it
+    for `hover_s` (0: no hover). A marker lost while centring (a gust) is looked for close by
     and centred on again. With `area` the centred marker is also located on the building
     map (LocateMarker)."""
     look_around = Sequence([GoToLastSighting(name="BackToLastSighting", marker=marker),
@@ -130,7 +130,7 @@ def cobot_search(place: str = "office", pattern: str = "forward", altitude: floa
     the supervisor raises @battery_low the search is halted and it goes home at once."""
     return Sequence([CoBotNavigate(name="DriveToSearchArea", goal=place),
                      TakeOff(name="TakeOff", altitude=altitude),
-                     ForceSuccess(while_battery_ok(find_and_hover(pattern_node(pattern, **params))), name="SearchOnce"),
+                     ForceSuccess(while_battery_ok(find_and_centre(pattern_node(pattern, **params))), name="SearchOnce"),
                      return_home_and_land()], name="CoBotSearch")
 
 
@@ -150,7 +150,7 @@ def forward_search(distance: float = 3.0, altitude: float = 1.0) -> Behaviour:
     """Paper experiment 2: forward search, hover above the marker, land there (with a low
     battery, or a failed search, fly back to the take-off point and land there)."""
     return Sequence([TakeOff(name="TakeOff", altitude=altitude),
-                     land_or_return(find_and_hover(pattern_node("forward", distance=distance)),
+                     land_or_return(find_and_centre(pattern_node("forward", distance=distance)),
                                     name="SearchAndLandThere")], name="ForwardSearch")
 
 
@@ -173,7 +173,7 @@ def forward_return_land(distance: float = 3.0, altitude: float = 1.0) -> Behavio
     return home on visual odometry until the pad is seen, centre on it tightly, land."""
     leg = FlyLeg(name="ForwardLeg", direction="forward", distance=distance, offset_px=FAST_SEARCH_OFFSET_PX)
     return Sequence([TakeOff(name="TakeOff", altitude=altitude),
-                     ForceSuccess(while_battery_ok(find_and_hover(leg, hover_s=0.0)), name="SearchOnce"),
+                     ForceSuccess(while_battery_ok(find_and_centre(leg, hover_s=0.0)), name="SearchOnce"),
                      return_home_and_land(offset_px=FAST_HOME_OFFSET_PX)],
                     name="ForwardReturnLand")
 
@@ -252,7 +252,7 @@ def scripted_search(pattern: str = "legs", place: str = "office") -> Behaviour:
     return Sequence([ScriptNode(name="ChoosePattern", code=f"pattern := '{pattern}'; legs_flown := 0"),
                      CoBotNavigate(name="DriveToSearchArea", goal=place),
                      TakeOff(name="TakeOff", altitude=1.0),
-                     ForceSuccess(while_battery_ok(find_and_hover(choose)), name="SearchOnce"),
+                     ForceSuccess(while_battery_ok(find_and_centre(choose)), name="SearchOnce"),
                      return_home_and_land()], name="ScriptedSearch")
 
 
@@ -289,7 +289,7 @@ def search_area(dock: str = "dock") -> Behaviour:
     next area."""
     recharge = Sequence([CoBotNavigate(name="DriveToDock", goal=dock),
                          ChargeBattery(name="ChargeBattery", to_pct=CHARGE_TO_PCT)], name="Recharge")
-    search = find_and_hover(FlyCoverage(name="FlyCoveragePlan", points="{points}", offset_px=COVERAGE["offset_px"]),
+    search = find_and_centre(FlyCoverage(name="FlyCoveragePlan", points="{points}", offset_px=COVERAGE["offset_px"]),
                             area="{area}")
     flight = Sequence([TimeOk(name="TimeForAFlight"),
                        BeginArea(name="BeginArea", area="{area}"),

@@ -1,4 +1,5 @@
-"""Bundled worlds (`office`, `paper`, `centre`) and resolving a world argument to a file."""
+"""The bundled worlds (mission/worlds/*.yaml, listed by `world_names()`) and resolving a
+world argument (a bundled name or a YAML file) to a World."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""ImageFrameController: paper eq. 1-4 with ARCHITECTURE.md's sign, presets, saturation, PID parts,
+"""PidController: paper eq. 1-4 with ARCHITECTURE.md's sign, presets, saturation, PID parts,
 and a closed-loop check against a toy tum_ardrone model of the AR.Drone 2.0."""
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 import numpy as np
 
-from control import ControllerGains, ImageFrameController, VelocityCommand, imagined_target, make_controller
+from control import ControllerGains, PidController, VelocityCommand, imagined_target, make_controller
 
 DT = 1 / 30
 K = 0.0005
@@ -54,7 +54,7 @@ class ToyDrone:
 def centre_on(gains, marker, altitude=1.0, seconds=30.0, delay_ticks=0, bias=(0.0, 0.0)):
     """Closed loop on a static marker. Returns (settling time s, overshoot m, final error px)."""
     drone = ToyDrone(altitude, delay_ticks, bias)
-    ctrl = ImageFrameController(gains)
+    ctrl = PidController(gains)
     dist = math.hypot(*marker)
     ux, uy = marker[0] / dist, marker[1] / dist
     last_outside, furthest = 0.0, 0.0
@@ -129,7 +129,7 @@ def test_saturation_clips_to_max_and_keeps_direction():
     assert cmd.vx == pytest.approx(0.5)
     assert ctrl.terms.saturated
     small = replace(ControllerGains.paper(), max_command=0.3)
-    cmd = ImageFrameController(small).command((320, -1000), DT)
+    cmd = PidController(small).command((320, -1000), DT)
     assert cmd.vx == pytest.approx(0.3)
 
 
@@ -201,7 +201,7 @@ def test_improved_flies_imagined_targets_by_feedforward():
 
 def test_integral_is_clamped():
     g = ControllerGains.improved()
-    ctrl = ImageFrameController(g)
+    ctrl = PidController(g)
     for _ in range(3000):  # 100 s at a constant 70 px error inside the integral zone
         cmd = ctrl.command((320, 110), DT)
     i_fwd = ctrl.terms.i[0]
@@ -212,7 +212,7 @@ def test_integral_is_clamped():
 
 def test_integration_freezes_while_saturated():
     g = replace(ControllerGains.improved(), integral_limit=None, integral_zone_px=None, ki=1.0)
-    ctrl = ImageFrameController(g)
+    ctrl = PidController(g)
     for _ in range(300):  # 2 m ahead: P alone saturates
         ctrl.command((320, 180 - 1400), DT)
     assert ctrl.terms.saturated
@@ -246,7 +246,7 @@ def test_derivative_damps_approach_and_does_not_kick_on_new_target():
 
 
 def test_derivative_is_low_pass_filtered():
-    raw = ImageFrameController(replace(ControllerGains.improved(), derivative_tau_s=0.0))
+    raw = PidController(replace(ControllerGains.improved(), derivative_tau_s=0.0))
     filt = make_controller("improved")
     for ctrl in (raw, filt):
         ctrl.command((320, 100), DT)
@@ -325,14 +325,14 @@ def test_paper_controller_is_equations_1_to_4():
     from control import PaperController
     paper = make_controller("paper")
     assert isinstance(paper, PaperController)
-    general = ImageFrameController(ControllerGains.paper())
+    general = PidController(ControllerGains.paper())
     rng = np.random.default_rng(4)
     for u, v in rng.uniform([-400, -300], [1000, 700], size=(200, 2)):
         a, b = paper.command((u, v), DT), general.command((u, v), DT)
         assert (a.vx, a.vy) == (b.vx, b.vy)
     assert paper.command((320, 80), DT).vx == pytest.approx(0.05)
     assert paper.command((320 + 30, 180 + 30), DT) == VelocityCommand.hover()
-    assert isinstance(make_controller("improved", focal_px=510.0), ImageFrameController)
+    assert isinstance(make_controller("improved", focal_px=510.0), PidController)
     assert make_controller("improved", focal_px=510.0).gains.focal_px == 510.0
 
 
@@ -356,11 +356,11 @@ def test_improved_brakes_on_the_velocity_estimate_from_the_first_frame():
     # On the target, moving forward at 0.5 m/s: the navdata velocity is there at once,
     # where a derivative of the (late) image has no previous frame yet.
     g = ControllerGains.improved()
-    cmd = ImageFrameController(g).command((320, 180), DT, altitude_m=1.0, velocity=(0.5, 0.0))
+    cmd = PidController(g).command((320, 180), DT, altitude_m=1.0, velocity=(0.5, 0.0))
     assert cmd.vx == pytest.approx(-g.kd * 0.5)
     assert cmd.vy == pytest.approx(0.0)
     # Without one it falls back to the image: nothing to differentiate on the first frame.
-    assert ImageFrameController(g).command((320, 180), DT, altitude_m=1.0).vx == pytest.approx(0.0)
+    assert PidController(g).command((320, 180), DT, altitude_m=1.0).vx == pytest.approx(0.0)
     # The paper's law takes the argument and ignores it.
     assert make_controller("paper").command((320, 180), DT, velocity=(0.5, 0.0)).is_hover
 

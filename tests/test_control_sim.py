@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from control import (ImageFrameController, PatternExecutor, SegmentPlayer, SpeedModel, Trajectory,
+from control import (PidController, PatternExecutor, SegmentPlayer, SpeedModel, Trajectory,
                      VelocityCommand, default_patterns)
 from robots.interfaces import FlightState
 from robots.sim.simulator import Simulation
@@ -47,7 +47,7 @@ def test_reversed_trajectory_returns_to_start(paper_scene, ardrone, pattern, par
     speed = speed_model(ardrone)
     legs = default_patterns().legs(pattern, **params)
     executor = PatternExecutor(legs, speed)
-    controller = ImageFrameController()   # the paper preset
+    controller = PidController()   # the paper preset
     trajectory = Trajectory()
     while (target := executor.step(DT)) is not None:
         command = controller.command(target, DT, imagined=True)

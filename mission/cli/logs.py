@@ -219,7 +219,7 @@ def _export_btlog(args: argparse.Namespace, out: TextIO) -> int:
 def _export_video(args: argparse.Namespace, out: TextIO) -> int:
     from logs import messages as m
     from logs.reader import REPLAY_TOPICS
-    from logs.video import AnnotatedVideo, VideoError, check_video_path, remux_h264
+    from logs.mp4 import AnnotatedVideo, VideoError, check_video_path, remux_h264
 
     try:
         if args.raw:

@@ -110,7 +110,7 @@ def run_command(args: argparse.Namespace) -> int:
         raise UsageError(f"cosearch: {exc}") from None
     _serve_groot(mission, args, registry)
     out, log = _run_folder_or_stop_groot(mission, args)
-    from logs.video import MissionVideo, VideoError
+    from logs.mp4 import MissionVideo, VideoError
 
     trace = FlightTrace()
     mission.runner.observers.append(trace)
@@ -295,7 +295,7 @@ def _check_video(args: argparse.Namespace) -> None:
     """--video names a new .mp4 (an existing one only with --force) in a folder that exists."""
     if args.video is None or args.drone is not None:       # (--drone refuses --video itself)
         return
-    from logs.video import VideoError, check_video_path
+    from logs.mp4 import VideoError, check_video_path
     video = args.video
     try:
         check_video_path(video)

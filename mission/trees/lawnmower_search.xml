@@ -90,7 +90,7 @@
         </Condition>
         <Action ID="CentreOnMarker">
             <input_port name="marker" type="std::string">marker name from the mission config</input_port>
-            <input_port name="threshold_px" type="double" default="50.0">success radius around the image centre</input_port>
+            <input_port name="threshold_px" type="double" default="50.0">success radius (px) around the centring point: the camera's principal point (config centre)</input_port>
             <input_port name="hold_frames" type="int" default="3">consecutive frames within the threshold</input_port>
             <input_port name="lost_timeout" type="double" default="2.0">seconds without the marker before failing</input_port>
             <input_port name="descend_to" type="double" default="0.0">also descend to this altitude (m) while centring; 0 = hold</input_port>
