@@ -10,11 +10,10 @@ from control.image_controller import ControllerGains, ControlTerms, PidControlle
 from control.paper_controller import PaperController
 from control.presets import make_controller
 from control.imagined import IMAGE_CENTRE, Direction, direction_of, imagined_target, unit_vector
+from control.pattern_executor import ExecutorState, PatternExecutor
 from control.patterns import (
-    ExecutorState,
     Leg,
     ParamSpec,
-    PatternExecutor,
     PatternRegistry,
     PatternSpec,
     camera_footprint,

@@ -116,7 +116,7 @@ def paper_table(results: list) -> str:
 
 def metric_notes() -> str:
     """The clocks beside the paper's sentences, for the table's readers."""
-    lines = ["What each clock measures (mission/sweep.py, paper_interval), beside what the paper says:", ""]
+    lines = ["What each clock measures (mission/paper_clock.py, paper_interval), beside what the paper says:", ""]
     clocks = {"centre": "first tick of centring (marker in view after take-off) -> within 50 px",
               "forward": "start of the forward leg (the tick after take-off) -> within 50 px of the target",
               "forward-return": "start of the forward leg -> the Land command over home"}

@@ -215,7 +215,7 @@ def test_paper_clocks_start_and_stop_on_the_papers_events():
     as floor differences at a phase drawn from the seed (the same seed, the same clock)."""
     from types import SimpleNamespace
 
-    from mission.sweep import paper_clock, paper_interval
+    from mission.paper_clock import paper_clock, paper_interval
 
     def result(**fields):
         base = {"status": "succeeded", "landed": True, "took_off_s": 2.1, "land_commanded_s": 20.4,
