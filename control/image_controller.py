@@ -34,7 +34,6 @@ the (vx, vy) vector is scaled down as a whole rather than clipped per axis.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Optional

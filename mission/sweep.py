@@ -19,105 +19,27 @@ from __future__ import annotations
 
 import csv
 import dataclasses
-import gc
 import json
-import logging
 import math
 import os
 import platform
 import signal
 import subprocess
-import sys
 import threading
-from collections.abc import Callable, Iterator
-from concurrent.futures import FIRST_COMPLETED, Executor, ProcessPoolExecutor, wait
-from contextlib import contextmanager
+from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, wait
 from dataclasses import dataclass, field
-from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
-import cv2
 import numpy as np
 
 from mission import object_sweep
-from mission.paper_clock import paper_clock, paper_time
 from mission.sweep_report import paper_table, save_plot, task_metrics
-from robots.errors import CosearchError
-
-PAPER_CONFIG = Path(__file__).with_name("configs") / "paper.yaml"
-
-# task -> (tree, default world, config: None = bundled default, "paper" = configs/paper.yaml)
-TASKS: dict[str, tuple[str, str, str | None]] = {
-    "centre": ("centre_on_marker", "paper_centre", None),
-    "forward": ("forward_search", "paper", None),
-    "forward-return": ("forward_return_land", "paper", None),
-    "paper-centre": ("paper_centre_on_marker", "paper_centre", "paper"),
-    "paper-forward": ("paper_forward_search", "paper", "paper"),
-    "paper-forward-return": ("paper_forward_return_land", "paper", "paper"),
-    "cobot": ("cobot_search", "office", None),
-    "object-search": ("object_search", "building", None),
-}
-PAPER_TASKS = ("centre", "forward", "forward-return")
-# --paper: per experiment, the paper's method in cosearch and cosearch's own, with its controller.
-PAPER_ROWS = (("paper-{}", "paper"), ("{}", "improved"))
-CONTROLLERS = ("paper", "improved")
-KEEP_LOGS = ("failed", "all", "none")
-EXECUTORS = ("process", "dask")
-
-# Every task's trials.csv columns; the object search adds object_sweep.FIELDS (csv_fields).
-CSV_FIELDS = ("trial", "seed", "success", "status", "reason", "target_seen_s", "paper_time_s", "paper_clock_s",
-              "mission_time_s", "landing_error_m", "landed_on_cobot", "path_length_m", "ticks", "log")
-
-
-def csv_fields(task: str, searches_objects: bool = False) -> tuple[str, ...]:
-    """trials.csv's columns for a sweep of `task`: the common ones, and for the object
-    search (or a tree flown over random targets) its own after them."""
-    return (*CSV_FIELDS, *object_sweep.FIELDS) if task == object_sweep.TASK or searches_objects else CSV_FIELDS
-
-
-class SweepError(CosearchError):
-    """A bad sweep request (unknown task, missing file); the message is one sentence."""
-
-
-@dataclass(frozen=True)
-class SweepSpec:
-    task: str                          # a TASKS key or a tree XML path
-    trials: int = 20
-    seed: int = 0
-    controller: str = "paper"
-    noise: str = "nominal"
-    world: str | None = None           # default: the task's world (office for a tree file)
-    config: str | None = None          # default: the task's config
-    keep_logs: str = "failed"
-    faults: tuple[str, ...] = ()       # robots.sim.faults specs, all injected in every trial
-    leaves: tuple[str, ...] = ()       # Python files of user leaves the tree needs (mission.leaves)
-    random_target: bool = False        # object-search: the target on a random area's free floor per trial
-    random_building: bool = False      # object-search: a random building per trial (mission.random_search)
-
-    @property
-    def tree(self) -> str:
-        return TASKS[self.task][0] if self.task in TASKS else self.task
-
-    @property
-    def searches_objects(self) -> bool:
-        """An object search: the task, or a tree file of one flown over random targets
-        (its rows and success rule are the object search's)."""
-        return self.task == object_sweep.TASK or self.random_target or self.random_building
-
-    @property
-    def world_name(self) -> str:
-        if self.random_building:
-            return "random-building"
-        return self.world or (TASKS[self.task][1] if self.task in TASKS else "office")
-
-    @property
-    def config_path(self) -> str | None:
-        if self.config is not None:
-            return self.config
-        kind = TASKS[self.task][2] if self.task in TASKS else None
-        return str(PAPER_CONFIG) if kind == "paper" else None
-
+from mission.sweep_spec import (CONTROLLERS, CSV_FIELDS, EXECUTORS, KEEP_LOGS, PAPER_CONFIG, PAPER_ROWS, PAPER_TASKS, TASKS,
+                                 SweepError, SweepSpec, csv_fields, trial_seeds)
+from mission.sweep_trial import (cached_config, cached_registry, cached_scene, parse_faults, run_job, run_trial,
+                                  trial_executor, trial_world, worker_memory)
 
 @dataclass
 class SweepResult:
@@ -128,13 +50,6 @@ class SweepResult:
     interrupted: bool = False
     versions: dict = field(default_factory=dict)
     stopped_by: str | None = None        # SIGINT (Ctrl-C) or SIGTERM, when interrupted
-
-
-def trial_seeds(seed: int, n: int) -> list[int]:
-    """The per-trial seeds of a sweep with seed `seed` (prefix-stable in `n`)."""
-    if n <= 0:
-        return []
-    return [int(s) for s in np.random.SeedSequence(seed).generate_state(n, dtype=np.uint32)]
 
 
 def validate(spec: SweepSpec) -> None:
@@ -161,230 +76,13 @@ def validate(spec: SweepSpec) -> None:
     if spec.random_building and spec.world is not None:
         raise SweepError("--random-building draws a building per trial; drop --world")
     try:
-        load_tree(tree_path(spec.tree), _registry(spec.leaves))
-        world = _trial_world(spec, 0) if spec.random_building or spec.random_target else resolve_world(spec.world_name)
-        _config(spec.config_path)
+        load_tree(tree_path(spec.tree), cached_registry(spec.leaves))
+        world = trial_world(spec, 0) if spec.random_building or spec.random_target else resolve_world(spec.world_name)
+        cached_config(spec.config_path)
         from robots.sim.faults import check_markers
-        check_markers(_faults(spec.faults), [m.name for m in world.markers], world.name)
+        check_markers(parse_faults(spec.faults), [m.name for m in world.markers], world.name)
     except Exception as exc:  # TreeError, ConfigError, ...: keep it to one line
         raise SweepError(str(exc).splitlines()[0] if str(exc) else type(exc).__name__) from None
-
-
-# ---------------------------------------------------------------- one trial (in a worker)
-
-@lru_cache(maxsize=4)
-def _scene(world: str):
-    from mission.worlds import resolve_world
-    from robots.sim.simulator import Scene
-    return Scene.build(resolve_world(world))
-
-
-@lru_cache(maxsize=4)
-def _config(path: str | None):
-    from mission.config import load_config
-    return load_config(path)
-
-
-@lru_cache(maxsize=4)
-def _registry(leaves: tuple[str, ...]):
-    from mission.leaves import load_leaf_modules
-    from mission.missions import mission_registry
-
-    registry = mission_registry()
-    load_leaf_modules(leaves, registry)
-    return registry
-
-
-def _faults(specs: tuple[str, ...]) -> list:
-    from robots.sim.faults import FaultError, parse_fault
-    try:
-        return [parse_fault(s) for s in specs]
-    except FaultError as exc:
-        raise SweepError(f"--fault: {exc}") from None
-
-
-def _trial_world(spec: SweepSpec, seed: int):
-    """A trial's own world: a random building and/or the target put at random (seeded)."""
-    from mission.random_search import place_target, random_building
-    from mission.worlds import resolve_world
-
-    world = random_building(seed) if spec.random_building else resolve_world(spec.world_name)
-    return place_target(world, seed) if spec.random_target or spec.random_building else world
-
-
-def _mission(spec: SweepSpec, seed: int):
-    from mission.missions import sim_mission
-    from robots.sim.simulator import Scene
-    config = _config(spec.config_path)
-    if spec.searches_objects:
-        # At least the bundled building's need; a coverage plan that needs more gets it (sim_mission).
-        config = config.with_overrides(mission_time_s=max(config.mission_time_s, object_sweep.TIME_LIMIT_S))
-    scene = Scene.build(_trial_world(spec, seed)) if spec.random_target or spec.random_building else \
-        _scene(spec.world_name)
-    return sim_mission(spec.tree, scene, seed=seed, noise=spec.noise,
-                       controller=spec.controller, config=config, faults=_faults(spec.faults),
-                       registry=_registry(spec.leaves))
-
-
-def run_trial(spec: SweepSpec, index: int, seed: int, log_dir: str | None) -> dict:
-    """Fly one trial; returns its trials.csv row (plus `wall_time_s`, not written to the CSV)."""
-    from mission.recording import record_mission
-
-    mission = _mission(spec, seed)
-    landings = object_sweep.LandingWatch(mission.sim)
-    mission.runner.observers.append(landings)
-    log = None
-    if spec.keep_logs == "all" and log_dir:
-        log = Path(log_dir) / f"seed-{seed}.mcap"
-        result = record_mission(mission, log, **_metadata(spec, seed, mission))
-    else:
-        result = mission.run()
-    extra = {}
-    success = result.status == "succeeded"
-    if spec.searches_objects:
-        extra = object_sweep.trial_fields(result, landings, len(mission.world.areas))
-        success = object_sweep.trial_success(result, extra)
-    if not success and spec.keep_logs == "failed" and log_dir:
-        # Deterministic: the same seed flies the same mission again, this time recorded.
-        log = Path(log_dir) / f"seed-{seed}.mcap"
-        again = _mission(spec, seed)
-        record_mission(again, log, **_metadata(spec, seed, again))
-    return {
-        "trial": index, "seed": seed, "success": success, "status": result.status,
-        "reason": result.reason, "target_seen_s": result.target_seen_s,
-        "paper_time_s": paper_time(spec.task, result),
-        "paper_clock_s": paper_clock(spec.task, result, seed),
-        "mission_time_s": result.mission_time_s, "landing_error_m": result.landing_error_m,
-        "landed_on_cobot": result.landed_on_cobot, "path_length_m": result.path_length_m,
-        "ticks": result.ticks, "log": str(log) if log else "", "wall_time_s": result.wall_time_s, **extra,
-    }
-
-
-def _metadata(spec: SweepSpec, seed: int, mission) -> dict:
-    from mission.leaves import leaf_log_metadata
-
-    return {**leaf_log_metadata(mission.root, mission.registry),
-            "tree": spec.tree, "world": spec.world_name, "seed": str(seed), "noise": spec.noise,
-            "controller": spec.controller, "sweep_task": spec.task, "sweep_seed": str(spec.seed),
-            "sweep_faults": list(spec.faults)}
-
-
-def _one_opencv_thread() -> None:
-    """The sweep's workers are its parallelism: a trial is one core's work. OpenCV's own
-    thread pool on top of them costs CPU and saves no wall time (measured: 3.7 against
-    5.0 ms of CPU a forward-return tick). A process forked from one whose pool has run
-    must not resize it (the child would wait on threads it does not have), so the process
-    pool's parent sets it before it forks, and a worker only sets it if it is not set."""
-    if cv2.getNumThreads() != 1:
-        cv2.setNumThreads(1)
-
-
-def _worker_init() -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)   # the parent handles Ctrl-C
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # and SIGTERM: a worker it terminates just ends
-
-
-def _job(args: tuple) -> dict:
-    _one_opencv_thread()   # Dask's workers (the process pool's were forked with it)
-    # py_trees' blackboard is process-wide: a Dask worker with several threads must fly
-    # its trials one at a time (start workers with --nthreads 1 to use every core).
-    with _ONE_MISSION_PER_PROCESS:
-        row = run_trial(*args)
-        # A mission is a web of cycles (tree nodes and their parents, leaves and the
-        # context) holding frames; left to the generational collector they pile up in the
-        # oldest generation (measured: 135 -> 164 MB over 10 trials in one process, flat
-        # at 135 MB with this collection).
-        gc.collect()
-    # Which worker flew it and its memory after it (not in the CSV): a worker flies many
-    # trials, so this shows whether its memory stays flat over a long sweep.
-    row["worker"] = f"{platform.node()}:{os.getpid()}"
-    row["worker_rss_mb"] = _rss_mb()
-    return row
-
-
-def _rss_mb() -> float:
-    """Resident memory now (Linux /proc), else the peak so far (getrusage)."""
-    try:
-        with open("/proc/self/statm") as f:
-            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
-    except (OSError, ValueError, IndexError):
-        import resource
-        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-        return peak / 2**20 if sys.platform == "darwin" else peak / 2**10    # bytes on macOS, KiB elsewhere
-
-
-def worker_memory(rows: list[dict]) -> dict:
-    """Per worker, its resident memory after its first trial and after its last (trials in
-    the order they finished): equal figures mean memory stayed flat over the sweep."""
-    first: dict[str, float] = {}
-    last: dict[str, float] = {}
-    trials: dict[str, int] = {}
-    for r in rows:
-        w = r.get("worker")
-        if w is None:
-            continue
-        first.setdefault(w, r["worker_rss_mb"])
-        last[w] = r["worker_rss_mb"]
-        trials[w] = trials.get(w, 0) + 1
-    return {"workers": len(first), "trials_per_worker": sorted(trials.values()),
-            "rss_mb_after_first_trial": [round(first[w], 1) for w in first],
-            "rss_mb_at_end": [round(last[w], 1) for w in first],
-            "growth_mb_max": round(max((last[w] - first[w] for w in first), default=0.0), 1)}
-
-
-_ONE_MISSION_PER_PROCESS = threading.Lock()
-
-
-@contextmanager
-def trial_executor(kind: str, jobs: int, scheduler: str | None = None) -> Iterator[Executor]:
-    """A concurrent.futures Executor for trials: a local process pool, or a Dask cluster
-    through `Client.get_executor()` (the `distributed` extra)."""
-    if kind == "process":
-        import multiprocessing
-        ctx = multiprocessing.get_context("fork" if sys.platform.startswith("linux") else "spawn")
-        threads = cv2.getNumThreads()
-        _one_opencv_thread()     # the workers fork from here, when trials are submitted
-        pool = ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_worker_init)
-        try:
-            yield pool
-        except BaseException:
-            for p in list(getattr(pool, "_processes", {}).values()):   # our workers only
-                p.terminate()
-            pool.shutdown(wait=False, cancel_futures=True)
-            raise
-        else:
-            pool.shutdown()
-        finally:
-            cv2.setNumThreads(threads)     # run_sweep's caller gets its own setting back
-        return
-    try:
-        import dask
-        from distributed import Client, LocalCluster
-    except ImportError:
-        raise SweepError("--executor dask needs the distributed extra: pip install 'cosearch[distributed]'") from None
-    cluster = None
-    if scheduler is None:
-        # The nanny's MALLOC_TRIM_THRESHOLD_ slows numpy-heavy trials about 1.7x; None unsets it.
-        with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}):
-            cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, silence_logs=logging.ERROR)
-    try:
-        try:
-            client = Client(cluster if cluster is not None else scheduler, timeout=15)
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise SweepError(f"--scheduler {scheduler}: cannot connect to a Dask scheduler there ({exc})") from None
-        try:
-            pool = client.get_executor()
-            try:
-                yield pool
-            except BaseException:
-                pool.shutdown(wait=False)
-                raise
-        finally:
-            client.close()
-    finally:
-        if cluster is not None:
-            cluster.close()
 
 
 # ---------------------------------------------------------------- statistics and files
@@ -585,17 +283,17 @@ def run_sweep(spec: SweepSpec, out: Path, *, jobs: int | None = None,
         # Paint the world and read the config before the pool forks: every worker starts
         # with them instead of building its own (about a second each).
         if not (spec.random_target or spec.random_building):
-            _scene(spec.world_name)
-        _config(spec.config_path)
+            cached_scene(spec.world_name)
+        cached_config(spec.config_path)
     previous_term = _terminate_as_interrupt()
     stopped_by = None
     try:
         if jobs == 1 and executor == "process":
             for w in work:
-                done(_job(w))
+                done(run_job(w))
         else:
             with trial_executor(executor, jobs, scheduler) as pool:
-                pending = {pool.submit(_job, w) for w in work}
+                pending = {pool.submit(run_job, w) for w in work}
                 while pending:
                     completed, pending = wait(pending, return_when=FIRST_COMPLETED)
                     for f in completed:
@@ -668,5 +366,5 @@ def run_paper(trials: int, seed: int, out: Path, *, jobs: int | None = None, noi
     return results, False
 
 
-__all__ = ["SweepSpec", "SweepResult", "SweepError", "TASKS", "PAPER_TASKS", "PAPER_ROWS", "trial_seeds",
+__all__ = ["PAPER_CONFIG", "SweepSpec", "SweepResult", "SweepError", "TASKS", "PAPER_TASKS", "PAPER_ROWS", "trial_seeds",
            "run_sweep", "run_paper", "summarise", "stats", "read_rows", "run_trial", "validate", "csv_fields"]

@@ -22,7 +22,7 @@ import py_trees
 from py_trees.behaviour import Behaviour
 from py_trees.common import Status
 
-from behaviours.base import Port, PortsMixin
+from behaviours.base import PortsMixin
 
 SKIPPED = Status.INVALID      # a skipped node reads INVALID (BT.CPP keeps it IDLE) and is marked so
 _SKIPPED_MARK = "bt_skipped"

@@ -16,7 +16,7 @@ import warnings
 from typing import Any
 
 from mission.cli import drone, logs, run, sweep, tools, tree
-from mission.cli.common import EXIT_BROKEN_PIPE, EXIT_INTERRUPTED, EXIT_USAGE, Parser, UsageError
+from mission.cli.common import EXIT_BROKEN_PIPE, EXIT_INTERRUPTED, EXIT_USAGE, Parser
 from robots.errors import CosearchError
 
 COMMAND_MODULES = (run, sweep, logs, tree, tools, drone)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from py_trees.behaviour import Behaviour
 
-from behaviours.base import PortError, PortsMixin, check_value, convert_literal, is_reference, reference_key
+from behaviours.base import PortError, convert_literal
 from mission.bt import SubTree, attach_conditions
 from mission.registry import NodeRegistry
 from mission.xml.check import SCRIPT_ATTRIBUTES, Checker, TreeDocument, parse_document, port_text
