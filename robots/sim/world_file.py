@@ -27,11 +27,26 @@ def load_world(path: str | Path) -> World:
 
 
 def parse_world(data: object, source: str) -> World:
+    """A World from a world file's parsed YAML, every field checked (ConfigError: one
+    sentence naming `source`, the field and what was expected)."""
     top = Fields(data, source)
     name = top.string("name")
     description = top.string("description", "")
+    floor = _floor(top.sub("floor"), source)
+    places = _places(top, floor)
+    corridors = _corridors(top, source, places)
+    markers = _markers(top, source, floor)
+    distractors = _distractors(top, source, floor)
+    cobot = _cobot(top.sub("cobot"), places)
+    areas = parse_areas(top, source, floor, places, corridors, cobot.start)
+    faults = parse_world_faults(top.items("faults", []), source, [m.name for m in markers])
+    top.reject_unknown()
+    return World(name=name, source=source, floor=floor, places=places, corridors=corridors,
+                 markers=markers, distractors=distractors, cobot=cobot,
+                 description=description, faults=faults, areas=areas)
 
-    fl = top.sub("floor")
+
+def _floor(fl: Fields, source: str) -> Floor:
     size = fl.numbers("size", 2, lo=0.5, hi=200.0)
     texture = fl.string("texture", choices=TEXTURES)
     seed = fl.integer("seed", 0, lo=0, hi=2**32 - 1)
@@ -52,9 +67,11 @@ def parse_world(data: object, source: str) -> World:
         regions.append(Region(rf.string("texture", choices=TEXTURES), lo_xy, hi_xy))
         rf.reject_unknown()
     fl.reject_unknown()
-    floor = Floor(size=size, texture=texture, seed=seed, resolution_m=resolution, tint=tint,
-                  regions=tuple(regions))
+    return Floor(size=size, texture=texture, seed=seed, resolution_m=resolution, tint=tint, regions=tuple(regions))
 
+
+def _places(top: Fields, floor: Floor) -> dict[str, Place]:
+    """The CoBot's named places, each on the floor, with an optional heading."""
     pf = top.sub("places")
     places: dict[str, Place] = {}
     for place_name in pf.data:
@@ -63,14 +80,18 @@ def parse_world(data: object, source: str) -> World:
         p = pf.sub(place_name)
         x, y = p.numbers("position", 2)
         if not floor.contains(x, y):
-            raise p.error(f"position ({x:g}, {y:g}) is off the floor (0..{size[0]:g}, 0..{size[1]:g})",
+            raise p.error(f"position ({x:g}, {y:g}) is off the floor (0..{floor.size[0]:g}, 0..{floor.size[1]:g})",
                           "position")
         heading = math.radians(p.number("heading_deg", lo=-360, hi=360)) if p.has("heading_deg") else None
         places[place_name] = Place(place_name, x, y, heading)
         p.reject_unknown()
     if not places:
         raise top.error("expected at least one place", "places")
+    return places
 
+
+def _corridors(top: Fields, source: str, places: dict[str, Place]) -> tuple[tuple[str, str], ...]:
+    """The corridors of the building map: pairs of two different known places."""
     corridors = []
     for i, edge in enumerate(top.items("corridors", [])):
         where = f"corridors[{i}]"
@@ -85,8 +106,11 @@ def parse_world(data: object, source: str) -> World:
             raise ConfigError(f"{source}: {where}: a corridor joins two different places, "
                               f"got {edge[0]!r} twice")
         corridors.append((edge[0], edge[1]))
+    return tuple(corridors)
 
-    markers = []
+
+def _markers(top: Fields, source: str, floor: Floor) -> tuple[Marker, ...]:
+    markers: list[Marker] = []
     seen_names: set[str] = set()
     for i, raw in enumerate(top.items("markers", [])):
         markers.append(_marker(Fields(raw, source, f"markers[{i}]"), floor))
@@ -94,7 +118,10 @@ def parse_world(data: object, source: str) -> World:
             raise ConfigError(f"{source}: markers[{i}].name: marker {markers[-1].name!r} is "
                               "defined twice")
         seen_names.add(markers[-1].name)
+    return tuple(markers)
 
+
+def _distractors(top: Fields, source: str, floor: Floor) -> tuple[Distractor, ...]:
     distractors = []
     for i, raw in enumerate(top.items("distractors", [])):
         df = Fields(raw, source, f"distractors[{i}]")
@@ -111,8 +138,11 @@ def parse_world(data: object, source: str) -> World:
         distractors.append(Distractor(shape, colour, dsize, x, y,
                                       math.radians(df.number("yaw_deg", 0.0, lo=-360, hi=360))))
         df.reject_unknown()
+    return tuple(distractors)
 
-    cf = top.sub("cobot")
+
+def _cobot(cf: Fields, places: dict[str, Place]) -> CoBotSpec:
+    """The CoBot: where it starts, how it drives, its deck and the pad on it."""
     start = cf.string("start")
     if start not in places:
         raise cf.error(f"unknown place {start!r} (places are: {', '.join(places)})", "start")
@@ -129,12 +159,7 @@ def parse_world(data: object, source: str) -> World:
                       deck_height_m=cf.number("deck_height", 0.35, lo=0.0, hi=2.0),
                       deck_diameter_m=deck, pad=pad)
     cf.reject_unknown()
-    areas = parse_areas(top, source, floor, places, tuple(corridors), start)
-    faults = parse_world_faults(top.items("faults", []), source, [m.name for m in markers])
-    top.reject_unknown()
-    return World(name=name, source=source, floor=floor, places=places, corridors=tuple(corridors),
-                 markers=tuple(markers), distractors=tuple(distractors), cobot=cobot,
-                 description=description, faults=faults, areas=areas)
+    return cobot
 
 
 def _marker(mf: Fields, floor: Floor) -> Marker:
