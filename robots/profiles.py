@@ -200,8 +200,22 @@ def load_profile(name_or_path: str | Path) -> PlatformProfile:
 
 
 def parse_profile(data: object, source: str) -> PlatformProfile:
+    """A PlatformProfile from a profile's parsed YAML, every field checked (ConfigError:
+    one sentence naming `source`, the field and what was expected)."""
     top = Fields(data, source)
-    cam = top.sub("camera")
+    camera, codec = _camera(top.sub("camera"))
+    drift = _drift_models(top.sub("drift"))
+    profile = PlatformProfile(name=top.string("name"), description=top.string("description", ""),
+                              camera=camera, codec=codec, dynamics=_dynamics(top.sub("dynamics")),
+                              latency=_latency(top.sub("latency")), battery=_battery(top.sub("battery")),
+                              navdata=_navdata_noise(top.sub("navdata")), drift=drift,
+                              noise=_noise_levels(top.sub("noise"), drift),
+                              conventions=parse_conventions(top.sub("conventions", {})))
+    top.reject_unknown()
+    return profile
+
+
+def _camera(cam: Fields) -> tuple[CameraIntrinsics, CameraCodec]:
     camera = CameraIntrinsics(
         width=cam.integer("width", lo=16, hi=8192), height=cam.integer("height", lo=16, hi=8192),
         fx=cam.number("fx", positive=True, hi=1e5), fy=cam.number("fy", positive=True, hi=1e5),
@@ -219,7 +233,10 @@ def parse_profile(data: object, source: str) -> PlatformProfile:
     if camera.width % camera.sensor_scale or camera.height % camera.sensor_scale:
         raise cam.error(f"expected a factor of the frame size {camera.width}x{camera.height}, "
                         f"got {camera.sensor_scale}", "sensor_scale")
-    dyn = top.sub("dynamics")
+    return camera, codec
+
+
+def _dynamics(dyn: Fields) -> Dynamics:
     # Upper bounds far above any quadcopter's, so only a slip (a NaN, 1e308, a unit mix-up
     # by a factor of 1000) is refused.
     dynamics = Dynamics(**{key: dyn.number(key, positive=True, hi=hi) for key, hi in (
@@ -229,17 +246,26 @@ def parse_profile(data: object, source: str) -> PlatformProfile:
     dyn.reject_unknown()
     if dynamics.max_tilt_rad >= math.pi / 2:
         raise dyn.error("expected a tilt below pi/2 rad", "max_tilt_rad")
-    lat = top.sub("latency")
+    return dynamics
+
+
+def _latency(lat: Fields) -> Latency:
     latency = Latency(command_delay_s=lat.number("command_delay_s", lo=0, hi=5),
                       command_jitter_s=lat.number("command_jitter_s", lo=0, hi=1),
                       video_delay_s=lat.range("video_delay_s", lo=0, hi=5))
     lat.reject_unknown()
-    bat = top.sub("battery")
+    return latency
+
+
+def _battery(bat: Fields) -> Battery:
     battery = Battery(flight_time_s=bat.number("flight_time_s", positive=True, hi=86400),
                       idle_drain_pct_per_s=bat.number("idle_drain_pct_per_s", lo=0, hi=100),
                       charge_rate_pct_per_s=bat.number("charge_rate_pct_per_s", 0.0, lo=0, hi=100))
     bat.reject_unknown()
-    nav = top.sub("navdata")
+    return battery
+
+
+def _navdata_noise(nav: Fields) -> NavDataNoise:
     has_velocity = nav.raw("has_velocity", True)
     if not isinstance(has_velocity, bool):
         raise nav.error("expected true or false", "has_velocity")
@@ -247,7 +273,10 @@ def parse_profile(data: object, source: str) -> PlatformProfile:
                            velocity_sigma_mps=nav.number("velocity_sigma_mps", lo=0, hi=10),
                            has_velocity=has_velocity)
     nav.reject_unknown()
-    models = top.sub("drift")
+    return navdata
+
+
+def _drift_models(models: Fields) -> dict:
     drift = {}
     if isinstance(models.data, dict) and "sigma_mps" in models.data:
         # A profile from before the named drift models (a log of format 1.x or 2.0 attaches
@@ -258,7 +287,10 @@ def parse_profile(data: object, source: str) -> PlatformProfile:
             if not isinstance(model, str):
                 raise models.error(f"drift model names must be strings, got {model!r}")
             drift[model] = _parse_drift(models.sub(model))
-    levels = top.sub("noise")
+    return drift
+
+
+def _noise_levels(levels: Fields, drift: dict) -> dict:
     noise = {}
     for level in levels.data:
         if not isinstance(level, str):
@@ -284,12 +316,7 @@ def parse_profile(data: object, source: str) -> PlatformProfile:
         if level not in noise:
             raise levels.error(f"level {level!r} is missing (every profile defines "
                                f"{', '.join(NOISE_LEVELS)})")
-    profile = PlatformProfile(name=top.string("name"), description=top.string("description", ""),
-                              camera=camera, codec=codec, dynamics=dynamics, latency=latency, battery=battery,
-                              navdata=navdata, drift=drift, noise=noise,
-                              conventions=parse_conventions(top.sub("conventions", {})))
-    top.reject_unknown()
-    return profile
+    return noise
 
 
 def parse_conventions(conv: Fields) -> Conventions:
