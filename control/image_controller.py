@@ -269,6 +269,19 @@ class PidController:
         measurement = -error  # where the drone is relative to the target
 
         p = g.kp * error
+        d = self._derivative_term(measurement, velocity, dt_s)
+        self._integrate(p, d, error, math.hypot(e_u, e_v), velocity, dt_s)
+        i = g.ki * self._integral
+
+        out, saturated = self._saturate(p + i + d)
+        self.terms = ControlTerms(p=_pair(p), i=_pair(i), d=_pair(d), saturated=saturated)
+        return VelocityCommand(vx=out[0], vy=out[1])
+
+    def _derivative_term(self, measurement: np.ndarray, velocity: Optional[tuple[float, float]],
+                         dt_s: float) -> np.ndarray:
+        """kd times the drone's motion: navdata's velocity with metric gains, else the
+        measurement's low-pass filtered change."""
+        g = self.gains
         d = np.zeros(2)
         if g.kd > 0 and g.metric and velocity is not None:
             d = -g.kd * np.array([float(velocity[0]), float(velocity[1])])
@@ -279,24 +292,24 @@ class PidController:
             self._derivative = self._derivative + alpha * (raw - self._derivative)
             d = g.kd * self._derivative
         self._last_measurement = measurement
+        return d
 
-        in_zone = g.integral_zone_px is None or math.hypot(e_u, e_v) <= g.integral_zone_px
+    def _integrate(self, p: np.ndarray, d: np.ndarray, error: np.ndarray, error_norm_px: float,
+                   velocity: Optional[tuple[float, float]], dt_s: float) -> None:
+        """Add this frame's error to the integral: inside the zone and below the speed
+        limit only, with an axis frozen while its output is saturated the way the error
+        pushes (conditional integration), clamped to integral_limit."""
+        g = self.gains
+        in_zone = g.integral_zone_px is None or error_norm_px <= g.integral_zone_px
         if g.integral_speed_mps is not None and velocity is not None:
             in_zone = in_zone and math.hypot(velocity[0], velocity[1]) <= g.integral_speed_mps
         if g.ki > 0 and in_zone:
-            # Conditional integration: freeze an axis whose output is saturated in the
-            # direction the error would push it further.
             unsat = p + g.ki * self._integral + d
             pushing = (np.abs(unsat) >= g.max_command) & (np.sign(unsat) == np.sign(error))
             self._integral = np.where(pushing, self._integral, self._integral + error * dt_s)
             if g.integral_limit is not None:
                 bound = g.integral_limit / g.ki
                 self._integral = np.clip(self._integral, -bound, bound)
-        i = g.ki * self._integral
-
-        out, saturated = self._saturate(p + i + d)
-        self.terms = ControlTerms(p=_pair(p), i=_pair(i), d=_pair(d), saturated=saturated)
-        return VelocityCommand(vx=out[0], vy=out[1])
 
     def _is_new_target(self, error_px: np.ndarray, dt_s: float) -> bool:
         rate = self.gains.new_target_rate_px_s
