@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import io
 import json
-import os
 import struct
 import zlib
 from collections.abc import Iterator
@@ -44,21 +43,16 @@ from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
 from logs import messages as m
 from perception import Detection
 from robots.interfaces import AccessUnit, CoBotStatus, FrameView, LinkStatus, NavData, Observation
-from robots.conventions import apply_view
-from robots.video import H264Decoder, is_self_contained_keyframe
 from control import VelocityCommand
-from robots.errors import CosearchError
+from logs.errors import LogError
+from logs.logged_video import VideoTrack, raw_frame
+from logs.mcap_layout import FOOTER_LEN, MAGIC, Bounded, complete_prefix, walk_records
+from robots.video import is_self_contained_keyframe
 
-MAGIC = b"\x89MCAP0\r\n"
-_FOOTER_LEN = 1 + 8 + 8 + 8 + 4     # opcode, length, summary_start, summary_offset_start, crc
 
 
 # What a replay reads: what the tree saw, what it did (the rest is for people).
 REPLAY_TOPICS = [m.IMAGE, m.NAVDATA, m.COBOT, m.CMD_VEL, m.BT_STATUS, m.CHART_STATUS, m.SAFE_LANDING]
-
-
-class LogError(CosearchError):
-    """A log that cannot be read as asked: missing, not MCAP, damaged, or not replayable."""
 
 
 class JsonDecoderFactory(DecoderFactory):
@@ -144,58 +138,6 @@ def _describe(exc: BaseException) -> str:
     return text.splitlines()[0]
 
 
-class _Bounded(io.RawIOBase):
-    """The first `limit` bytes of a file: the salvageable part of a truncated log."""
-
-    def __init__(self, handle: Any, limit: int) -> None:
-        self._handle, self._left = handle, limit
-
-    def readable(self) -> bool:
-        return True
-
-    def read(self, size: int = -1) -> bytes:
-        if size is None or size < 0 or size > self._left:
-            size = self._left
-        data = self._handle.read(size)
-        self._left -= len(data)
-        return data
-
-    def readinto(self, buffer: Any) -> int:
-        data = self.read(len(buffer))
-        buffer[:len(data)] = data
-        return len(data)
-
-
-def _walk(path: str | Path) -> Iterator[tuple[int, int, int]]:
-    """(offset, opcode, length) of every top-level record that fits in the file, up to and
-    including the footer. Reads record headers only (seeking), so it is cheap on large
-    files. A chunk still being written when the process died has a placeholder length that
-    runs past the end of the file: the walk stops before it."""
-    size = os.path.getsize(path)
-    with open(path, "rb") as f:
-        if f.read(8) != MAGIC:
-            raise LogError(f"{path}: not an MCAP file (bad magic)")
-        offset = 8
-        while offset + 9 <= size:
-            f.seek(offset)
-            opcode, length = struct.unpack("<BQ", f.read(9))
-            if offset + 9 + length > size:
-                return
-            yield offset, opcode, length
-            offset += 9 + length
-            if opcode == Opcode.FOOTER:
-                return
-
-
-def complete_prefix(path: str | Path) -> tuple[int, bool]:
-    """(bytes up to the end of the last record that fits in the file, footer seen)."""
-    end, footer = 8, False
-    for offset, opcode, length in _walk(path):
-        end = offset + 9 + length
-        footer = opcode == Opcode.FOOTER
-    return end, footer
-
-
 class McapLog:
     """One open log file. Use as a context manager, or call `close()`."""
 
@@ -237,14 +179,14 @@ class McapLog:
         the summary's CRC checked: mcap's reader trusts the summary without it, and a bad
         chunk index or statistics record would be read as if the log said so. False when
         neither is there (cut short, for the salvage to handle)."""
-        if self.size < len(MAGIC) + _FOOTER_LEN + len(MAGIC):
+        if self.size < len(MAGIC) + FOOTER_LEN + len(MAGIC):
             return False
-        footer_at = self.size - _FOOTER_LEN - len(MAGIC)
+        footer_at = self.size - FOOTER_LEN - len(MAGIC)
         with open(self.path, "rb") as f:
             f.seek(footer_at)
-            tail = f.read(_FOOTER_LEN + len(MAGIC))
+            tail = f.read(FOOTER_LEN + len(MAGIC))
             opcode, length, summary_start, _offsets, crc = struct.unpack_from("<BQQQI", tail)
-            footer = opcode == Opcode.FOOTER and length == _FOOTER_LEN - 9
+            footer = opcode == Opcode.FOOTER and length == FOOTER_LEN - 9
             closed = tail[-len(MAGIC):] == MAGIC
             if not footer and not closed:
                 return False
@@ -256,7 +198,7 @@ class McapLog:
                 raise LogError(f"{self.path}: the log is damaged: its footer points outside the file")
             if crc != 0:
                 f.seek(start)
-                if zlib.crc32(f.read(footer_at + _FOOTER_LEN - 4 - start)) != crc:
+                if zlib.crc32(f.read(footer_at + FOOTER_LEN - 4 - start)) != crc:
                     raise LogError(f"{self.path}: the log is damaged: its summary fails its CRC check")
         self._summary_start = summary_start
         return True
@@ -306,7 +248,7 @@ class McapLog:
 
     # Records ------------------------------------------------------------------------------
     def _stream(self) -> Any:
-        return _Bounded(self._seek0(), self.end) if self.truncated else self._seek0()
+        return Bounded(self._seek0(), self.end) if self.truncated else self._seek0()
 
     def _damaged(self, exc: BaseException) -> LogError:
         return LogError(f"{self.path}: the log is damaged and was not read ({_describe(exc)})")
@@ -387,7 +329,7 @@ class McapLog:
         reached_end = False
         found: set[int] = set()
         with open(self.path, "rb") as f:
-            for offset, opcode, length in _walk(self.path):
+            for offset, opcode, length in walk_records(self.path):
                 if opcode == Opcode.DATA_END:
                     reached_end = True
                     break
@@ -422,7 +364,7 @@ class McapLog:
         group: list[tuple[str, Any, Any]] = []
         stamp: int | None = None
         self.incomplete_ticks = 0
-        self._video = _VideoTrack(self._frame_view())
+        self._video = VideoTrack(self._frame_view())
         self._want_video = topics is None or m.IMAGE in topics
         self._status = m.TreeStatusTracker()
         self._tree_status: m.TreeStatus | None = None
@@ -474,7 +416,7 @@ class McapLog:
         units = tuple(bytes(d.data) for topic, d, _ in group if topic == m.IMAGE and hasattr(d, "format"))
         frame = None
         if raw is not None:                    # format 1.x: the raw frame itself
-            frame = _frame(raw)
+            frame = raw_frame(raw)
         elif self._want_video and frame_state == m.FRAME_LOGGED and not units:
             raise LogError(f"tick {index} (t = {stamp * 1e-9:.3f} s): its navdata says a frame arrived but "
                            f"{m.IMAGE} holds no access unit for it")
@@ -571,62 +513,6 @@ class McapLog:
         except Exception as exc:   # noqa: BLE001
             raise self._damaged(exc) from None
         self.attachments()
-
-
-class _VideoTrack:
-    """The log's H.264 stream decoded tick by tick, as the tree's decoder did."""
-
-    def __init__(self, view: FrameView) -> None:
-        self.view = view
-        self.started = False
-        self.keyframe_seen = False
-        self._decoder: H264Decoder | None = None
-        self._last: np.ndarray | None = None
-
-    def frame(self, index: int, stamp: int, units: tuple[bytes, ...], state: str) -> np.ndarray | None:
-        """The frame the tree saw on this tick, after feeding the decoder the tick's units.
-        A hardware stream may bring units that decode to nothing (P-frames before the first
-        keyframe, a damaged datagram): the live decoder skipped them, and so does this one,
-        unless the tick says the tree saw a frame."""
-        where = f"tick {index} (t = {stamp * 1e-9:.3f} s)"
-        if not self.started:
-            self._decoder = H264Decoder()
-            self.started = True
-        assert self._decoder is not None
-        picture = None
-        for unit in units:
-            self.keyframe_seen = self.keyframe_seen or is_self_contained_keyframe(unit)
-            decoded = self._decoder.decode_access_unit(unit)
-            if decoded:
-                picture = decoded[-1]
-        if state == m.FRAME_DROPPED:
-            return None
-        if state == m.FRAME_REPEATED:
-            return self._last
-        if not self.keyframe_seen:
-            raise LogError(f"{where}: the video starts without a keyframe (no access unit up to this tick is an "
-                           "IDR with SPS/PPS), so its frames cannot be decoded; replay needs the log from a "
-                           "keyframe on")
-        frame = apply_view(self.view, picture) if picture is not None else None
-        if frame is None:
-            raise LogError(f"{where}: the {len(units[-1])}-byte H.264 access unit on {m.IMAGE} cannot be "
-                           "decoded, so the frame the tree saw is lost")
-        frame.setflags(write=False)
-        self._last = frame
-        return frame
-
-
-def _frame(image: Any) -> np.ndarray:
-    channels = {"bgr8": 3, "rgb8": 3, "bgra8": 4, "mono8": 1}.get(image.encoding)
-    if channels is None:
-        raise LogError(f"unsupported image encoding {image.encoding!r} on {m.IMAGE}")
-    data = np.frombuffer(image.data, np.uint8)
-    if image.step != image.width * channels or data.size != image.height * image.step:
-        raise LogError(f"{m.IMAGE}: image data does not match its {image.width}x{image.height} size")
-    shape = (image.height, image.width) if channels == 1 else (image.height, image.width, channels)
-    # Read-only, no copy (a copy costs ~0.1 ms a tick): nothing in the tree writes into its
-    # frame, and one that did would fail loudly here rather than diverge silently.
-    return data.reshape(shape)
 
 
 def _json_or_text(value: str) -> Any:

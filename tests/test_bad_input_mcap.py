@@ -19,7 +19,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 from mcap.opcode import Opcode
 
-from logs.reader import LogError, McapLog, _walk
+from logs.mcap_layout import walk_records
+from logs.reader import LogError, McapLog
 from tests.badinput import (GOLDEN, assert_no_crash, assert_one_sentence, fuzz_settings, rewrite_log,
                             run_cli)
 
@@ -41,7 +42,7 @@ class Log:
         self.path = path
         self.data = path.read_bytes()
         self.size = len(self.data)
-        self.records = list(_walk(path))
+        self.records = list(walk_records(path))
         by_type: dict[str, list[tuple[int, int]]] = {}
         for offset, opcode, length in self.records:
             by_type.setdefault(OPCODES[opcode], []).append((offset, length))
