@@ -4,7 +4,8 @@ ARDrone-fitted dynamics with drift, the CoBot, and named seeded faults."""
 from robots.sim.camera import BottomCameraRenderer, CameraPose, project
 from robots.sim.cobot import SimCoBot, shortest_path
 from robots.sim.drone import LandingResult, SimDrone
-from robots.sim.faults import FAULT_KINDS, Fault, FaultError, FaultSchedule, parse_fault
+from robots.sim.fault_schedule import FaultSchedule
+from robots.sim.faults import FAULT_KINDS, Fault, FaultError, parse_fault
 from robots.sim.simulator import GroundTruth, Scene, SimClock, Simulation
 from robots.sim.world import World
 from robots.sim.world_file import load_world, parse_world

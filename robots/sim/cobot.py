@@ -8,7 +8,7 @@ import math
 from collections.abc import Callable
 
 from robots.interfaces import CoBot, CoBotState, CoBotStatus, Pose2D
-from robots.sim.faults import FaultSchedule
+from robots.sim.fault_schedule import FaultSchedule
 from robots.sim.world import World
 
 

@@ -18,7 +18,7 @@ from robots.profiles import NoiseLevel, PlatformProfile
 from robots.sim.camera import BottomCameraRenderer, CameraPose, project
 from robots.sim.cobot import SimCoBot
 from robots.sim.dynamics import CommandLink, DriftProcess, DroneState, FlightDrift, FlightModel
-from robots.sim.faults import FaultSchedule
+from robots.sim.fault_schedule import FaultSchedule
 from robots.sim.floorplan import moved_marker, repaint_markers
 from robots.sim.noise import CameraNoise, FrameFate
 from robots.video import H264Decoder, H264Encoder

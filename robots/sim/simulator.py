@@ -19,7 +19,8 @@ from robots.profiles import PlatformProfile
 from robots.sim.camera import BottomCameraRenderer, CameraPose
 from robots.sim.cobot import SimCoBot
 from robots.sim.drone import LandingResult, SimDrone
-from robots.sim.faults import Fault, FaultSchedule, schedule_for
+from robots.sim.fault_schedule import FaultSchedule, schedule_for
+from robots.sim.faults import Fault
 from robots.sim.floorplan import TexturedPlane, build_deck, build_floor
 from robots.sim.world import World
 
