@@ -29,10 +29,11 @@ from xml.sax.saxutils import escape
 
 from py_trees.behaviour import Behaviour
 
-from behaviours.base import Port, PortsMixin, format_value, is_reference, type_name
+from behaviours.base import Port, PortsMixin, is_reference, type_name
 from mission.bt import SubTree, conditions_of
 from mission.registry import NodeRegistry
 from mission.xml.check import DEFAULT_TREE_ID
+from mission.xml.export import attribute, element
 
 __all__ = ["GrootNode", "GrootSubtree", "GrootTree"]
 
@@ -148,7 +149,7 @@ class GrootTree:
         """WriteTreeToXML(tree, add_metadata=true, add_builtin_models=true)."""
         lines = ['<root BTCPP_format="4">']
         for subtree in self.subtrees:
-            lines.append(f'{_INDENT}<BehaviorTree{_attr("ID", subtree.tree_id)}{_attr("_fullpath", subtree.instance_name)}>')
+            lines.append(f'{_INDENT}<BehaviorTree{attribute("ID", subtree.tree_id)}{attribute("_fullpath", subtree.instance_name)}>')
             self._write(subtree.nodes[0], 2, lines)
             lines.append(f"{_INDENT}</BehaviorTree>")
         lines.append(f"{_INDENT}<TreeNodesModel>")
@@ -169,22 +170,16 @@ class GrootTree:
         node = entry.node
         pad = _INDENT * depth
         if isinstance(node, SubTree):
-            attrs = _attr("ID", node.tree_id) + _attr("_fullpath", entry.path) + _attr("_uid", entry.uid)
-            attrs += "".join(_attr(k, v) for k, v in node.remapping.items())
+            attrs = attribute("ID", node.tree_id) + attribute("_fullpath", entry.path) + attribute("_uid", entry.uid)
+            attrs += "".join(attribute(k, v) for k, v in node.remapping.items())
         else:
-            attrs = _attr("name", node.name) + _attr("_uid", entry.uid)
-            attrs += "".join(_attr(k, v) for k, v in _ports(node, self.registry.get(entry.tag).ports))
+            attrs = attribute("name", node.name) + attribute("_uid", entry.uid)
+            attrs += "".join(attribute(k, v) for k, v in _ports(node, self.registry.get(entry.tag).ports))
         conditions = conditions_of(node)
         if conditions is not None:
-            attrs += "".join(_attr(k, v) for k, v in conditions.sources.items())
+            attrs += "".join(attribute(k, v) for k, v in conditions.sources.items())
         children = [] if isinstance(node, SubTree) else [self.of(c) for c in node.children]
-        if not children:
-            out.append(f"{pad}<{entry.tag}{attrs}/>")
-            return
-        out.append(f"{pad}<{entry.tag}{attrs}>")
-        for child in children:
-            self._write(child, depth + 1, out)
-        out.append(f"{pad}</{entry.tag}>")
+        element(out, pad, entry.tag, attrs, children, lambda child: self._write(child, depth + 1, out))
 
 
 def _ports(node: Behaviour, ports: tuple[Port, ...]) -> list[tuple[str, object]]:
@@ -200,21 +195,16 @@ def _ports(node: Behaviour, ports: tuple[Port, ...]) -> list[tuple[str, object]]
     return out
 
 
-def _attr(name: str, value: object) -> str:
-    text = escape(format_value(value), {'"': "&quot;", "'": "&apos;", "\n": "&#10;", "\r": "&#13;", "\t": "&#9;"})
-    return f' {name}="{text}"'
-
-
 def _model(kind: str, node_id: str, ports: tuple[Port, ...], depth: int) -> list[str]:
     pad = _INDENT * depth
     if not ports:
-        return [f"{pad}<{kind}{_attr('ID', node_id)}/>"]
-    lines = [f"{pad}<{kind}{_attr('ID', node_id)}>"]
+        return [f"{pad}<{kind}{attribute('ID', node_id)}/>"]
+    lines = [f"{pad}<{kind}{attribute('ID', node_id)}>"]
     for port in ports:
         tag = "inout_port" if (node_id, port.name) in _INOUT else f"{port.direction}_port"
-        attrs = _attr("name", port.name) + _attr("type", type_name(port.type))
+        attrs = attribute("name", port.name) + attribute("type", type_name(port.type))
         if not port.required:
-            attrs += _attr("default", port.default)
+            attrs += attribute("default", port.default)
         inner = escape(port.description)
         lines.append(f"{pad}{_INDENT}<{tag}{attrs}>{inner}</{tag}>" if inner else f"{pad}{_INDENT}<{tag}{attrs}/>")
     lines.append(f"{pad}</{kind}>")

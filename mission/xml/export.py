@@ -16,6 +16,23 @@ from mission.xml.check import DEFAULT_TREE_ID
 INDENT = "    "
 
 
+def attribute(name: str, value: Any) -> str:
+    """` name="value"`, the value as the XML writes a port value, escaped."""
+    return _attr(name, value)
+
+
+def element(out: list[str], pad: str, tag: str, attrs: str, children: list, write_child) -> None:
+    """One element into `out`: `<tag attrs/>` when it has no children, else its opening
+    line, each child written by `write_child(child)`, and its closing line."""
+    if not children:
+        out.append(f"{pad}<{tag}{attrs}/>")
+        return
+    out.append(f"{pad}<{tag}{attrs}>")
+    for child in children:
+        write_child(child)
+    out.append(f"{pad}</{tag}>")
+
+
 def _attr(name: str, value: Any) -> str:
     text = escape(format_value(value), {'"': "&quot;", "\n": "&#10;", "\r": "&#13;", "\t": "&#9;"})
     return f' {name}="{text}"'
@@ -82,14 +99,7 @@ class _Exporter:
         attrs += _condition_attrs(node)
         if description is not None:
             attrs += _attr("_description", description)
-        children = list(node.children)
-        if not children:
-            out.append(f"{pad}<{node_id}{attrs}/>")
-            return
-        out.append(f"{pad}<{node_id}{attrs}>")
-        for child in children:
-            self.node(child, depth + 1, out)
-        out.append(f"{pad}</{node_id}>")
+        element(out, pad, node_id, attrs, list(node.children), lambda child: self.node(child, depth + 1, out))
 
     def subtree(self, node: SubTree) -> None:
         tree_id = node.tree_id
