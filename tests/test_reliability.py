@@ -42,11 +42,18 @@ def _run(tmp_path: Path, tree: Path, *extra: str) -> tuple[int, dict]:
     return code, json.loads((out / "result.json").read_text())
 
 
+def _default_signals() -> None:
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, signal.SIG_DFL)
+
+
 @pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGHUP, 129), (signal.SIGINT, 130)])
 def test_a_signal_lands_the_simulated_drone_and_keeps_the_result_and_the_log(tmp_path, sig, code):
     out = tmp_path / "run"
+    # With the signals' default dispositions, whatever this suite was started under (nohup
+    # ignores SIGHUP, a background job SIGINT, and a child inherits that).
     proc = subprocess.Popen([sys.executable, "-m", "mission.cli", "run", "forward_return_land", "--out", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=_default_signals)
     # The progress prints a line every 10 s of mission time off a terminal: signal once in flight.
     assert proc.stdout is not None
     deadline = time.monotonic() + 120

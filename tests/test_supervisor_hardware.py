@@ -85,8 +85,15 @@ def test_a_signal_during_a_real_flight_lands_and_closes_the_log(emulator, tmp_pa
 
     when_flying(emulator, send, after_s=1.5)
     log = tmp_path / "mission.mcap"
-    assert main(["run", "forward_search", "--drone", url_of(emulator), "--log", str(log),
-                 "--out", str(tmp_path)]) == code
+    # A signal this suite inherited as ignored (nohup: SIGHUP; a background job: SIGINT)
+    # stays ignored by design (mission.runner); the test is of one that is not.
+    previous = signal.signal(sig, signal.default_int_handler if sig == signal.SIGINT else signal.SIG_DFL)
+    try:
+        code_seen = main(["run", "forward_search", "--drone", url_of(emulator), "--log", str(log),
+                          "--out", str(tmp_path)])
+    finally:
+        signal.signal(sig, previous)
+    assert code_seen == code
     name = signal.Signals(sig).name
     assert f"aborted: stopped by {name}" in capsys.readouterr().out
     land = emulator.physics.wait_for_command("land", 5.0)
