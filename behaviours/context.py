@@ -18,11 +18,6 @@ from perception.coverage import SeenGrid, footprint_on_map
 from robots.interfaces import CoBot, Drone
 from robots.profiles import CameraIntrinsics
 
-# The AR.Drone 2.0's bottom camera (ardrone_autonomy's calibration), for contexts built
-# without a profile (unit tests); missions pass their profile's camera.
-ARDRONE2_CAMERA = CameraIntrinsics(width=640, height=360, fx=700.49, fy=701.65, cx=319.51, cy=218.74,
-                                   frame_rate=30.0, exposure_s=0.010)
-
 # Root-scope keys the runner writes every tick and the leaves read ("@" = root scope).
 OBSERVATION_KEY = "@observation"
 COBOT_STATUS_KEY = "@cobot_status"
@@ -159,13 +154,15 @@ class MissionContext:
     cobot: CoBot
     vision: Vision
     controller: str = "paper"                 # the preset of every leaf's controller (control.presets)
-    speed: SpeedModel = field(default_factory=SpeedModel)
+    # The platform's (its profile's speed model and bottom camera): a context has no default.
+    speed: SpeedModel = field(kw_only=True)
+    camera: CameraIntrinsics = field(kw_only=True)
     patterns: PatternRegistry = field(default_factory=default_patterns)
     frame_period_s: float = 1 / 30
     close_legs_on: str = "time"               # "time" (the paper) | "odometry"
     # The pixel every controller centres markers on: "principal_point" (the profile's cx,
-    # cy: the point straight below the camera) or "image_centre" (320, 180: what the paper
-    # did, configs/paper.yaml).
+    # cy: the point straight below the camera) or "image_centre" (the frame's centre, 320,
+    # 180 on the AR.Drone: what the paper did, configs/paper.yaml).
     centre: str = "principal_point"
     odometry_position: tuple[float, float] | None = None   # integrated VO (forward, left), m
     odometry_path_m: float = 0.0    # the odometry's path length this flight (the runner adds each step)
@@ -180,7 +177,6 @@ class MissionContext:
     last_seen: dict[str, tuple[float, float]] = field(default_factory=dict)  # marker -> odometry (fwd, left) m
     events: list[MissionEvent] = field(default_factory=list)
     commands_conflicting: int = 0
-    camera: CameraIntrinsics = ARDRONE2_CAMERA  # the profile's bottom camera
     # The planned end point (odometry map) of the last imagined flight and when it ended,
     # so a FlyLeg that follows on the next tick continues the polygon from there.
     planned_end: tuple[tuple[float, float], int] | None = None
@@ -262,12 +258,9 @@ class MissionContext:
     def make_controller(self, threshold_px: float | None = None) -> PidController | PaperController:
         """A fresh controller of this mission's preset, with the profile's focal length,
         the centre this mission centres on, and optionally its own threshold."""
-        overrides: dict = {"focal_px": self.camera.fx}
-        if self.centre == "principal_point":
-            overrides["centre"] = (self.camera.cx, self.camera.cy)
-        if threshold_px is not None:
-            overrides["threshold_px"] = threshold_px
-        return make_controller(self.controller, **overrides)
+        centre = self.camera.principal_point if self.centre == "principal_point" else self.camera.image_centre
+        overrides = {} if threshold_px is None else {"threshold_px": threshold_px}
+        return make_controller(self.controller, focal_px=self.camera.fx, centre=centre, **overrides)
 
     def metres_from_pixel(self, u: float, v: float, altitude_m: float) -> tuple[float, float]:
         """Where the floor point seen at pixel (u, v) is relative to the drone, (forward,

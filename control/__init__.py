@@ -9,14 +9,13 @@ from control.heading import heading_change, rotate, rotate_command
 from control.image_controller import ControllerGains, ControlTerms, PidController
 from control.paper_controller import PaperController
 from control.presets import make_controller
-from control.imagined import IMAGE_CENTRE, Direction, direction_of, imagined_target, unit_vector
+from control.imagined import Direction, direction_of, imagined_target, unit_vector
 from control.pattern_executor import ExecutorState, PatternExecutor
 from control.patterns import (
     Leg,
     ParamSpec,
     PatternRegistry,
     PatternSpec,
-    camera_footprint,
     coverage_area,
     default_patterns,
     expanding_square_legs,
@@ -44,7 +43,6 @@ __all__ = [
     "DescentGains",
     "DescentScaling",
     "make_controller",
-    "IMAGE_CENTRE",
     "Direction",
     "direction_of",
     "imagined_target",
@@ -55,7 +53,6 @@ __all__ = [
     "PatternExecutor",
     "PatternRegistry",
     "PatternSpec",
-    "camera_footprint",
     "coverage_area",
     "default_patterns",
     "expanding_square_legs",

@@ -41,14 +41,16 @@ from typing import Optional
 import numpy as np
 
 from control.command import VelocityCommand
-from control.imagined import IMAGE_CENTRE
 
 PixelPoint = tuple[float, float]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class ControllerGains:
-    """Configuration of an PidController. Use paper() or improved() unless tuning.
+    """Configuration of a controller. Use paper() or improved() unless tuning.
+
+    focal_px and centre are the platform camera's (its profile's fx, and the principal point
+    or the image centre): a controller has no camera of its own, so they have no default.
 
     kp, ki, kd: gains on the body-frame error (forward, left); per pixel when metric is False,
         per metre when metric is True. ki is per unit error-second, kd per unit error/second.
@@ -72,7 +74,7 @@ class ControllerGains:
         markers (paper). Either way a 100 px offset commands 0.05 with the default gains.
     new_target_rate_px_s: an image error changing faster than this (px/s) is a new target,
         not motion: integral and derivative memory restart (no derivative kick). None = off.
-    centre: pixel of the drone (image centre).
+    centre: pixel of the drone (the point below the camera, or the image centre).
     level_with_attitude: remove the image shift the drone's own tilt causes before using
         the error (needs the IMU attitude in command()): a bottom camera pitched by theta
         sees the floor shifted by focal_px * tan(theta), so without this a derivative term
@@ -90,12 +92,12 @@ class ControllerGains:
     integral_speed_mps: Optional[float] = None
     derivative_tau_s: float = 0.0
     metric: bool = False
-    focal_px: float = 700.0
+    focal_px: float
     nominal_altitude_m: float = 1.0
     imagined_feedforward: bool = False
     imagined_gain_per_px: float = 0.0005
     new_target_rate_px_s: Optional[float] = None
-    centre: PixelPoint = IMAGE_CENTRE
+    centre: PixelPoint
     level_with_attitude: bool = False
 
     def __post_init__(self) -> None:
@@ -119,12 +121,12 @@ class ControllerGains:
             )
 
     @classmethod
-    def paper(cls) -> "ControllerGains":
+    def paper(cls, *, focal_px: float, centre: PixelPoint) -> "ControllerGains":
         """As published: P only, k = 0.0005 per pixel, hover inside 50 px."""
-        return cls()
+        return cls(focal_px=focal_px, centre=centre)
 
     @classmethod
-    def improved(cls) -> "ControllerGains":
+    def improved(cls, *, focal_px: float, centre: PixelPoint) -> "ControllerGains":
         """PID on metric error, tuned on the tum_ardrone model of the AR.Drone 2.0.
 
         Plant from command to position (small tilt): 0.58 * 17.8 * 0.26 / (s (s + 0.58)
@@ -139,6 +141,8 @@ class ControllerGains:
         derivative is low-pass filtered at 0.1 s (3 frames) against pixel noise.
         """
         return cls(
+            focal_px=focal_px,
+            centre=centre,
             kp=1.0,
             ki=0.3,
             kd=0.8,
@@ -178,8 +182,8 @@ class PidController:
     when the target changes meaning (a new marker, a new leaf).
     """
 
-    def __init__(self, gains: Optional[ControllerGains] = None) -> None:
-        self.gains = gains if gains is not None else ControllerGains.paper()
+    def __init__(self, gains: ControllerGains) -> None:
+        self.gains = gains
         self.reset()
 
     def reset(self) -> None:

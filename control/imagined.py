@@ -9,7 +9,9 @@ shows forward as image up (-v) and right as image right (+u), hence for an angle
 
     u = cu - r * sin(a)        v = cv - r * cos(a)
 
-forward -> (320, 80), back -> (320, 280), left -> (220, 180), right -> (420, 180) for r = 100.
+forward -> (320, 80), back -> (320, 280), left -> (220, 180), right -> (420, 180) for r = 100
+about the AR.Drone 2.0's image centre (320, 180). The centre is always the caller's: the
+platform profile's camera knows it (robots.profiles.CameraIntrinsics).
 """
 
 from __future__ import annotations
@@ -19,8 +21,6 @@ import re
 from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Union
-
-IMAGE_CENTRE: tuple[float, float] = (320.0, 180.0)
 
 # Read-only: names a FlyLeg port may carry.
 _NAMED = MappingProxyType(
@@ -114,12 +114,12 @@ DirectionLike = Union[Direction, float, int, str]
 
 def imagined_target(
     direction: DirectionLike,
-    offset_px: float = 100.0,
-    centre: tuple[float, float] = IMAGE_CENTRE,
+    offset_px: float,
+    centre: tuple[float, float],
 ) -> tuple[float, float]:
     """Pixel (u, v) of an imagined marker offset_px from the centre in the given direction.
 
-    The offset may put the point outside the 640x360 frame (e.g. 300 px); that is the point.
+    The offset may put the point outside the frame (e.g. 300 px); that is the point.
     """
     offset = float(offset_px)
     if not math.isfinite(offset) or offset < 0:
@@ -130,7 +130,7 @@ def imagined_target(
     return (cu - offset * left + 0.0, cv - offset * forward + 0.0)
 
 
-def direction_of(target_uv: tuple[float, float], centre: tuple[float, float] = IMAGE_CENTRE) -> Direction:
+def direction_of(target_uv: tuple[float, float], centre: tuple[float, float]) -> Direction:
     """Inverse of imagined_target: the body direction of a pixel point seen from the centre."""
     du = float(target_uv[0]) - float(centre[0])
     dv = float(target_uv[1]) - float(centre[1])

@@ -28,8 +28,8 @@ class PaperController:
     Same interface as PidController (command, within_threshold, error_px, reset,
     gains, terms); only gains.kp, threshold_px, max_command and centre are used."""
 
-    def __init__(self, gains: Optional[ControllerGains] = None) -> None:
-        self.gains = gains if gains is not None else ControllerGains.paper()
+    def __init__(self, gains: ControllerGains) -> None:
+        self.gains = gains
         self.terms = ControlTerms()
 
     def reset(self) -> None:

@@ -10,7 +10,6 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from control.imagined import IMAGE_CENTRE
 from control.patterns import Leg, polyline
 from control.speed import SpeedModel
 
@@ -66,10 +65,10 @@ class PatternExecutor:
     def __init__(
         self,
         legs: Sequence[Leg],
-        speed_model: SpeedModel = SpeedModel(),
+        speed_model: SpeedModel,
         close_on: str = "time",
         *,
-        centre: tuple[float, float] = IMAGE_CENTRE,
+        centre: tuple[float, float],
         timeout_factor: float = 2.0,
     ) -> None:
         if close_on not in CLOSE_ON:

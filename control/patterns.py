@@ -24,7 +24,7 @@ from typing import Any, Callable, Iterable, Optional, Sequence
 
 import numpy as np
 
-from control.imagined import IMAGE_CENTRE, Direction, imagined_target, unit_vector
+from control.imagined import Direction, imagined_target, unit_vector
 from control.speed import SpeedModel
 
 DEFAULT_OFFSET_PX = 100.0
@@ -70,41 +70,41 @@ class Leg:
         """(forward, left) unit vector of the leg's direction."""
         return unit_vector(self.direction)
 
-    def duration(self, speed: SpeedModel = SpeedModel()) -> float:
+    def duration(self, speed: SpeedModel) -> float:
         """Seconds this leg is flown: duration_s, or distance / steady-state speed."""
         if self.duration_s is not None:
             return self.duration_s
         return speed.duration_for(self.distance_m, self.offset_px)
 
-    def length(self, speed: SpeedModel = SpeedModel()) -> float:
+    def length(self, speed: SpeedModel) -> float:
         """Metres this leg covers: distance_m, or steady-state speed * duration."""
         if self.distance_m is not None:
             return self.distance_m
         return speed.speed_for_offset(self.offset_px) * self.duration_s
 
-    def displacement(self, speed: SpeedModel = SpeedModel()) -> tuple[float, float]:
+    def displacement(self, speed: SpeedModel) -> tuple[float, float]:
         """(forward, left) metres in the pattern-start body frame."""
         length = self.length(speed)
         fx, fy = self.unit
         return (length * fx, length * fy)
 
-    def target(self, centre: tuple[float, float] = IMAGE_CENTRE) -> tuple[float, float]:
+    def target(self, centre: tuple[float, float]) -> tuple[float, float]:
         """The imagined target pixel (u, v) that flies this leg."""
         return imagined_target(self.direction, self.offset_px, centre)
 
 
-def total_length(legs: Iterable[Leg], speed: SpeedModel = SpeedModel()) -> float:
+def total_length(legs: Iterable[Leg], speed: SpeedModel) -> float:
     """Path length in metres."""
     return float(sum(leg.length(speed) for leg in legs))
 
 
-def total_duration(legs: Iterable[Leg], speed: SpeedModel = SpeedModel()) -> float:
+def total_duration(legs: Iterable[Leg], speed: SpeedModel) -> float:
     """Planned flight time in seconds."""
     return float(sum(leg.duration(speed) for leg in legs))
 
 
 def polyline(
-    legs: Sequence[Leg], speed: SpeedModel = SpeedModel(), start: tuple[float, float] = (0.0, 0.0)
+    legs: Sequence[Leg], speed: SpeedModel, start: tuple[float, float] = (0.0, 0.0)
 ) -> np.ndarray:
     """Vertices visited, shape (len(legs) + 1, 2), (forward, left) metres from the start."""
     points = np.zeros((len(legs) + 1, 2))
@@ -112,13 +112,6 @@ def polyline(
     for i, leg in enumerate(legs):
         points[i + 1] = points[i] + np.asarray(leg.displacement(speed))
     return points
-
-
-def camera_footprint(
-    altitude_m: float, width_px: int = 640, height_px: int = 360, focal_px: float = 700.0
-) -> tuple[float, float]:
-    """Floor area seen by the bottom camera: (across image u, along image v) metres."""
-    return (width_px * altitude_m / focal_px, height_px * altitude_m / focal_px)
 
 
 def coverage_area(points: np.ndarray, footprint_width_m: float, resolution_m: float = 0.02) -> float:

@@ -24,7 +24,8 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class SpeedModel:
-    """Platform constants needed to turn commands into speeds (defaults: Parrot AR.Drone 2.0).
+    """Platform constants needed to turn commands into speeds: a platform profile's
+    dynamics (robots.profiles.PlatformProfile.speed_model), with the paper's controller gain.
 
     gain: tum_ardrone velocity gain, m/s per unit sin(tilt).
     max_tilt: rad, the tilt a normalised command of 1 asks for (euler_angle_max).
@@ -40,14 +41,14 @@ class SpeedModel:
         of the linear model's coasting by (1/drag + tilt_tau - hover_tau) x speed.
     """
 
-    gain: float = 17.8
-    max_tilt: float = 0.26
-    k_per_px: float = 0.0005
-    max_yaw_rate: float = 1.75
-    max_climb: float = 0.7
-    drag: float = 0.58
-    tilt_tau: float = 0.1
-    hover_tau: float = 0.5
+    gain: float
+    max_tilt: float
+    max_yaw_rate: float
+    max_climb: float
+    drag: float
+    tilt_tau: float
+    hover_tau: float
+    k_per_px: float = 0.0005   # the paper's k (section 4.2), a controller constant
 
     def __post_init__(self) -> None:
         for name in ("gain", "max_tilt", "k_per_px", "max_yaw_rate", "max_climb", "drag", "tilt_tau",

@@ -46,7 +46,7 @@ class Segment:
         return Segment(VelocityCommand(-c.vx + 0.0, -c.vy + 0.0, -c.vz + 0.0, -c.yaw_rate + 0.0), self.duration_s)
 
 
-def leg_segment(leg: Leg, speed: SpeedModel = SpeedModel()) -> Segment:
+def leg_segment(leg: Leg, speed: SpeedModel) -> Segment:
     """The command an imagined-target leg flies (paper P law, speed.k_per_px) and its duration."""
     c = speed.command_for_offset(leg.offset_px)
     fx, fy = leg.unit
@@ -62,7 +62,7 @@ class Trajectory:
             self._append(seg.command, seg.duration_s)
 
     @classmethod
-    def from_legs(cls, legs: Iterable[Leg], speed: SpeedModel = SpeedModel()) -> "Trajectory":
+    def from_legs(cls, legs: Iterable[Leg], speed: SpeedModel) -> "Trajectory":
         """The trajectory a leg list is planned to fly (one segment per leg)."""
         return cls(leg_segment(leg, speed) for leg in legs)
 
@@ -72,7 +72,7 @@ class Trajectory:
             raise ValueError(f"dt_s must be a positive finite number of seconds, got {dt_s!r}")
         self._append(command, float(dt_s))
 
-    def record_leg(self, leg: Leg, speed: SpeedModel = SpeedModel()) -> None:
+    def record_leg(self, leg: Leg, speed: SpeedModel) -> None:
         seg = leg_segment(leg, speed)
         self._append(seg.command, seg.duration_s)
 
@@ -103,7 +103,7 @@ class Trajectory:
         """The way home: reverse order, every axis negated, same durations."""
         return Trajectory(seg.reversed() for seg in reversed(self._segments))
 
-    def end_velocity(self, speed: SpeedModel = SpeedModel()) -> tuple[float, float]:
+    def end_velocity(self, speed: SpeedModel) -> tuple[float, float]:
         """(forward, left) velocity the linear model predicts at the end of the record,
         starting from rest: the tilt (time constant tilt_tau) leads the velocity (1/drag)."""
         d, a = speed.drag, 1.0 / speed.tilt_tau
@@ -123,7 +123,7 @@ class Trajectory:
                                target + (v0 - target - c) * math.exp(-d * t) + c * math.exp(-a * t)]
         return state[0][1], state[1][1]
 
-    def reversed_braking(self, speed: SpeedModel = SpeedModel()) -> "Trajectory":
+    def reversed_braking(self, speed: SpeedModel) -> "Trajectory":
         """The way home for a drone whose flights end in firmware hover (ardrone_autonomy:
         an all-zero command brakes on optical flow).
 
@@ -164,7 +164,7 @@ class Trajectory:
             remaining -= kept[-1].duration_s
         return Trajectory(kept)
 
-    def reversed_legs(self, speed: SpeedModel = SpeedModel()) -> list[Leg]:
+    def reversed_legs(self, speed: SpeedModel) -> list[Leg]:
         """The way home as imagined-target legs (for FlyLeg-style playback).
 
         Each reversed segment becomes a leg toward its command's direction, with the offset
@@ -186,7 +186,7 @@ class Trajectory:
             )
         return legs
 
-    def polyline(self, speed: SpeedModel = SpeedModel()) -> np.ndarray:
+    def polyline(self, speed: SpeedModel) -> np.ndarray:
         """Estimated positions at segment boundaries, shape (len + 1, 2), (forward, left)
         metres in the body frame at the start, flying each axis at its steady-state speed
         (transients are ignored; they cancel once the drone is at rest again)."""
@@ -210,7 +210,7 @@ class Trajectory:
             heading += omega * t
         return points
 
-    def displacement(self, speed: SpeedModel = SpeedModel()) -> tuple[float, float]:
+    def displacement(self, speed: SpeedModel) -> tuple[float, float]:
         """Estimated (forward, left) metres from the start to the end of the record."""
         end = self.polyline(speed)[-1]
         return (float(end[0]), float(end[1]))

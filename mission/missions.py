@@ -14,7 +14,6 @@ from pathlib import Path
 from py_trees.behaviour import Behaviour
 
 from behaviours import MapArea, MapStop, MissionContext, register_mission_leaves
-from control import SpeedModel
 from mission.bundled import bundled_names, bundled_path
 from mission.config import MissionConfig, check_area_plans, check_tree_markers, check_tree_places, load_config
 from mission.hardware import HardwareBackend, drone_profile, open_drone
@@ -50,13 +49,6 @@ def tree_path(name_or_path: str) -> Path:
     if name_or_path in bundled_names("charts", ".scxml"):
         return bundled_path(name_or_path, "charts", ".scxml", "chart", (".scxml",))
     return bundled_path(name_or_path, "trees", ".xml", "tree", (".xml", ".scxml"))
-
-
-def speed_model(profile: PlatformProfile) -> SpeedModel:
-    d = profile.dynamics
-    return SpeedModel(gain=d.velocity_gain_mps, max_tilt=d.max_tilt_rad, drag=d.velocity_drag_per_s,
-                      tilt_tau=d.tilt_tau_s, max_yaw_rate=d.max_yaw_rate_rad_s, max_climb=d.max_climb_mps,
-                      hover_tau=d.hover_tau_s)
 
 
 def map_areas(world: World | None, only: Sequence[str] | None = None) -> dict[str, MapArea]:
@@ -135,7 +127,7 @@ def build_context(config: MissionConfig, profile: PlatformProfile, drone, cobot,
     (perception.portable), for their replay."""
     context = MissionContext(map_areas=dict(areas or {}), drone=drone, cobot=cobot,
                              vision=Vision(config.markers, portable=portable),
-                             controller=config.controller, speed=speed_model(profile),
+                             controller=config.controller, speed=profile.speed_model(),
                              frame_period_s=1.0 / profile.camera.frame_rate,
                              close_legs_on=config.close_legs_on, centre=config.centre, camera=profile.camera,
                              battery_flight_time_s=profile.battery.flight_time_s,

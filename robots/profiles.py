@@ -12,6 +12,7 @@ from importlib import resources
 from pathlib import Path
 
 from robots.conventions import ROTATIONS_DEG, VELOCITY_FRAMES, Conventions
+from control.speed import SpeedModel
 from robots.schema import ConfigError, Fields, load_yaml
 
 NOISE_LEVELS = ("none", "nominal", "harsh")
@@ -49,6 +50,16 @@ class CameraIntrinsics:
     def fov_deg(self) -> tuple[float, float]:
         return (math.degrees(2 * math.atan(self.width / 2 / self.fx)),
                 math.degrees(2 * math.atan(self.height / 2 / self.fy)))
+
+    @property
+    def principal_point(self) -> tuple[float, float]:
+        """(cx, cy): the pixel straight below the camera."""
+        return (self.cx, self.cy)
+
+    @property
+    def image_centre(self) -> tuple[float, float]:
+        """The frame's geometric centre, (width / 2, height / 2): what the paper centres on."""
+        return (self.width / 2, self.height / 2)
 
     def footprint_m(self, altitude_m: float) -> tuple[float, float]:
         """Floor area seen from `altitude_m` straight down: (across, along) in metres."""
@@ -178,6 +189,13 @@ class PlatformProfile:
     def drift_for(self, level: NoiseLevel) -> Drift:
         """The drift model a noise level flies."""
         return self.drift[level.drift]
+
+    def speed_model(self) -> SpeedModel:
+        """How far this platform flies for a command (leg timing), from its dynamics."""
+        d = self.dynamics
+        return SpeedModel(gain=d.velocity_gain_mps, max_tilt=d.max_tilt_rad, drag=d.velocity_drag_per_s,
+                          tilt_tau=d.tilt_tau_s, max_yaw_rate=d.max_yaw_rate_rad_s, max_climb=d.max_climb_mps,
+                          hover_tau=d.hover_tau_s)
 
 
 def profile_names() -> list[str]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -15,18 +16,16 @@ from control import (
     ParamSpec,
     PatternExecutor,
     PatternRegistry,
-    SpeedModel,
     VelocityCommand,
-    camera_footprint,
     coverage_area,
     default_patterns,
     direction_of,
     imagined_target,
-    make_controller,
     polyline,
     total_duration,
     total_length,
 )
+from tests.platform_constants import CAMERA, CENTRE, SPEED, controller
 
 DT = 1 / 30
 V100 = 17.8 * math.sin(0.0005 * 100 * 0.26)  # steady speed at a 100 px offset, m/s
@@ -66,19 +65,19 @@ class ToyDrone:
     [("forward", (320, 80)), ("back", (320, 280)), ("left", (220, 180)), ("right", (420, 180))],
 )
 def test_cardinal_imagined_targets_are_exact(direction, uv):
-    assert imagined_target(direction) == uv
-    assert imagined_target(Direction.parse(direction).angle_rad) == uv
+    assert imagined_target(direction, 100, CENTRE) == uv
+    assert imagined_target(Direction.parse(direction).angle_rad, 100, CENTRE) == uv
 
 
 def test_angles_radians_degrees_and_far_offsets():
-    assert imagined_target(math.pi / 2) == (220, 180)  # counter-clockwise = left
-    assert imagined_target("90deg") == (220, 180)
-    assert imagined_target("-90 degrees") == (420, 180)
-    assert imagined_target("3.141592653589793rad") == (320, 280)
-    assert imagined_target("forward", offset_px=300) == (320, -120)  # outside the frame
-    u, v = imagined_target("45deg", offset_px=100)
+    assert imagined_target(math.pi / 2, 100, CENTRE) == (220, 180)  # counter-clockwise = left
+    assert imagined_target("90deg", 100, CENTRE) == (220, 180)
+    assert imagined_target("-90 degrees", 100, CENTRE) == (420, 180)
+    assert imagined_target("3.141592653589793rad", 100, CENTRE) == (320, 280)
+    assert imagined_target("forward", 300, CENTRE) == (320, -120)  # outside the frame
+    u, v = imagined_target("45deg", 100, CENTRE)
     assert u == pytest.approx(320 - 100 / math.sqrt(2)) and v == pytest.approx(180 - 100 / math.sqrt(2))
-    assert imagined_target("forward", 100, centre=(0, 0)) == (0, -100)
+    assert imagined_target("forward", 100, (0, 0)) == (0, -100)
 
 
 @pytest.mark.parametrize("bad", ["up", "", "90 furlongs", None, True, [1, 2]])
@@ -92,20 +91,20 @@ def test_direction_wraps_and_negative_offset_rejected():
     assert Direction.parse("back").angle_rad == math.pi
     assert Direction.from_degrees(450).degrees == pytest.approx(90)
     with pytest.raises(ValueError, match="offset_px"):
-        imagined_target("forward", -1)
+        imagined_target("forward", -1, CENTRE)
 
 
 @given(angle=st.floats(-10, 10), offset=st.floats(1, 1000))
 def test_direction_of_inverts_imagined_target(angle, offset):
-    back = direction_of(imagined_target(angle, offset))
+    back = direction_of(imagined_target(angle, offset, CENTRE), CENTRE)
     assert math.cos(back.angle_rad - angle) == pytest.approx(1.0)
 
 
 def test_imagined_target_flies_its_direction():
-    ctrl = make_controller("paper")
+    ctrl = controller("paper")
     for deg in range(0, 360, 15):
         a = math.radians(deg)
-        cmd = ctrl.command(imagined_target(a, 200), DT)
+        cmd = ctrl.command(imagined_target(a, 200, CENTRE), DT)
         assert cmd.vx == pytest.approx(0.1 * math.cos(a)) and cmd.vy == pytest.approx(0.1 * math.sin(a))
 
 
@@ -113,16 +112,16 @@ def test_imagined_target_flies_its_direction():
 
 
 def test_leg_duration_formula():
-    speed = SpeedModel()
+    speed = SPEED
     assert speed.speed_for_offset(100) == pytest.approx(0.23139, abs=1e-5)
-    assert Leg("forward", distance_m=2.0).duration() == pytest.approx(2.0 / V100)
-    assert Leg("forward", distance_m=2.0).duration() == pytest.approx(8.643, abs=1e-3)
-    other = SpeedModel(gain=10.0, max_tilt=0.3)
+    assert Leg("forward", distance_m=2.0).duration(SPEED) == pytest.approx(2.0 / V100)
+    assert Leg("forward", distance_m=2.0).duration(SPEED) == pytest.approx(8.643, abs=1e-3)
+    other = dataclasses.replace(SPEED, gain=10.0, max_tilt=0.3)
     expected = 1.5 / (10.0 * math.sin(0.0005 * 300 * 0.3))
     assert Leg(0.0, distance_m=1.5, offset_px=300).duration(other) == pytest.approx(expected)
     timed = Leg("left", duration_s=10.0, offset_px=100)
-    assert timed.length() == pytest.approx(10 * V100)
-    assert timed.displacement() == pytest.approx((0.0, 10 * V100))
+    assert timed.length(SPEED) == pytest.approx(10 * V100)
+    assert timed.displacement(SPEED) == pytest.approx((0.0, 10 * V100))
 
 
 def test_leg_validation():
@@ -135,12 +134,12 @@ def test_leg_validation():
     with pytest.raises(ValueError, match="offset_px"):
         Leg(0.0, distance_m=1.0, offset_px=0)
     with pytest.raises(ValueError, match="SpeedModel.gain"):
-        SpeedModel(gain=0)
+        dataclasses.replace(SPEED, gain=0)
     assert Leg("left", distance_m=1).direction == math.pi / 2
 
 
 def test_speed_model_saturates_like_the_drone():
-    speed = SpeedModel()
+    speed = SPEED
     assert speed.command_for_offset(5000) == 1.0
     assert speed.speed_for_offset(5000) == pytest.approx(17.8 * math.sin(0.26))
 
@@ -153,17 +152,17 @@ REG = default_patterns()
 def test_forward():
     legs = REG.legs("forward", distance=2.0)
     assert legs == [Leg(0.0, distance_m=2.0)]
-    assert total_length(legs) == 2.0
-    assert total_duration(legs) == pytest.approx(2.0 / V100)
+    assert total_length(legs, SPEED) == 2.0
+    assert total_duration(legs, SPEED) == pytest.approx(2.0 / V100)
 
 
 def test_square_side_1():
     legs = REG.legs("square", side=1)
     assert len(legs) == 4
-    assert total_length(legs) == pytest.approx(4.0)
-    pts = polyline(legs)
+    assert total_length(legs, SPEED) == pytest.approx(4.0)
+    pts = polyline(legs, SPEED)
     np.testing.assert_allclose(pts, [[0, 0], [1, 0], [1, 1], [0, 1], [0, 0]], atol=1e-12)
-    right = polyline(REG.legs("square", side=1, turn="right"))
+    right = polyline(REG.legs("square", side=1, turn="right"), SPEED)
     np.testing.assert_allclose(right[1:3], [[1, 0], [1, -1]], atol=1e-12)
     assert [leg.offset_px for leg in REG.legs("square", side=1, offset_px=300)] == [300.0] * 4
 
@@ -173,11 +172,11 @@ def test_expanding_square_leg_lengths_and_turns():
     assert [leg.distance_m for leg in legs] == [0.5, 0.5, 1.0, 1.0, 1.5, 1.5, 2.0]
     turns = [math.remainder(b.direction - a.direction, 2 * math.pi) for a, b in zip(legs, legs[1:])]
     assert turns == pytest.approx([math.pi / 2] * 6)
-    pts = polyline(legs)
+    pts = polyline(legs, SPEED)
     np.testing.assert_allclose(
         pts, [[0, 0], [0.5, 0], [0.5, 0.5], [-0.5, 0.5], [-0.5, -0.5], [1, -0.5], [1, 1], [-1, 1]], atol=1e-12
     )
-    assert total_length(legs) == pytest.approx(8.0)
+    assert total_length(legs, SPEED) == pytest.approx(8.0)
     # Each ring encloses the previous: the path never crosses back over the start.
     assert np.all(np.linalg.norm(pts[2:], axis=1) > 0.5)
 
@@ -191,8 +190,8 @@ def test_lawnmower_rows_and_length():
     assert [leg.direction for leg in rows] == [0.0, math.pi, 0.0, math.pi]
     assert all(leg.distance_m == pytest.approx(2.0 / 3) for leg in steps)
     assert all(leg.direction == math.pi / 2 for leg in steps)
-    assert total_length(legs) == pytest.approx(4 * 3.0 + 2.0)
-    pts = polyline(legs)
+    assert total_length(legs, SPEED) == pytest.approx(4 * 3.0 + 2.0)
+    pts = polyline(legs, SPEED)
     assert pts[:, 0].min() == pytest.approx(0) and pts[:, 0].max() == pytest.approx(3)
     assert pts[:, 1].min() == pytest.approx(0) and pts[:, 1].max() == pytest.approx(2)
     exact = REG.legs("lawnmower", width=2.0, length=1.0, spacing=0.5)
@@ -204,8 +203,8 @@ def test_lawnmower_rows_and_length():
 def test_waypoints():
     legs = REG.legs("waypoints", points="1,0; 1,1 ;1,1; 0,0")
     assert len(legs) == 3  # the repeated point adds no leg
-    np.testing.assert_allclose(polyline(legs), [[0, 0], [1, 0], [1, 1], [0, 0]], atol=1e-12)
-    assert total_length(legs) == pytest.approx(2 + math.sqrt(2))
+    np.testing.assert_allclose(polyline(legs, SPEED), [[0, 0], [1, 0], [1, 1], [0, 0]], atol=1e-12)
+    assert total_length(legs, SPEED) == pytest.approx(2 + math.sqrt(2))
     assert REG.legs("waypoints", points=[(0, -2)]) == [Leg(-math.pi / 2, distance_m=2.0)]
 
 
@@ -213,13 +212,13 @@ def test_waypoints():
 
 
 def test_coverage_of_a_straight_line():
-    area = coverage_area(polyline([Leg(0.0, distance_m=3.0)]), footprint_width_m=1.0, resolution_m=0.01)
+    area = coverage_area(polyline([Leg(0.0, distance_m=3.0)], SPEED), footprint_width_m=1.0, resolution_m=0.01)
     assert area == pytest.approx(3.0 * 1.0 + math.pi * 0.25, rel=0.01)
 
 
 def test_coverage_does_not_double_count_overlap():
-    back_and_forth = polyline([Leg(0.0, distance_m=3.0), Leg(math.pi, distance_m=3.0)])
-    single = polyline([Leg(0.0, distance_m=3.0)])
+    back_and_forth = polyline([Leg(0.0, distance_m=3.0), Leg(math.pi, distance_m=3.0)], SPEED)
+    single = polyline([Leg(0.0, distance_m=3.0)], SPEED)
     assert coverage_area(back_and_forth, 1.0) == pytest.approx(coverage_area(single, 1.0))
 
 
@@ -235,9 +234,9 @@ def test_coverage_does_not_double_count_overlap():
 )
 def test_coverage_of_each_generator(name, params):
     legs = REG.legs(name, **params)
-    width = camera_footprint(1.0)[1]  # the narrow side of the 1 m footprint, 0.51 m
-    area = coverage_area(polyline(legs), width)
-    length = total_length(legs)
+    width = CAMERA.footprint_m(1.0)[1]  # the narrow side of the 1 m footprint, 0.51 m
+    area = coverage_area(polyline(legs, SPEED), width)
+    length = total_length(legs, SPEED)
     assert 0 < area <= length * width + math.pi * width**2 / 4 + 0.05
     assert area >= 0.5 * length * width
 
@@ -245,12 +244,12 @@ def test_coverage_of_each_generator(name, params):
 def test_lawnmower_covers_its_rectangle_when_spacing_fits_the_footprint():
     width = 0.5
     legs = REG.legs("lawnmower", width=2.0, length=3.0, spacing=width)
-    pts = polyline(legs)
+    pts = polyline(legs, SPEED)
     # Cells of the 3 x 2 rectangle seen by a footprint of width 0.5 (rows 0.5 apart).
     area = coverage_area(pts, width, resolution_m=0.01)
     inside = 3.0 * 2.0 + 2 * (3.0 + 2.0) * width / 2 + math.pi * (width / 2) ** 2  # grown rectangle
     assert area == pytest.approx(inside, rel=0.05)
-    wide = coverage_area(polyline(REG.legs("lawnmower", width=2.0, length=3.0, spacing=1.0)), width, 0.01)
+    wide = coverage_area(polyline(REG.legs("lawnmower", width=2.0, length=3.0, spacing=1.0), SPEED), width, 0.01)
     assert wide < 0.8 * area  # gaps between rows
 
 
@@ -304,7 +303,7 @@ def test_registries_are_owned_by_the_caller():
 
 def test_executor_steps_through_legs_with_correct_timing():
     legs = [Leg("forward", distance_m=1.0), Leg("left", duration_s=2.0, offset_px=200)]
-    ex = PatternExecutor(legs)
+    ex = PatternExecutor(legs, SPEED, centre=CENTRE)
     assert ex.state.phase == "flying" and ex.state.leg_index == 0 and ex.state.leg_count == 2
     targets = []
     while (t := ex.step(DT)) is not None:
@@ -328,7 +327,7 @@ def test_executor_steps_through_legs_with_correct_timing():
     dt=st.sampled_from([1 / 30, 1 / 15, 0.1]),
 )
 def test_executor_total_time_does_not_drift(durations, dt):
-    ex = PatternExecutor([Leg(0.0, duration_s=d) for d in durations])
+    ex = PatternExecutor([Leg(0.0, duration_s=d) for d in durations], SPEED, centre=CENTRE)
     ticks = 0
     while ex.step(dt) is not None:
         ticks += 1
@@ -336,7 +335,7 @@ def test_executor_total_time_does_not_drift(durations, dt):
 
 
 def fly_executor(ex, drone, speed, odometry, seconds=60):
-    ctrl = make_controller("paper")
+    ctrl = controller("paper")
     for _ in range(int(seconds / DT)):
         target = ex.step(DT, tuple(drone.pos) if odometry else None)
         cmd = VelocityCommand() if target is None else ctrl.command(target, DT, imagined=True)
@@ -346,17 +345,17 @@ def fly_executor(ex, drone, speed, odometry, seconds=60):
 
 def test_time_legs_land_on_the_planned_vertex_with_the_true_model():
     legs = default_patterns().legs("square", side=1.0)
-    pos = fly_executor(PatternExecutor(legs), ToyDrone(), SpeedModel(), odometry=False)
+    pos = fly_executor(PatternExecutor(legs, SPEED, centre=CENTRE), ToyDrone(), SPEED, odometry=False)
     assert math.hypot(*pos) < 0.03
 
 
 def test_odometry_closes_legs_on_distance_when_the_speed_model_is_wrong():
     legs = [Leg("forward", distance_m=2.0)]
     fast = 17.8 * 1.3  # the drone is 30 % faster than the model thinks
-    timed = fly_executor(PatternExecutor(legs), ToyDrone(gain=fast), SpeedModel(), odometry=False)
+    timed = fly_executor(PatternExecutor(legs, SPEED, centre=CENTRE), ToyDrone(gain=fast), SPEED, odometry=False)
     assert timed[0] == pytest.approx(2.6, abs=0.05)  # time closing overshoots by 30 %
-    ex = PatternExecutor(legs, close_on="odometry")
-    measured = fly_executor(ex, ToyDrone(gain=fast, hover_brake=True), SpeedModel(), odometry=True)
+    ex = PatternExecutor(legs, SPEED, close_on="odometry", centre=CENTRE)
+    measured = fly_executor(ex, ToyDrone(gain=fast, hover_brake=True), SPEED, odometry=True)
     assert measured[0] == pytest.approx(2.0, abs=0.1)
     assert ex.state.phase == "done"
 
@@ -365,7 +364,8 @@ def test_odometry_progress_in_state_and_timeout():
     # Steady flight at the model's speed: the leg starts braking once progress + the hover
     # brake's distance reaches 1 m, hovers (the image centre) until the drone has stopped
     # along the leg, then the next leg starts.
-    ex = PatternExecutor([Leg("forward", distance_m=1.0), Leg("back", distance_m=1.0)], close_on="odometry")
+    ex = PatternExecutor([Leg("forward", distance_m=1.0), Leg("back", distance_m=1.0)], SPEED, close_on="odometry",
+                         centre=CENTRE)
     brake = V100 * (0.1 + 0.5)
     x, braking_at = 0.0, None
     for _ in range(200):
@@ -391,7 +391,7 @@ def test_odometry_progress_in_state_and_timeout():
     ex.step(DT, (0.6, 0.05))
     assert ex.state.progress_m == pytest.approx(0.4)
     # No odometry at all: the leg ends after timeout_factor x its planned duration.
-    lost = PatternExecutor([Leg("forward", distance_m=1.0)], close_on="odometry", timeout_factor=2.0)
+    lost = PatternExecutor([Leg("forward", distance_m=1.0)], SPEED, close_on="odometry", timeout_factor=2.0, centre=CENTRE)
     ticks = 0
     while lost.step(DT) is not None:
         ticks += 1
@@ -400,7 +400,7 @@ def test_odometry_progress_in_state_and_timeout():
 
 def test_executor_rejects_bad_options():
     with pytest.raises(ValueError, match="close_on"):
-        PatternExecutor([], close_on="distance")
+        PatternExecutor([], SPEED, close_on="distance", centre=CENTRE)
     with pytest.raises(ValueError, match="dt_s"):
-        PatternExecutor([Leg(0.0, duration_s=1)]).step(0)
-    assert PatternExecutor([]).step(DT) is None
+        PatternExecutor([Leg(0.0, duration_s=1)], SPEED, centre=CENTRE).step(0)
+    assert PatternExecutor([], SPEED, centre=CENTRE).step(DT) is None

@@ -7,18 +7,13 @@ import math
 
 import pytest
 
-from control import (PidController, PatternExecutor, SegmentPlayer, SpeedModel, Trajectory,
+from control import (PidController, PatternExecutor, SegmentPlayer, Trajectory,
                      VelocityCommand, default_patterns)
 from robots.interfaces import FlightState
 from robots.sim.simulator import Simulation
+from tests.platform_constants import CENTRE, paper_gains
 
 DT = 1 / 30
-
-
-def speed_model(profile) -> SpeedModel:
-    d = profile.dynamics
-    return SpeedModel(gain=d.velocity_gain_mps, max_tilt=d.max_tilt_rad, drag=d.velocity_drag_per_s,
-                      tilt_tau=d.tilt_tau_s, hover_tau=d.hover_tau_s)
 
 
 def airborne(scene, profile) -> Simulation:
@@ -44,10 +39,10 @@ def settle(sim: Simulation, seconds: float) -> None:
 def test_reversed_trajectory_returns_to_start(paper_scene, ardrone, pattern, params):
     sim = airborne(paper_scene, ardrone)
     start = (sim.drone.s.x, sim.drone.s.y)
-    speed = speed_model(ardrone)
+    speed = ardrone.speed_model()
     legs = default_patterns().legs(pattern, **params)
-    executor = PatternExecutor(legs, speed)
-    controller = PidController()   # the paper preset
+    executor = PatternExecutor(legs, speed, centre=CENTRE)
+    controller = PidController(paper_gains())   # the paper preset
     trajectory = Trajectory()
     while (target := executor.step(DT)) is not None:
         command = controller.command(target, DT, imagined=True)

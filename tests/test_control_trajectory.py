@@ -14,13 +14,12 @@ from control import (
     PatternExecutor,
     Segment,
     SegmentPlayer,
-    SpeedModel,
     Trajectory,
     VelocityCommand,
     default_patterns,
-    make_controller,
     polyline,
 )
+from tests.platform_constants import CAMERA, CENTRE, SPEED, controller as controller_for
 
 DT = 1 / 30
 V100 = 17.8 * math.sin(0.0005 * 100 * 0.26)
@@ -50,11 +49,11 @@ class ToyDrone:
             self.yaw += cmd.yaw_rate * 1.75 * h
 
     def marker_uv(self, marker):
-        # Body-frame pixel error of a floor marker (f = 700 px).
+        # Body-frame pixel error of a floor marker (the AR.Drone's focal length).
         dx, dy = marker[0] - self.pos[0], marker[1] - self.pos[1]
         cy, sy = math.cos(self.yaw), math.sin(self.yaw)
         fwd, left = cy * dx + sy * dy, -sy * dx + cy * dy
-        return (320.0 - left * 700 / self.alt, 180.0 - fwd * 700 / self.alt)
+        return (CENTRE[0] - left * CAMERA.fx / self.alt, CENTRE[1] - fwd * CAMERA.fx / self.alt)
 
 
 def settle(drone, seconds=10.0):
@@ -64,8 +63,8 @@ def settle(drone, seconds=10.0):
 
 def fly_legs(drone, legs, trajectory, controller="paper"):
     """Fly legs by imagined targets, recording every command sent."""
-    ctrl = make_controller(controller)
-    ex = PatternExecutor(legs)
+    ctrl = controller_for(controller)
+    ex = PatternExecutor(legs, SPEED, centre=CENTRE)
     while (target := ex.step(DT)) is not None:
         cmd = ctrl.command(target, DT, imagined=True)
         trajectory.record(cmd, DT)
@@ -113,35 +112,35 @@ def test_reversed_plays_negated_segments_in_reverse_order():
 
 def test_estimated_displacement_from_the_speed_model():
     legs = default_patterns().legs("square", side=1.0)
-    t = Trajectory.from_legs(legs)
+    t = Trajectory.from_legs(legs, SPEED)
     assert len(t) == 4
-    np.testing.assert_allclose(t.polyline(), polyline(legs), atol=1e-9)
-    assert t.displacement() == pytest.approx((0.0, 0.0), abs=1e-9)
-    one = Trajectory.from_legs([Leg("forward", distance_m=1.0)])
-    assert one.displacement() == pytest.approx((1.0, 0.0))
-    assert one.reversed().displacement() == pytest.approx((-1.0, 0.0))
+    np.testing.assert_allclose(t.polyline(SPEED), polyline(legs, SPEED), atol=1e-9)
+    assert t.displacement(SPEED) == pytest.approx((0.0, 0.0), abs=1e-9)
+    one = Trajectory.from_legs([Leg("forward", distance_m=1.0)], SPEED)
+    assert one.displacement(SPEED) == pytest.approx((1.0, 0.0))
+    assert one.reversed().displacement(SPEED) == pytest.approx((-1.0, 0.0))
     # Flying forward while yawing one full turn ends where it started (a circle).
     circle = Trajectory([Segment(VelocityCommand(vx=0.05, yaw_rate=0.1), 2 * math.pi / 0.175)])
-    assert circle.displacement() == pytest.approx((0.0, 0.0), abs=1e-9)
+    assert circle.displacement(SPEED) == pytest.approx((0.0, 0.0), abs=1e-9)
     quarter = Trajectory([Segment(VelocityCommand(vx=0.05, yaw_rate=0.1), (math.pi / 2) / 0.175)])
     r = V100 / 0.175
-    assert quarter.displacement() == pytest.approx((r, r))
+    assert quarter.displacement(SPEED) == pytest.approx((r, r))
 
 
 def test_reversed_legs_round_trip():
     legs = [Leg("forward", distance_m=1.0), Leg("left", distance_m=0.5, offset_px=200)]
-    t = Trajectory.from_legs(legs)
+    t = Trajectory.from_legs(legs, SPEED)
     t.record(VelocityCommand(), 3.0)  # hovering over the marker
-    home = t.reversed_legs()
+    home = t.reversed_legs(SPEED)
     assert len(home) == 2  # the hover is dropped
     assert home[0].direction == pytest.approx(-math.pi / 2) and home[0].offset_px == pytest.approx(200)
-    assert home[0].duration_s == pytest.approx(legs[1].duration())
+    assert home[0].duration_s == pytest.approx(legs[1].duration(SPEED))
     assert home[1].direction == pytest.approx(math.pi) and home[1].offset_px == pytest.approx(100)
-    total = np.asarray(t.displacement()) + np.asarray(Trajectory.from_legs(home).displacement())
+    total = np.asarray(t.displacement(SPEED)) + np.asarray(Trajectory.from_legs(home, SPEED).displacement(SPEED))
     assert total == pytest.approx((0.0, 0.0), abs=1e-9)
     t.record(VelocityCommand(yaw_rate=0.1), 1.0)
     with pytest.raises(ValueError, match="yaw"):
-        t.reversed_legs()
+        t.reversed_legs(SPEED)
 
 
 def test_segment_player_timing():
@@ -162,7 +161,7 @@ def test_square_search_centre_on_marker_then_fly_home():
     fly_legs(drone, legs, record)
     # The marker turns up off to one side: centre on it (improved PID), recording that motion.
     marker = (drone.pos[0] + 0.25, drone.pos[1] - 0.15)
-    ctrl = make_controller("improved")
+    ctrl = controller_for("improved")
     for _ in range(int(4.0 / DT)):
         cmd = ctrl.command(drone.marker_uv(marker), DT, altitude_m=1.0)
         record.record(cmd, DT)
@@ -225,7 +224,7 @@ def test_reversal_of_any_leg_list_returns_near_start(legs, controller):
     settle(drone)
     assert math.hypot(*drone.pos) < 0.05
     # The speed-model estimate of the record also says we came home.
-    assert np.hypot(*(np.asarray(record.displacement()) + record.reversed().displacement())) < 1e-9
+    assert np.hypot(*(np.asarray(record.displacement(SPEED)) + record.reversed().displacement(SPEED))) < 1e-9
 
 
 def test_without_hover_and_truncated():

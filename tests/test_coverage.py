@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from behaviours.context import ARDRONE2_CAMERA as CAM
+from tests.platform_constants import CAMERA as CAM, SPEED
 from behaviours.context import MapArea, MapStop
 from behaviours.coverage import parse_points, route_order, split_names
 from control.coverage import Footprint, PlanError, flight_length, narrowest_width, plan_coverage, split_flights
@@ -279,7 +279,7 @@ def test_a_target_seen_from_the_next_room_is_reported_in_the_room_it_lies_in():
     from robots.interfaces import FlightState, NavData, Observation
     room1 = MapArea("room1", (1.0, 0.5), NORTH, (0.0, 0.0), (2.0, 2.0))
     room3 = MapArea("room3", (3.0, 0.5), NORTH, (2.2, 0.0), (4.0, 2.0))
-    context = MissionContext(drone=None, cobot=None, vision=None, camera=CAM,
+    context = MissionContext(drone=None, cobot=None, vision=None, camera=CAM, speed=SPEED,
                              map_areas={"room1": room1, "room3": room3})
     context.map_anchor = MapAnchor(1.0, 0.5, NORTH, (0.0, 0.0))
     context.odometry_position = (1.0, -1.3)         # 1 m north, 1.3 m east of the stop: x 2.3, in room3

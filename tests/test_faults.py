@@ -29,6 +29,7 @@ from robots.sim.floorplan import moved_marker
 from robots.sim.simulator import FAULT_STREAM, RNG_STREAMS, Scene, Simulation
 from robots.schema import ConfigError
 from tests.simworld import make_world
+from tests.platform_constants import SPEED, CAMERA
 
 SEED = 1     # see the note on frame_drop below
 
@@ -340,7 +341,7 @@ def test_battery_ok_halts_a_running_search_in_a_reactive_sequence():
     storage = py_trees.blackboard.Blackboard
     storage.set(OBSERVATION_KEY.replace("@", "/"), Observation(None, 0, NavData(1.0, 19.0, FlightState.FLYING)))
     root = ReactiveSequence([BatteryOk(), Searching(name="Search")])
-    context = MissionContext(drone=None, cobot=None, vision=None)
+    context = MissionContext(drone=None, cobot=None, vision=None, speed=SPEED, camera=CAMERA)
     py_trees.trees.BehaviourTree(root).setup(context=context, now_ns=lambda: 0)
     for low, expected in ((None, Status.RUNNING), (False, Status.RUNNING), (True, Status.FAILURE)):
         if low is not None:

@@ -25,6 +25,7 @@ from mission.worlds import resolve_world
 from robots.interfaces import FlightState, NavData, Observation
 from robots.schema import ConfigError
 from tests.simworld import make_world
+from tests.platform_constants import SPEED, CAMERA
 
 TWO_ROOMS = dict(
     floor={"size": [8.0, 5.0], "texture": "carpet", "seed": 3, "resolution": 0.004,
@@ -363,7 +364,7 @@ def test_closing_the_loop_on_the_pad_moves_the_target_back_by_its_share_of_the_d
     from behaviours.base import reset_blackboard, set_entry
     from robots.interfaces import CoBotState, CoBotStatus, Pose2D
     reset_blackboard()
-    context = MissionContext(drone=None, cobot=None, vision=None)
+    context = MissionContext(drone=None, cobot=None, vision=None, speed=SPEED, camera=CAMERA)
     # Anchored at the CoBot (10, 5) facing east; back over the pad the odometry says the drone
     # is 0.2 m east and 0.1 m north of it: that is the flight's drift, 8 m of path flown.
     context.map_anchor = MapAnchor(10.0, 5.0, 0.0, (0.0, 0.0))

@@ -4,14 +4,13 @@ pattern puts it, with the default config (legs closed on visual odometry) on a c
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
-from control import default_patterns, polyline, Leg, SpeedModel
+from control import default_patterns, polyline, Leg
 from mission.missions import sim_mission
 from tests.simworld import make_world
+from tests.platform_constants import SPEED
 
 WORLD = make_world(floor={"size": [9.0, 8.0], "texture": "carpet", "seed": 3, "resolution": 0.003},
                    places={"a": {"position": [3.0, 3.0], "heading_deg": 0}}, corridors=[])
@@ -55,7 +54,7 @@ def corner_errors(body: str, legs: list[Leg], tmp_path, seed: int = 0, noise: st
     assert result.status == "succeeded", result.reason
     flown = np.asarray(path)
     # The pattern starts where the drone hovered after take-off (heading 0: body = world).
-    corners = polyline(legs, SpeedModel())[1:] + np.asarray(start[0])
+    corners = polyline(legs, SPEED)[1:] + np.asarray(start[0])
     return [float(np.min(np.hypot(*(flown - c).T))) for c in corners]
 
 

@@ -159,7 +159,7 @@ def world_show_command(args: argparse.Namespace) -> int:
 def plan_command(args: argparse.Namespace) -> int:
     from control.coverage import PlanError
     from mission.config import load_config
-    from mission.missions import map_areas, speed_model
+    from mission.missions import map_areas
     from mission.search_plan import area_plans, footprint_of, plan_picture, planned_search_s
     from mission.worlds import resolve_world
     from robots.schema import ConfigError
@@ -175,7 +175,7 @@ def plan_command(args: argparse.Namespace) -> int:
     config = load_config(args.config)
     profile = load_profile(args.profile)
     footprint = footprint_of(profile, args.altitude, config.object_size_m)
-    speed = speed_model(profile).speed_for_offset(150.0)
+    speed = profile.speed_model().speed_for_offset(150.0)
     areas = map_areas(world)
     try:
         plans = area_plans(areas, profile, speed, altitude_m=args.altitude, overlap=args.overlap,
