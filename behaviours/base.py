@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import difflib
 import inspect
-import math
 import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -39,6 +38,7 @@ from typing import Any, ClassVar, Literal
 
 import py_trees
 from py_trees.common import Access, Status
+from control.values import ValueProblem, number, whole
 from robots.errors import CosearchError
 
 __all__ = [
@@ -76,7 +76,6 @@ _PORT_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
 # Blackboard keys as BT.CPP allows them in ports ({goal.x}, {my-key}); '.' is stored as
 # '%2E' because py_trees reads '.' as attribute access and '/' as its namespace separator.
 _KEY = re.compile(r"@?[A-Za-z_][A-Za-z0-9_.\-]*\Z")
-_INT = re.compile(r"[+-]?[0-9]+\Z")
 _TRUE = {"true", "True", "TRUE", "1"}
 _FALSE = {"false", "False", "FALSE", "0"}
 
@@ -108,36 +107,24 @@ def convert_literal(value: Any, port_type: type) -> Any:
     """`value` (a Python literal or a string from the XML) as `port_type`.
 
     Strings are parsed as BT.CPP's convertFromString does (bool: true/false/1/0; int:
-    decimal digits); floats must be finite. Raises ValueError naming what was expected."""
-    expected = _TYPE_WORDS[port_type]
-    if isinstance(value, str):
-        if port_type is str:
+    decimal digits); numbers are checked by control.values (floats must be finite).
+    Raises ValueError naming what was expected."""
+    if port_type is str:
+        if isinstance(value, str):
             return value
-        if port_type is bool:
-            if value in _TRUE:
-                return True
-            if value in _FALSE:
-                return False
-        elif port_type is int:
-            if _INT.match(value):
-                return int(value)
-        elif port_type is float:
-            try:
-                number = float(value)
-            except ValueError:
-                number = math.nan
-            if math.isfinite(number):
-                return number
-        raise ValueError(f"expects {expected}, got {value!r}")
-    if port_type is bool:
+    elif port_type is bool:
         if isinstance(value, bool):
             return value
-    elif port_type is int:
-        if isinstance(value, int) and not isinstance(value, bool):
-            return value
-    elif port_type is float:
-        if isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value):
-            return float(value)
+        if isinstance(value, str) and (value in _TRUE or value in _FALSE):
+            return value in _TRUE
+    else:
+        try:
+            return whole(value, text=True) if port_type is int else number(value, text=True)
+        except ValueProblem:
+            pass
+    expected = _TYPE_WORDS[port_type]
+    if isinstance(value, str):
+        raise ValueError(f"expects {expected}, got {value!r}")
     raise ValueError(f"expects {expected}, got {value!r} ({type(value).__name__})")
 
 
@@ -192,10 +179,11 @@ def check_value(port: Port, value: Any) -> Any:
     if port.direction == "output":
         raise ValueError(f"is an output and expects a blackboard reference like {{{port.name}}}, got {value!r}")
     typed = convert_literal(value, port.type)
-    if port.minimum is not None and typed < port.minimum:
-        raise ValueError(f"expects a value of at least {format_value(port.minimum)}, got {value!r}")
-    if port.maximum is not None and typed > port.maximum:
-        raise ValueError(f"expects a value of at most {format_value(port.maximum)}, got {value!r}")
+    if port.type in (int, float) and (port.minimum is not None or port.maximum is not None):
+        try:
+            number(typed, lo=port.minimum, hi=port.maximum)
+        except ValueProblem as problem:
+            raise ValueError(f"expects {problem.expected}, got {value!r}") from None
     return typed
 
 

@@ -41,6 +41,7 @@ from typing import Optional
 import numpy as np
 
 from control.command import VelocityCommand
+from control.values import check_fields
 
 PixelPoint = tuple[float, float]
 
@@ -101,24 +102,11 @@ class ControllerGains:
     level_with_attitude: bool = False
 
     def __post_init__(self) -> None:
-        for name in ("kp", "ki", "kd", "threshold_px", "derivative_tau_s", "imagined_gain_per_px"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"ControllerGains.{name} must be a non-negative finite number, got {value!r}")
-        for name in ("focal_px", "nominal_altitude_m"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"ControllerGains.{name} must be a positive finite number, got {value!r}")
-        if not (0 < self.max_command <= 1.0):
-            raise ValueError(f"ControllerGains.max_command must be in (0, 1], got {self.max_command!r}")
-        if self.integral_limit is not None and not (math.isfinite(self.integral_limit) and self.integral_limit >= 0):
-            raise ValueError(f"ControllerGains.integral_limit must be a non-negative number or None, got {self.integral_limit!r}")
-        if self.integral_zone_px is not None and not self.integral_zone_px > 0:
-            raise ValueError(f"ControllerGains.integral_zone_px must be positive or None, got {self.integral_zone_px!r}")
-        if self.new_target_rate_px_s is not None and not self.new_target_rate_px_s > 0:
-            raise ValueError(
-                f"ControllerGains.new_target_rate_px_s must be positive or None, got {self.new_target_rate_px_s!r}"
-            )
+        check_fields(self, ("kp", "ki", "kd", "threshold_px", "derivative_tau_s", "imagined_gain_per_px"), lo=0.0)
+        check_fields(self, ("focal_px", "nominal_altitude_m"), positive=True)
+        check_fields(self, ("max_command",), positive=True, hi=1.0)
+        check_fields(self, ("integral_limit",), lo=0.0, optional=True)
+        check_fields(self, ("integral_zone_px", "new_target_rate_px_s"), positive=True, optional=True)
 
     @classmethod
     def paper(cls, *, focal_px: float, centre: PixelPoint) -> "ControllerGains":

@@ -26,6 +26,7 @@ import numpy as np
 
 from control.imagined import Direction, imagined_target, unit_vector
 from control.speed import SpeedModel
+from control.values import checked_field, number, one_of, whole
 
 DEFAULT_OFFSET_PX = 100.0
 MAX_ROWS = 1000  # a lawnmower beyond this is a units mistake, not a search
@@ -54,16 +55,9 @@ class Leg:
         if (self.distance_m is None) == (self.duration_s is None):
             raise ValueError("a Leg needs exactly one of distance_m or duration_s")
         for name in ("distance_m", "duration_s"):
-            value = getattr(self, name)
-            if value is not None:
-                value = float(value)
-                if not (math.isfinite(value) and value >= 0):
-                    raise ValueError(f"Leg.{name} must be a non-negative finite number, got {value!r}")
-                object.__setattr__(self, name, value)
-        offset = float(self.offset_px)
-        if not (math.isfinite(offset) and offset > 0):
-            raise ValueError(f"Leg.offset_px must be a positive finite number, got {self.offset_px!r}")
-        object.__setattr__(self, "offset_px", offset)
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, checked_field(self, name, lo=0.0, text=True))
+        object.__setattr__(self, "offset_px", checked_field(self, "offset_px", positive=True, text=True))
 
     @property
     def unit(self) -> tuple[float, float]:
@@ -149,43 +143,23 @@ _REQUIRED: Any = object()
 
 def to_float(value: Any) -> float:
     """A finite float from a number or a numeric string (XML ports carry strings)."""
-    if isinstance(value, bool):
-        raise ValueError(f"expected a number, got {value!r}")
-    try:
-        result = float(value.strip() if isinstance(value, str) else value)
-    except (TypeError, ValueError):
-        raise ValueError(f"expected a number, got {value!r}") from None
-    if not math.isfinite(result):
-        raise ValueError(f"expected a finite number, got {value!r}")
-    return result
+    return number(value, text=True)
 
 
 def to_positive_float(value: Any) -> float:
-    result = to_float(value)
-    if result <= 0:
-        raise ValueError(f"expected a positive number, got {value!r}")
-    return result
+    return number(value, positive=True, text=True)
 
 
 def to_non_negative_float(value: Any) -> float:
-    result = to_float(value)
-    if result < 0:
-        raise ValueError(f"expected a non-negative number, got {value!r}")
-    return result
+    return number(value, lo=0.0, text=True)
 
 
 def to_positive_int(value: Any) -> int:
-    result = to_float(value)
-    if result != int(result) or result < 1:
-        raise ValueError(f"expected a positive whole number, got {value!r}")
-    return int(result)
+    return whole(value, lo=1, text=True, fractionless=True)
 
 
 def to_turn(value: Any) -> str:
-    text = str(value).strip().lower()
-    if text not in ("left", "right"):
-        raise ValueError(f"expected 'left' or 'right', got {value!r}")
-    return text
+    return one_of(value, ("left", "right"), fold=True)
 
 
 def to_points(value: Any) -> tuple[tuple[float, float], ...]:

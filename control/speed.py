@@ -21,6 +21,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from control.values import check_fields
+
 
 @dataclass(frozen=True)
 class SpeedModel:
@@ -51,11 +53,8 @@ class SpeedModel:
     k_per_px: float = 0.0005   # the paper's k (section 4.2), a controller constant
 
     def __post_init__(self) -> None:
-        for name in ("gain", "max_tilt", "k_per_px", "max_yaw_rate", "max_climb", "drag", "tilt_tau",
-                     "hover_tau"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ValueError(f"SpeedModel.{name} must be a positive finite number, got {value!r}")
+        check_fields(self, ("gain", "max_tilt", "k_per_px", "max_yaw_rate", "max_climb", "drag", "tilt_tau",
+                            "hover_tau"), positive=True)
 
     def command_for_offset(self, offset_px: float) -> float:
         """Normalised command the P law produces for an imagined target offset_px away."""

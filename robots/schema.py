@@ -6,7 +6,6 @@ can print the message as it is and exit 2."""
 from __future__ import annotations
 
 import difflib
-import math
 import os
 import re
 import stat
@@ -15,6 +14,8 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+
+from control.values import ValueProblem, describe, number, whole
 from robots.errors import CosearchError
 
 
@@ -29,7 +30,7 @@ class Fields:
         self.source = source
         self.path = path
         if not isinstance(data, Mapping):
-            raise self.error(f"expected a mapping, got {_kind(data)}")
+            raise self.error(f"expected a mapping, got {describe(data)}")
         self.data = data
         self._seen: set[str] = set()
 
@@ -67,17 +68,15 @@ class Fields:
 
     def integer(self, key: str, default: Any = ..., *, lo: int | None = None,
                 hi: int | None = None) -> int:
-        value = self.raw(key, default)
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise self.error(f"expected an integer, got {_kind(value)}", key)
-        if lo is not None and value < lo or hi is not None and value > hi:
-            raise self.error(f"expected an integer in [{lo}, {hi}], got {value}", key)
-        return int(value)
+        try:
+            return whole(self.raw(key, default), lo=lo, hi=hi)
+        except ValueProblem as problem:
+            raise self.error(str(problem), key) from None
 
     def string(self, key: str, default: Any = ..., *, choices: Sequence[str] | None = None) -> str:
         value = self.raw(key, default)
         if not isinstance(value, str):
-            raise self.error(f"expected a string, got {_kind(value)}", key)
+            raise self.error(f"expected a string, got {describe(value)}", key)
         if choices is not None and value not in choices:
             raise self.error(f"expected one of {', '.join(choices)}, got {value!r}", key)
         return value
@@ -88,7 +87,7 @@ class Fields:
         where = self.where(key)
         if not isinstance(value, (list, tuple)) or len(value) != length:
             raise ConfigError(f"{self.source}: {where}: expected a list of {length} numbers, "
-                              f"got {_kind(value)}")
+                              f"got {describe(value)}")
         return tuple(check_number(v, self.source, f"{where}[{i}]", lo=lo, hi=hi)
                      for i, v in enumerate(value))
 
@@ -106,7 +105,7 @@ class Fields:
     def items(self, key: str, default: Any = ...) -> list[Any]:
         value = self.raw(key, default)
         if not isinstance(value, list):
-            raise self.error(f"expected a list, got {_kind(value)}", key)
+            raise self.error(f"expected a list, got {describe(value)}", key)
         return value
 
     def reject_unknown(self) -> None:
@@ -126,26 +125,18 @@ _TEXT_NUMBER = re.compile(r"([-+]?[0-9_]*\.?[0-9_]*)[eE]([-+]?)([0-9]+)")
 
 def check_number(value: Any, source: str, where: str, *, lo: float | None = None,
                  hi: float | None = None, positive: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
+    """control.values.number with the file and field in front, and a hint for the
+    exponent YAML 1.1 reads as text."""
+    try:
+        return number(value, lo=lo, hi=hi, positive=positive)
+    except ValueProblem as problem:
         written = _TEXT_NUMBER.fullmatch(value.strip()) if isinstance(value, str) else None
         if written and any(c.isdigit() for c in written.group(1)):
             mantissa = written.group(1) if "." in written.group(1) else written.group(1) + ".0"
             raise ConfigError(f"{source}: {where}: expected a number, got the string {value!r} (YAML reads an "
                               f"exponent as text unless written like {mantissa}e{written.group(2) or '+'}"
-                              f"{written.group(3)})")
-        raise ConfigError(f"{source}: {where}: expected a number, got {_kind(value)}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ConfigError(f"{source}: {where}: expected a finite number, got {value}")
-    if positive and value <= 0:
-        raise ConfigError(f"{source}: {where}: expected a positive number, got {value:g}")
-    if lo is not None and value < lo or hi is not None and value > hi:
-        raise ConfigError(f"{source}: {where}: expected a number in [{lo:g}, {hi:g}], got {value:g}"
-                          if lo is not None and hi is not None else
-                          f"{source}: {where}: expected a number >= {lo:g}, got {value:g}"
-                          if lo is not None else
-                          f"{source}: {where}: expected a number <= {hi:g}, got {value:g}")
-    return value
+                              f"{written.group(3)})") from None
+        raise ConfigError(f"{source}: {where}: {problem}") from None
 
 
 MAX_YAML_BYTES = 1_000_000     # a world, config or profile is a few kB; this is generous
@@ -346,18 +337,3 @@ def _check_expansion(data: Any, path: str) -> None:
             stack.extend(value)
 
 
-def _kind(value: Any) -> str:
-    if value is None:
-        return "nothing"
-    if isinstance(value, bool):
-        return f"a boolean ({value})"
-    if isinstance(value, (int, float)):
-        return f"the number {value!r}"
-    if isinstance(value, str):
-        shown = value if len(value) <= 40 else value[:37] + "..."
-        return f"the string {shown!r}"
-    if isinstance(value, Mapping):
-        return "a mapping"
-    if isinstance(value, (list, tuple)):
-        return f"a list of {len(value)}"
-    return type(value).__name__

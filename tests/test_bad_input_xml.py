@@ -348,17 +348,17 @@ def test_show_and_export_answer_like_validate(tmp_path):
 
 
 @pytest.mark.parametrize("node,port,value,bound", [
-    ("TakeOff", "altitude", "1e308", "at most 10.0"),
-    ("FlyLeg", "distance", "5000", "at most 1000.0"),
-    ("Hover", "duration", "1e9", "at most 3600.0"),
-    ("CentreOnMarker", "descend_to", "-0.1", "at least 0.0"),
+    ("TakeOff", "altitude", "1e308", "in [0.2, 10]"),
+    ("FlyLeg", "distance", "5000", "in [0, 1000]"),
+    ("Hover", "duration", "1e9", "in [0, 3600]"),
+    ("CentreOnMarker", "descend_to", "-0.1", "in [0, 10]"),
 ])
 def test_absurd_port_values_are_refused_with_the_bound(tmp_path, node, port, value, bound):
     extra = ' marker="target"' if node == "CentreOnMarker" else ""
     xml = (f'<root BTCPP_format="4"><BehaviorTree ID="M"><{node} {port}="{value}"{extra}/>'
            f'</BehaviorTree></root>').encode()
     path, outcome = _validate(tmp_path, xml)
-    assert_one_sentence(outcome, f"{path}: line 1: {node}: port '{port}' expects a value of {bound}, got '{value}'")
+    assert_one_sentence(outcome, f"{path}: line 1: {node}: port '{port}' expects a number {bound}, got '{value}'")
 
 
 def test_an_unknown_encoding_in_the_declaration_is_one_sentence(tmp_path):

@@ -48,7 +48,7 @@ def test_every_mission_leaf_is_in_the_palette():
     (lambda: FollowPattern(pattern="square"), "side"),
     (lambda: FollowPattern(pattern="square", side=1.0, step=0.5), "no parameter 'step'"),
     (lambda: CentreOnMarker(), "'marker'"),
-    (lambda: Hover(duration=-1.0), "at least"),
+    (lambda: Hover(duration=-1.0), "expects a number in \\[0, 3600\\], got -1.0"),
 ])
 def test_bad_ports_fail_when_the_tree_is_built(make, message):
     with pytest.raises(PortError, match=message):

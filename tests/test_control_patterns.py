@@ -263,15 +263,15 @@ def test_registry_errors_are_clear():
         REG.legs("square")
     with pytest.raises(ValueError, match=r"pattern 'square' has no parameter 'sid'; its parameters are: side"):
         REG.legs("square", sid=1)
-    with pytest.raises(ValueError, match=r"pattern 'square' parameter 'side': expected a number, got 'abc'"):
+    with pytest.raises(ValueError, match=r"pattern 'square' parameter 'side': expected a number, got the string 'abc'"):
         REG.legs("square", side="abc")
     with pytest.raises(ValueError, match=r"parameter 'side': expected a positive number"):
         REG.legs("square", side="-1")
     with pytest.raises(ValueError, match=r"parameter 'side': expected a finite number"):
         REG.legs("square", side="nan")
-    with pytest.raises(ValueError, match=r"parameter 'legs': expected a positive whole number"):
+    with pytest.raises(ValueError, match=r"parameter 'legs': expected a whole number of at least 1, got 2.5"):
         REG.legs("expanding_square", step=1, legs="2.5")
-    with pytest.raises(ValueError, match=r"parameter 'turn': expected 'left' or 'right'"):
+    with pytest.raises(ValueError, match=r"parameter 'turn': expected one of 'left', 'right', got the string 'up'"):
         REG.legs("square", side=1, turn="up")
     with pytest.raises(ValueError, match=r"pattern 'lawnmower': .* more than 1000; widen the spacing"):
         REG.legs("lawnmower", width=10, length=1, spacing=0.001)

@@ -59,7 +59,7 @@ def test_the_zigzag_validates(tmp_path, capsys):
     ('cycles="2"', 'cycles="two"', "line 5: SubTree 'Zigzag' sets cycles='two', which reaches Repeat port "
                                    "'num_cycles' (line 10) and expects an integer, got 'two'"),
     ('leg="1.0"', 'leg="-1"', "line 5: SubTree 'Zigzag' sets leg='-1', which reaches FlyLeg port 'distance' "
-                              "(line 12) and expects a value of at least 0.0, got '-1'"),
+                              "(line 12) and expects a number in [0, 1000], got '-1'"),
     ('cycles="2"', 'cylces="2"', "line 5: SubTree 'Zigzag': port 'cylces' is not used by BehaviorTree 'Zigzag'; "
                                  "did you mean 'cycles'?"),
     ('leg="1.0"', 'leg="0"', "line 5: FlyLeg: set exactly one of 'distance' or 'duration' (> 0) (with leg='0' "
@@ -139,7 +139,7 @@ def test_a_leaf_file_is_usable_from_every_tree_command(tmp_path, capsys):
     assert '<input_port name="speed" type="double" default="0.5">' in capsys.readouterr().out
     bad = write(tmp_path, SPIN_TREE.replace('degrees="90"', 'degrees="720"'))
     assert main(["tree", "validate", str(bad), "--leaves", str(SPIN)]) == 2
-    assert "Spin: port 'degrees' expects a value of at most 360.0, got '720'" in one_sentence(capsys)
+    assert "Spin: port 'degrees' expects a number in [-360, 360], got '720'" in one_sentence(capsys)
 
 
 @pytest.mark.parametrize("content,expected", [

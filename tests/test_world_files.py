@@ -109,7 +109,7 @@ def test_bad_profile_names_field(tmp_path):
     data = yaml.safe_load(open(load_profile.__globals__["resources"].files("robots") / "platforms" / "ardrone2.yaml"))
     data["dynamics"]["max_tilt_rad"] = -1
     path.write_text(yaml.safe_dump(data))
-    with pytest.raises(ConfigError, match=r"dynamics.max_tilt_rad: expected a positive number, got -1"):
+    with pytest.raises(ConfigError, match=r"dynamics.max_tilt_rad: expected a positive number of at most 1.5, got -1"):
         load_profile(path)
 
 

@@ -6,6 +6,8 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable
 from pathlib import Path
+
+from control.values import ValueProblem, number, whole
 from robots.errors import CosearchError
 
 EXIT_OK = 0
@@ -27,15 +29,25 @@ class Parser(argparse.ArgumentParser):
 
 
 def int_at_least(minimum: int, what: str) -> Callable[[str], int]:
-    """An argparse type: an integer >= `minimum`, with one clear sentence otherwise."""
+    """An argparse type: an integer >= `minimum` (control.values.whole), with one clear
+    sentence otherwise."""
     def parse(text: str) -> int:
         try:
-            value = int(text)
-        except ValueError:
+            return whole(text, lo=minimum, text=True)
+        except ValueProblem:
             raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f"expected {what}, got {value}")
-        return value
+    return parse
+
+
+def number_in(what: str, *, lo: float | None = None, hi: float | None = None,
+              positive: bool = False) -> Callable[[str], float]:
+    """An argparse type: a finite number within bounds (control.values.number), e.g.
+    --time-limit 'seconds', positive, at most 86400; one clear sentence otherwise."""
+    def parse(text: str) -> float:
+        try:
+            return number(text, lo=lo, hi=hi, positive=positive, text=True)
+        except ValueProblem as problem:
+            raise argparse.ArgumentTypeError(f"expected {what} ({problem.expected}), got {text!r}") from None
     return parse
 
 

@@ -10,7 +10,7 @@ import sys
 import time
 from pathlib import Path
 
-from mission.cli.common import UsageError, add_leaves_option, cli_registry, non_negative_int, path_named
+from mission.cli.common import UsageError, add_leaves_option, cli_registry, non_negative_int, number_in, path_named
 from robots.profiles import NOISE_LEVELS
 
 RUN_FILES = ("result.json", "trajectory.png", "coverage.png", "mission.mcap", "mission.btlog")   # what a run writes
@@ -44,7 +44,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     run.add_argument("--profile", default=None, help="platform profile (default: the config's)")
     run.add_argument("--areas", default=None, metavar="A,B,C",
                      help="search only these areas of the world (object_search; default every area)")
-    run.add_argument("--time-limit", type=float, default=None, metavar="S",
+    run.add_argument("--time-limit", type=number_in("seconds", positive=True, hi=86400.0), default=None, metavar="S",
                      help="mission time limit in seconds (default: the config's limits.mission_time_s, or the time a coverage search plans for when longer)")
     run.add_argument("--out", type=path_named("a folder path"), default=None,
                      help="run folder (default runs/<timestamp>); refused if it already holds a run "
@@ -92,8 +92,6 @@ def run_command(args: argparse.Namespace) -> int:
     registry = cli_registry(args)
     config = load_config(args.config)
     if args.time_limit is not None:
-        if not (0 < args.time_limit <= 86400):
-            raise UsageError("cosearch run: --time-limit: expected seconds in (0, 86400]")
         config = config.with_overrides(mission_time_s=args.time_limit)
     areas = _areas_arg(args.areas)
     if args.drone is not None:

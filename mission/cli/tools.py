@@ -10,7 +10,7 @@ from pathlib import Path
 
 import cv2
 
-from mission.cli.common import UsageError, non_negative_int
+from mission.cli.common import UsageError, non_negative_int, number_in
 from robots.profiles import NOISE_LEVELS, load_profile, profile_names
 
 
@@ -35,7 +35,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     demo.add_argument("--profile", default="ardrone2", help=f"platform: {', '.join(profile_names())} or a YAML file")
     demo.add_argument("--seed", type=non_negative_int, default=0)
     demo.add_argument("--noise", choices=NOISE_LEVELS, default="nominal")
-    demo.add_argument("--distance", type=float, default=2.0, help="metres to fly forward")
+    demo.add_argument("--distance", type=number_in("metres", lo=0.1, hi=20.0), default=2.0, help="metres to fly forward")
     # Not runs/demo: that is `make demo`'s `cosearch run` folder, and the two would mix their files.
     demo.add_argument("--out", type=Path, default=Path("runs/first-flight"),
                       help="folder for the PNGs (default runs/first-flight)")
@@ -55,8 +55,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     plan.add_argument("world", help="bundled world name or world YAML")
     plan.add_argument("--out", type=Path, required=True, help="PNG to write")
     plan.add_argument("--profile", default="ardrone2", help=f"platform: {', '.join(profile_names())} or a YAML file")
-    plan.add_argument("--altitude", type=float, default=1.0, help="flight altitude (m, default 1.0)")
-    plan.add_argument("--overlap", type=float, default=0.1, help="row overlap, share of the sweep (default 0.1)")
+    plan.add_argument("--altitude", type=number_in("metres", lo=0.3, hi=10.0), default=1.0, help="flight altitude (m, default 1.0)")
+    plan.add_argument("--overlap", type=number_in("a share of the sweep", lo=0.0, hi=0.8), default=0.1, help="row overlap, share of the sweep (default 0.1)")
     plan.add_argument("--config", type=Path, default=None, help="mission config YAML (its search: section)")
     plan.add_argument("--json", action="store_true", help="print the plan as JSON")
 
@@ -165,10 +165,6 @@ def plan_command(args: argparse.Namespace) -> int:
     from robots.schema import ConfigError
 
     _check_png(args.out)
-    if not (0.3 <= args.altitude <= 10.0):
-        raise UsageError(f"cosearch plan: --altitude: expected metres in [0.3, 10], got {args.altitude:g}")
-    if not (0.0 <= args.overlap < 0.8):
-        raise UsageError(f"cosearch plan: --overlap: expected a share in [0, 0.8), got {args.overlap:g}")
     world = resolve_world(args.world)
     if not world.areas:
         raise UsageError(f"cosearch plan: world {world.name!r} ({world.source}) has no areas to search")
@@ -236,8 +232,6 @@ def demo_command(args: argparse.Namespace) -> int:
     from mission.worlds import resolve_world
     from robots.sim.simulator import Scene
 
-    if not (math.isfinite(args.distance) and 0.1 <= args.distance <= 20):
-        raise UsageError(f"cosearch demo: --distance: expected metres in [0.1, 20], got {args.distance:g}")
     world = resolve_world(args.world)
     profile = load_profile(args.profile)
     result = run_demo(Scene.build(world), profile, args.out, seed=args.seed, noise=args.noise,

@@ -35,11 +35,11 @@ noise source. Same seed + same faults = the same bytes.
 from __future__ import annotations
 
 import difflib
-import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from control.values import ValueProblem, number, one_of, shown, whole
 from robots.schema import ConfigError
 
 TRIGGERS = ("start", "takeoff", "sighting")
@@ -79,28 +79,18 @@ class Param:
         def bad() -> FaultError:
             return FaultError(f"fault {fault!r}: parameter {self.name!r} expects {self.expected()}, got {value!r}")
 
-        if self.kind == "word":
-            if not isinstance(value, str) or not value or (self.choices and value not in self.choices):
+        try:
+            if self.kind == "word":
+                if self.choices:
+                    return one_of(value, self.choices)
+                if isinstance(value, str) and value:
+                    return value
                 raise bad()
-            return value
-        if isinstance(value, bool):
-            raise bad()
-        if isinstance(value, str):
-            try:
-                number = float(value)
-            except ValueError:
-                raise bad() from None
-        elif isinstance(value, (int, float)):
-            number = float(value)
-        else:
-            raise bad()
-        if not math.isfinite(number) or number < self.lo or number > self.hi:
-            raise bad()
-        if self.kind == "integer":
-            if number != int(number):
-                raise bad()
-            return int(number)
-        return number
+            if self.kind == "integer":
+                return whole(value, lo=int(self.lo), hi=int(self.hi), text=True, fractionless=True)
+            return number(value, lo=self.lo, hi=self.hi, text=True)
+        except ValueProblem:
+            raise bad() from None
 
 
 def _after(default: str) -> Param:
@@ -191,17 +181,10 @@ class Fault:
         """`NAME[:k=v,...]` with the parameters the user gave (parse_fault(spec) == self)."""
         if not self.given:
             return self.name
-        return self.name + ":" + ",".join(f"{k}={_text(self.params[k])}" for k in self.given)
+        return self.name + ":" + ",".join(f"{k}={shown(v) if isinstance(v := self.params[k], float) else v}" for k in self.given)
 
     def to_dict(self) -> dict:
         return {"name": self.name, "spec": self.spec, "params": dict(self.params)}
-
-
-def _text(value: Any) -> str:
-    if isinstance(value, float):
-        short = f"{value:g}"
-        return short if float(short) == value else repr(value)
-    return str(value)
 
 
 def make_fault(name: str, params: Mapping[str, Any] | None = None) -> Fault:
