@@ -44,6 +44,7 @@ from mission.worlds import resolve_world
 from robots.profiles import load_profile
 from robots.sim.simulator import Scene, Simulation
 from robots.video import H264Decoder, H264Encoder
+from robots.sim.noise import CameraNoise
 
 TREE, WORLD, SEED = "cobot_search", "office", 0
 FRAMES = 90
@@ -52,8 +53,6 @@ WINDOW = 30
 
 def _frames(scene: Scene) -> list[np.ndarray]:
     """Clean renders plus nominal noise, as the camera hands them to its encoder (I420)."""
-    from robots.sim.noise import CameraNoise
-
     profile = load_profile("ardrone2")
     sim = Simulation(scene, profile, seed=SEED, noise="nominal")
     cam = profile.camera
@@ -111,8 +110,6 @@ def _codec_rows(scene: Scene) -> list[dict]:
 
 
 def _stream_path_rows(scene: Scene) -> list[dict]:
-    from robots.sim.noise import CameraNoise
-
     profile = load_profile("ardrone2")
     cam = profile.camera
     sim = Simulation(scene, profile, seed=SEED, noise="nominal")

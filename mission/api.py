@@ -29,6 +29,15 @@ from mission.runner import MissionResult
 from mission.sweep import SweepError, SweepResult, SweepSpec
 from mission.xml import TreeError
 from robots.schema import ConfigError
+from mission.xml import load_tree as load
+from mission.xml import count_nodes
+from mission.xml import export_tree as export
+from mission.config import load_config
+from mission.recording import record_mission
+from mission.leaves import leaf_log_metadata
+from mission.replay import check
+from mission.leaves import check_log_leaves
+from mission.sweep import run_sweep as sweep
 
 
 def node_registry(leaves: Sequence[str | Path] = ()) -> NodeRegistry:
@@ -49,23 +58,17 @@ def load_tree(tree: str | Path, registry: NodeRegistry | None = None, main_tree:
     """A bundled tree by name (`cobot_search`) or a BT.CPP v4 XML file, built and checked:
     every port value (literal, SubTree remapping, `{key}` with its default) is type- and
     range-checked and every blackboard key read must be written first (TreeError if not)."""
-    from mission.xml import load_tree as load
-
     return load(tree_path(str(tree)), registry or mission_registry(), main_tree)
 
 
 def validate_tree(tree: str | Path, registry: NodeRegistry | None = None, main_tree: str | None = None) -> int:
     """Check a tree as `cosearch tree validate` does; returns its node count, raises
     TreeError (one sentence with file:line) otherwise."""
-    from mission.xml import count_nodes
-
     return count_nodes(load_tree(tree, registry, main_tree))
 
 
 def export_tree(root: Behaviour, registry: NodeRegistry | None = None) -> str:
     """`root` as BT.CPP v4 XML with a TreeNodesModel of its non-built-in nodes (Groot2)."""
-    from mission.xml import export_tree as export
-
     return export(root, registry or mission_registry())
 
 
@@ -74,8 +77,6 @@ def mission(tree: str | Path | Behaviour = "cobot_search", world: str | Path = "
             registry: NodeRegistry | None = None) -> SimMission:
     """A seeded simulated mission ready to `run()`: a tree (name, XML file or built root),
     a world (bundled name or YAML), the mission config YAML (default: bundled)."""
-    from mission.config import load_config
-
     return sim_mission(tree, str(world), seed=seed, noise=noise, controller=controller,
                        config=load_config(config), registry=registry)
 
@@ -89,8 +90,6 @@ def run_mission(tree: str | Path | Behaviour = "cobot_search", world: str | Path
     flight = mission(tree, world, seed=seed, noise=noise, controller=controller, config=config, registry=registry)
     if log is None:
         return flight.run()
-    from mission.recording import record_mission
-    from mission.leaves import leaf_log_metadata
 
     if Path(log).exists():
         raise ConfigError(f"{log}: already exists; give another path or remove it")
@@ -104,9 +103,6 @@ def replay_log(log: str | Path, tree: str | Path | None = None, registry: NodeRe
     """Re-run a log's tree (or `tree`) on its observations; `report.identical` is True when
     every command and node status matched. The registry must hold the log's own leaves
     (LeafModuleError names a missing module)."""
-    from mission.replay import check
-    from mission.leaves import check_log_leaves
-
     registry = registry or mission_registry()
     notes = check_log_leaves(log, registry)
     report = check(log, tree_path(str(tree)) if tree is not None else None, registry=registry)
@@ -119,8 +115,6 @@ def run_sweep(task: str, out: str | Path, *, trials: int = 20, seed: int = 0, co
               leaves: Sequence[str | Path] = ()) -> SweepResult:
     """N seeded trials of a task (centre, forward, forward-return, cobot or a tree .xml)
     into `out` (trials.csv, summary.json, summary.png); `result.summary` holds the statistics."""
-    from mission.sweep import run_sweep as sweep
-
     spec = SweepSpec(task, trials=trials, seed=seed, controller=controller, noise=noise, world=world,
                      leaves=tuple(str(Path(p).resolve()) for p in leaves))
     return sweep(spec, Path(out), jobs=jobs)

@@ -15,6 +15,9 @@ import sys
 from pathlib import Path
 
 from control import default_patterns
+from mission.builders import return_home_and_land
+from mission.missions import mission_registry
+from mission.xml import export_tree
 
 # name -> (pattern, parameters, the bundled tree that flies it)
 PATTERNS = {
@@ -123,10 +126,6 @@ def mission_chart(name: str) -> str:
 
 
 def main() -> int:
-    from mission.builders import return_home_and_land
-    from mission.missions import mission_registry
-    from mission.xml import export_tree
-
     folder = Path(__file__).parent / "charts"
     (folder / "return_home.xml").write_text(export_tree(return_home_and_land(), mission_registry()), encoding="utf-8")
     for name in PATTERNS:

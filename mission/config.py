@@ -14,6 +14,9 @@ from typing import Any
 from mission.supervisor import Geofence, SafetyLimits
 from perception import Vision
 from robots.schema import ConfigError, Fields, parse_yaml, read_bounded
+from behaviours.base import PortsMixin, is_reference, reference_key
+from mission.bt import LoopString, SubTree
+from control.coverage import Footprint, PlanError, narrowest_width, plan_coverage
 
 CONTROLLERS = ("paper", "improved")
 CLOSE_LEGS_ON = ("time", "odometry")
@@ -103,9 +106,6 @@ def tree_port_values(root: Any, port_name: str, node_id: str | None = None) -> I
     `port_name`: set on the leaf,
     passed in as SubTree literals to a `{key}` the leaf reads, or popped into `{key}` by a
     LoopString over a literal queue; keys set at run time cannot be known and are skipped."""
-    from behaviours.base import PortsMixin, is_reference, reference_key
-    from mission.bt import LoopString, SubTree
-
     def lookup(known: dict[str, tuple[Any, ...]], value: Any) -> tuple[Any, ...]:
         return known.get(reference_key(value).lstrip("@"), ()) if is_reference(value) else (value,)
 
@@ -165,8 +165,6 @@ def check_area_plans(world: Any, root: Any, camera: Any, object_size_m: float) -
     """ConfigError when the tree plans coverage (PlanCoverage) and an area of the world is
     narrower than the camera's footprint at the planned altitude (the drone cannot fly
     inside its walls and see its floor) or cannot be planned: before the CoBot moves."""
-    from control.coverage import Footprint, PlanError, narrowest_width, plan_coverage
-
     altitudes = {float(a) for a in tree_port_values(root, "altitude", "PlanCoverage")} or \
         ({1.0} if any(_nodes(root, "PlanCoverage")) else set())
     for altitude in sorted(altitudes):

@@ -29,6 +29,9 @@ import numpy as np
 from control.command import VelocityCommand
 from robots.interfaces import Drone, FlightState
 from robots.profiles import PlatformProfile
+from mission.hardware import drone_profile, open_drone
+from robots.clock import WallClock
+from robots.profiles import load_profile
 
 LEG_COMMAND = 0.15            # normalised tilt of the check's legs: ~2-3 deg on both platforms
 MIN_BATTERY_PCT = 20.0        # below this the link check reports a problem
@@ -45,7 +48,6 @@ TICK_S = 1 / 30
 @dataclass
 class CheckReport:
     """What the check found: `lines` to print, `problems` one sentence each."""
-
     lines: list[str] = field(default_factory=list)
     problems: list[str] = field(default_factory=list)
 
@@ -115,7 +117,6 @@ class Leg:
     """What one leg measured: navdata velocity integrated (m, FLU forward/left), the mean
     FLU pitch while accelerating (rad) and the floor's total image motion (px, x right,
     y down)."""
-
     forward_m: float = 0.0
     left_m: float = 0.0
     pitch_rad: float = 0.0
@@ -286,10 +287,6 @@ def add_drone_command(sub: argparse._SubParsersAction, parser_class: type) -> ar
 
 def run_drone_command(args: argparse.Namespace, usage_error: type[Exception]) -> int:
     """Run `cosearch drone check`; bad arguments raise `usage_error` (one sentence)."""
-    from mission.hardware import drone_profile, open_drone
-    from robots.clock import WallClock
-    from robots.profiles import load_profile
-
     if args.drone_command != "check":
         raise usage_error("cosearch drone: expected an action, check (see --help)")
     for name, low, high in (("seconds", 0.5, 60.0), ("distance", 0.1, 1.0), ("timeout", 1.0, 120.0)):

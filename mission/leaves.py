@@ -18,6 +18,7 @@ from py_trees.behaviour import Behaviour
 from behaviours.base import Leaf
 from mission.registry import NodeRegistry
 from robots.errors import CosearchError
+from logs.reader import McapLog
 
 # Modules of cosearch and py_trees: their nodes are part of the install, not a leaf module.
 _OURS = ("behaviours", "mission", "control", "perception", "robots", "logs", "py_trees")
@@ -30,7 +31,6 @@ class LeafModuleError(CosearchError):
 @dataclass(frozen=True)
 class LeafModule:
     """One module of user leaves a tree needs: its import name, file name and SHA-256."""
-
     module: str
     file: str
     sha256: str
@@ -172,8 +172,6 @@ def check_log_leaves(log_path: str | Path, registry: NodeRegistry,
     """Before replaying a log: LeafModuleError naming each leaf module its tree needs that
     `registry` lacks, ending "give " + give(missing) (the CLI's `--leaves FILE.py`); notes
     for modules loaded from a file that changed since the log."""
-    from logs.reader import McapLog
-
     with McapLog(log_path) as log:
         needed = logged_leaf_modules(log.metadata().get("cosearch.run", {}))
     missing = missing_leaf_modules(needed, registry)
@@ -191,8 +189,6 @@ def leaf_files_beside(log_path: str | Path, registry: NodeRegistry) -> list[Path
     lacks, found by the file name the log records (whatever their SHA-256 now: a changed one
     is noted by check_log_leaves). A recorded name with a folder in it is not looked for: a
     log says which file, not where to read one."""
-    from logs.reader import McapLog
-
     with McapLog(log_path) as log:
         needed = logged_leaf_modules(log.metadata().get("cosearch.run", {}))
     folder = Path(log_path).parent

@@ -17,6 +17,10 @@ from importlib import resources
 from pathlib import Path
 
 import yaml
+from mission.recording import record_mission
+from mission.missions import sim_mission
+from mission.worlds import resolve_world
+from robots.sim.simulator import Scene
 
 GOLDEN = Path(__file__).resolve().parent.parent / "tests" / "golden" / "cobot_search.mcap"
 TREE, WORLD, SEED = "cobot_search", "office", 0
@@ -33,11 +37,6 @@ def golden_profile_text() -> str:
 
 
 def make_golden(out: str | Path = GOLDEN):
-    from mission.recording import record_mission
-    from mission.missions import sim_mission
-    from mission.worlds import resolve_world
-    from robots.sim.simulator import Scene
-
     out = Path(out)
     scene = Scene.build(resolve_world(WORLD))
     with tempfile.TemporaryDirectory() as tmp:

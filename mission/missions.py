@@ -30,6 +30,7 @@ from robots.schema import ConfigError
 from robots.sim.faults import Fault
 from robots.sim.simulator import Scene, Simulation
 from robots.sim.world import World
+from mission.search_plan import area_plans, planned_search_s
 
 
 def mission_registry() -> NodeRegistry:
@@ -105,8 +106,6 @@ def search_time_limit(config: MissionConfig, profile: PlatformProfile, world: Wo
     """The mission time limit: the config's, or, for a tree that plans coverage
     (PlanCoverage), what searching every area of the map needs when that is longer
     (mission.search_plan.planned_search_s), so the default limit never cuts a plan short."""
-    from mission.search_plan import area_plans, planned_search_s
-
     if world is None or not context.map_areas or not any(
             getattr(node, "plans_coverage", lambda: False)() for node in root.iterate()):
         return config.mission_time_s
@@ -143,7 +142,6 @@ def build_context(config: MissionConfig, profile: PlatformProfile, drone, cobot,
 @dataclass
 class SimMission:
     """One seeded mission on the simulator, ready to run."""
-
     root: Behaviour
     tree_xml: str
     world: World
@@ -197,7 +195,6 @@ def sim_mission(tree: str | Path | Behaviour = "cobot_search", world: str | Worl
 class HardwareMission:
     """One mission on a real drone (or a protocol emulator), ready to run: `run()`
     connects, flies the tree on wall time and always closes the link."""
-
     root: Behaviour
     tree_xml: str
     config: MissionConfig

@@ -18,6 +18,7 @@ from shapely.ops import unary_union
 
 from robots.sim.world import World
 from robots.sim.world_file import parse_world
+from robots.sim.world import Marker
 
 CORRIDOR_Y = (4.4, 5.6)            # the corridor's walls (m); rooms open off both sides
 ROOM_SIZE_M = (2.4, 5.0)           # room width and depth, each drawn uniformly
@@ -108,7 +109,6 @@ def place_target(world: World, seed: int, size_m: float = TARGET_SIZE_M) -> Worl
         raise ValueError(f"area {area.name!r} has no free floor for a {size_m:g} m target")
     yaw = float(rng.uniform(0.0, 2 * math.pi))
     existing = [m for m in world.markers if m.name == "target"]
-    from robots.sim.world import Marker
     target = (dataclasses.replace(existing[0], x=x, y=y, yaw=yaw) if existing else
               Marker("target", "colour", size_m, x, y, yaw, colour="pink", shape="square"))
     markers = tuple(m for m in world.markers if m.name != "target") + (target,)

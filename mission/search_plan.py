@@ -18,6 +18,8 @@ from control.coverage import CoveragePlan, Footprint
 from perception.coverage import SeenGrid
 from robots.profiles import PlatformProfile
 from robots.sim.world import World
+from mission.plots import plan_figure, save_figure
+from robots.sim.floorplan import build_floor
 
 # The CoBot's route between two stops along the corridors is longer than the straight
 # line; fitted to the bundled building (corridor length / straight distance, 1.0-1.25).
@@ -29,7 +31,6 @@ TIME_MARGIN = 1.5
 @dataclass(frozen=True)
 class AreaPlan:
     """One area's plan: where the CoBot stops, the rows, the flights a battery allows."""
-
     area: str
     stop: str
     plan: CoveragePlan
@@ -89,8 +90,6 @@ def planned_search_s(world: World, plans: list[AreaPlan], areas: dict[str, MapAr
 
 def plan_picture(world: World, plans: list[AreaPlan], out: Path, floor=None) -> Path:
     """The plan drawn on the building: each area's rows, the stop, the figures."""
-    from mission.plots import plan_figure, save_figure
-
     fig, ax = plan_figure(world, floor if floor is not None else _floor(world), f"{world.name}: coverage plan")
     for p in plans:
         path = np.asarray(p.plan.path)
@@ -113,8 +112,6 @@ def coverage_picture(world: World, estimate: dict[str, SeenGrid], truth: dict[st
                      floor=None) -> Path:
     """The floor seen (green) and unseen (red) in every area, from the truth where there is
     one (simulation) else the drone's estimate; the drone's path on top."""
-    from mission.plots import plan_figure, save_figure
-
     grids = truth if truth else estimate
     fig, ax = plan_figure(world, floor if floor is not None else _floor(world),
                           f"{world.name}: floor seen" + (" (true footprints)" if truth else " (drone's estimate)"))
@@ -141,6 +138,4 @@ def coverage_picture(world: World, estimate: dict[str, SeenGrid], truth: dict[st
 
 
 def _floor(world: World):
-    from robots.sim.floorplan import build_floor
-
     return build_floor(world)

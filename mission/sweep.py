@@ -40,6 +40,10 @@ from mission.sweep_spec import (CONTROLLERS, CSV_FIELDS, EXECUTORS, KEEP_LOGS, P
                                  SweepError, SweepSpec, csv_fields, trial_seeds)
 from mission.sweep_trial import (cached_config, cached_registry, cached_scene, parse_faults, run_job, run_trial,
                                   trial_executor, trial_world, worker_memory)
+from mission.missions import tree_path
+from mission.worlds import resolve_world
+from mission.xml import load_tree
+from robots.sim.faults import check_markers
 
 @dataclass
 class SweepResult:
@@ -54,10 +58,6 @@ class SweepResult:
 
 def validate(spec: SweepSpec) -> None:
     """Raise SweepError (one sentence) for a request that cannot run."""
-    from mission.missions import tree_path
-    from mission.worlds import resolve_world
-    from mission.xml import load_tree
-
     if spec.trials < 1:
         raise SweepError(f"--trials: expected at least 1, got {spec.trials}")
     if spec.controller not in CONTROLLERS:
@@ -79,7 +79,6 @@ def validate(spec: SweepSpec) -> None:
         load_tree(tree_path(spec.tree), cached_registry(spec.leaves))
         world = trial_world(spec, 0) if spec.random_building or spec.random_target else resolve_world(spec.world_name)
         cached_config(spec.config_path)
-        from robots.sim.faults import check_markers
         check_markers(parse_faults(spec.faults), [m.name for m in world.markers], world.name)
     except Exception as exc:  # TreeError, ConfigError, ...: keep it to one line
         raise SweepError(str(exc).splitlines()[0] if str(exc) else type(exc).__name__) from None

@@ -23,33 +23,36 @@ import cv2
 from mission import object_sweep
 from mission.paper_clock import paper_clock, paper_time
 from mission.sweep_spec import SweepError, SweepSpec
+from mission.worlds import resolve_world
+from robots.sim.simulator import Scene
+from mission.config import load_config
+from mission.leaves import load_leaf_modules
+from mission.missions import mission_registry
+from robots.sim.faults import FaultError, parse_fault
+from mission.random_search import place_target, random_building
+from mission.missions import sim_mission
+from mission.recording import record_mission
+from mission.leaves import leaf_log_metadata
 
 
 @lru_cache(maxsize=4)
 def cached_scene(world: str):
-    from mission.worlds import resolve_world
-    from robots.sim.simulator import Scene
     return Scene.build(resolve_world(world))
 
 
 @lru_cache(maxsize=4)
 def cached_config(path: str | None):
-    from mission.config import load_config
     return load_config(path)
 
 
 @lru_cache(maxsize=4)
 def cached_registry(leaves: tuple[str, ...]):
-    from mission.leaves import load_leaf_modules
-    from mission.missions import mission_registry
-
     registry = mission_registry()
     load_leaf_modules(leaves, registry)
     return registry
 
 
 def parse_faults(specs: tuple[str, ...]) -> list:
-    from robots.sim.faults import FaultError, parse_fault
     try:
         return [parse_fault(s) for s in specs]
     except FaultError as exc:
@@ -58,16 +61,11 @@ def parse_faults(specs: tuple[str, ...]) -> list:
 
 def trial_world(spec: SweepSpec, seed: int):
     """A trial's own world: a random building and/or the target put at random (seeded)."""
-    from mission.random_search import place_target, random_building
-    from mission.worlds import resolve_world
-
     world = random_building(seed) if spec.random_building else resolve_world(spec.world_name)
     return place_target(world, seed) if spec.random_target or spec.random_building else world
 
 
 def _mission(spec: SweepSpec, seed: int):
-    from mission.missions import sim_mission
-    from robots.sim.simulator import Scene
     config = cached_config(spec.config_path)
     if spec.searches_objects:
         # At least the bundled building's need; a coverage plan that needs more gets it (sim_mission).
@@ -81,8 +79,6 @@ def _mission(spec: SweepSpec, seed: int):
 
 def run_trial(spec: SweepSpec, index: int, seed: int, log_dir: str | None) -> dict:
     """Fly one trial; returns its trials.csv row (plus `wall_time_s`, not written to the CSV)."""
-    from mission.recording import record_mission
-
     mission = _mission(spec, seed)
     landings = object_sweep.LandingWatch(mission.sim)
     mission.runner.observers.append(landings)
@@ -114,8 +110,6 @@ def run_trial(spec: SweepSpec, index: int, seed: int, log_dir: str | None) -> di
 
 
 def _metadata(spec: SweepSpec, seed: int, mission) -> dict:
-    from mission.leaves import leaf_log_metadata
-
     return {**leaf_log_metadata(mission.root, mission.registry),
             "tree": spec.tree, "world": spec.world_name, "seed": str(seed), "noise": spec.noise,
             "controller": spec.controller, "sweep_task": spec.task, "sweep_seed": str(spec.seed),

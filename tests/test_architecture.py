@@ -103,3 +103,20 @@ def test_there_is_no_import_cycle():
         if module not in index:
             visit(module)
     assert cycles == []
+
+
+def test_project_imports_are_at_module_top():
+    """A project import inside a function hides the dependency graph from a reader (and
+    once hid three cycles); every one of ours sits at the top of its module."""
+    hidden = []
+    for module, path in MODULES.items():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if not isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                continue
+            for inner in ast.walk(node):
+                names = ([a.name for a in inner.names] if isinstance(inner, ast.Import) else
+                         [inner.module] if isinstance(inner, ast.ImportFrom) and inner.module and inner.level == 0
+                         else [])
+                if any(name.split(".")[0] in PACKAGES for name in names):
+                    hidden.append(f"{module}:{inner.lineno}")
+    assert sorted(set(hidden)) == []

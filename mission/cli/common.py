@@ -9,6 +9,8 @@ from pathlib import Path
 
 from control.values import ValueProblem, number, whole
 from robots.errors import CosearchError
+from mission.leaves import LeafModuleError, load_leaf_modules
+from mission.missions import mission_registry
 
 EXIT_OK = 0
 EXIT_FAILED = 1          # the mission (or a sweep trial) did not succeed, a replay diverged
@@ -23,7 +25,6 @@ class UsageError(CosearchError):
 
 class Parser(argparse.ArgumentParser):
     """argparse with one-line errors (a UsageError) instead of a usage dump and exit."""
-
     def error(self, message: str) -> None:
         raise UsageError(f"{self.prog}: {message} (see --help)")
 
@@ -75,9 +76,6 @@ def add_leaves_option(parser: argparse.ArgumentParser) -> None:
 def cli_registry(args: argparse.Namespace):
     """The mission registry plus the leaves of every `--leaves` file (UsageError if one
     cannot be loaded)."""
-    from mission.leaves import LeafModuleError, load_leaf_modules
-    from mission.missions import mission_registry
-
     registry = mission_registry()
     try:
         load_leaf_modules(getattr(args, "leaves", []), registry)

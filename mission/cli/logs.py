@@ -22,6 +22,14 @@ from typing import TextIO
 from logs.reader import LogError, McapLog
 from robots.errors import CosearchError
 from mission.cli.common import EXIT_FAILED, EXIT_OK, EXIT_USAGE, add_leaves_option, cli_registry
+from mission.leaves import check_log_leaves
+from mission.replay import check
+from mission.missions import tree_path
+from mission.kernel_matrix import cells, replay_in_cell
+from logs.repair import repair
+from logs import messages as m
+from logs.reader import REPLAY_TOPICS
+from logs.mp4 import AnnotatedVideo, VideoError, check_video_path, remux_h264
 
 _CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f]")
 
@@ -83,12 +91,8 @@ def run_log_command(args: argparse.Namespace, out: TextIO | None = None, err: Te
 
 
 def _replay(args: argparse.Namespace, out: TextIO) -> int:
-    from mission.leaves import check_log_leaves
-    from mission.replay import check
-
     tree = args.tree
     if tree is not None and not tree.is_file():
-        from mission.missions import tree_path     # a bundled tree's name; ConfigError if unknown
 
         tree = tree_path(str(tree))
         if not tree.is_file():
@@ -110,8 +114,6 @@ def _replay(args: argparse.Namespace, out: TextIO) -> int:
 
 def _replay_every_kernel(args: argparse.Namespace, out: TextIO) -> int:
     """Each log under each kernel cell (mission.kernel_matrix): one line a cell."""
-    from mission.kernel_matrix import cells, replay_in_cell
-
     if args.tree is not None or args.leaves:
         raise LogError("--every-kernel replays each log with its own tree and the bundled leaves; "
                        "drop --tree and --leaves")
@@ -131,8 +133,6 @@ def _replay_every_kernel(args: argparse.Namespace, out: TextIO) -> int:
 
 
 def _repair(args: argparse.Namespace, out: TextIO) -> int:
-    from logs.repair import repair
-
     if args.out.suffix != ".mcap":
         raise LogError(f"--out {args.out}: expected a file name ending in .mcap")
     report = repair(args.log, args.out)
@@ -194,8 +194,6 @@ def _export(args: argparse.Namespace, out: TextIO) -> int:
 
 
 def _export_btlog(args: argparse.Namespace, out: TextIO) -> int:
-    from mission.replay import check
-
     target = args.btlog
     if target.suffix != ".btlog":
         raise LogError(f"--btlog {target}: expected a file name ending in .btlog (Groot2 opens no other)")
@@ -217,10 +215,6 @@ def _export_btlog(args: argparse.Namespace, out: TextIO) -> int:
 
 
 def _export_video(args: argparse.Namespace, out: TextIO) -> int:
-    from logs import messages as m
-    from logs.reader import REPLAY_TOPICS
-    from logs.mp4 import AnnotatedVideo, VideoError, check_video_path, remux_h264
-
     try:
         if args.raw:
             with McapLog(args.log) as log:

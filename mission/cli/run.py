@@ -12,6 +12,20 @@ from pathlib import Path
 
 from mission.cli.common import UsageError, add_leaves_option, cli_registry, non_negative_int, number_in, path_named
 from robots.profiles import NOISE_LEVELS
+from robots.sim.faults import FaultError, parse_fault
+from mission.config import load_config
+from mission.missions import hardware_mission, sim_mission, tree_path
+from mission.plots import FlightTrace, save_trajectory
+from mission.worlds import resolve_world
+from mission.xml import TreeError
+from logs.mp4 import MissionVideo, VideoError, check_video_path
+from mission.search_plan import coverage_picture
+from logs.recorder import LiveViewError, check_live_port
+from mission.groot2.publisher import DEFAULT_PORT, LOOPBACK, Groot2Error
+from mission.progress import RealTimePacer
+from mission.recording import record_mission
+from mission.leaves import leaf_log_metadata
+from mission.progress import MissionProgress
 
 RUN_FILES = ("result.json", "trajectory.png", "coverage.png", "mission.mcap", "mission.btlog")   # what a run writes
 SPECIAL_FILESYSTEMS = (Path("/proc"), Path("/sys"), Path("/dev"))  # kernel views, not storage
@@ -19,7 +33,6 @@ SPECIAL_FILESYSTEMS = (Path("/proc"), Path("/sys"), Path("/dev"))  # kernel view
 
 def fault_arg(text: str):
     """`--fault NAME[:param=value,...]` (robots.sim.faults) for argparse."""
-    from robots.sim.faults import FaultError, parse_fault
     try:
         return parse_fault(text)
     except FaultError as exc:
@@ -79,12 +92,6 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
 
 
 def run_command(args: argparse.Namespace) -> int:
-    from mission.config import load_config
-    from mission.missions import sim_mission, tree_path
-    from mission.plots import FlightTrace, save_trajectory
-    from mission.worlds import resolve_world
-    from mission.xml import TreeError
-
     _check_log_options(args)
     _check_groot_options(args)
     _check_run_folder(args)
@@ -108,7 +115,6 @@ def run_command(args: argparse.Namespace) -> int:
         raise UsageError(f"cosearch: {exc}") from None
     _serve_groot(mission, args, registry)
     out, log = _run_folder_or_stop_groot(mission, args)
-    from logs.mp4 import MissionVideo, VideoError
 
     trace = FlightTrace()
     mission.runner.observers.append(trace)
@@ -136,7 +142,6 @@ def run_command(args: argparse.Namespace) -> int:
                     located=result.target_map_m, located_truth=result.target_true_m if result.target_map_m else None)
     files = ["result.json", "trajectory.png"]
     if result.coverage:
-        from mission.search_plan import coverage_picture
         coverage_picture(world, mission.context.coverage, mission.runner.coverage.truth, out / "coverage.png",
                          found=result.target_map_m, floor=mission.sim.scene.floor)
         files.append("coverage.png")
@@ -215,7 +220,6 @@ def _check_log_options(args: argparse.Namespace) -> None:
     if args.live:
         # Before the run folder, the log and the take-off: a taken port would otherwise fail
         # mid-start with a log already created.
-        from logs.recorder import LiveViewError, check_live_port
         try:
             check_live_port()
         except LiveViewError as exc:
@@ -293,7 +297,6 @@ def _check_video(args: argparse.Namespace) -> None:
     """--video names a new .mp4 (an existing one only with --force) in a folder that exists."""
     if args.video is None or args.drone is not None:       # (--drone refuses --video itself)
         return
-    from logs.mp4 import VideoError, check_video_path
     video = args.video
     try:
         check_video_path(video)
@@ -341,8 +344,6 @@ def _serve_groot(mission, args: argparse.Namespace, registry) -> None:
     nothing written); the publisher closes when the mission's log does (_fly)."""
     if not args.groot:
         return
-    from mission.groot2.publisher import DEFAULT_PORT, LOOPBACK, Groot2Error
-    from mission.progress import RealTimePacer
 
     runner = mission.runner
     view = runner.groot_view(registry)
@@ -371,10 +372,6 @@ def _run_folder_or_stop_groot(mission, args: argparse.Namespace) -> tuple[Path, 
 
 def _fly(mission, args: argparse.Namespace, log: Path | None, **metadata: str):
     """Run a mission with the progress display, recorded unless there is no log to write."""
-    from mission.recording import record_mission
-    from mission.leaves import leaf_log_metadata
-    from mission.progress import MissionProgress
-
     # The command owns the process's signals: SIGINT, SIGTERM and SIGHUP end the flight
     # between two ticks with a landing and a result (mission.runner.STOP_SIGNALS).
     mission.runner.catch_signals = True
@@ -392,9 +389,6 @@ def _fly(mission, args: argparse.Namespace, log: Path | None, **metadata: str):
 
 def _run_hardware(args: argparse.Namespace, config, registry) -> int:
     """`cosearch run --drone URL`: the same tree, config and log, on a real drone."""
-    from mission.missions import hardware_mission, tree_path
-    from mission.xml import TreeError
-
     for option, given in (("--world", args.world), ("--video", args.video)):
         if given is not None:
             raise UsageError(f"cosearch run: {option} is for simulated runs; drop it with --drone")

@@ -11,6 +11,9 @@ from pathlib import Path
 from mission.cli.common import (EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, add_leaves_option,
                                 non_negative_int, positive_int)
 from robots.profiles import NOISE_LEVELS
+from mission.sweep import PAPER_ROWS, PAPER_TASKS, SweepError, SweepSpec, run_paper, run_sweep, trial_seeds, validate
+from mission.sweep_report import metric_notes, paper_table, summary_lines
+from mission.sweep_report import fault_conditions, fault_table
 
 
 def add_commands(subparsers: argparse._SubParsersAction) -> None:
@@ -68,7 +71,6 @@ def _usage(message: str) -> int:
 
 class _Progress:
     """A rich progress bar on a terminal, plain lines otherwise (CI)."""
-
     def __init__(self, total: int, label: str) -> None:
         self.tty = sys.stderr.isatty()
         self.bar = None
@@ -101,9 +103,6 @@ class _Progress:
 
 
 def run_sweep_command(args: argparse.Namespace) -> int:
-    from mission.sweep import PAPER_ROWS, PAPER_TASKS, SweepError, SweepSpec, run_paper, run_sweep, trial_seeds, validate
-    from mission.sweep_report import metric_notes, paper_table, summary_lines
-
     out = args.out or Path("runs") / time.strftime("sweep-%Y%m%d-%H%M%S")
     if out.exists() and not out.is_dir():
         return _usage(f"--out {out}: is a file, expected a folder")
@@ -195,8 +194,6 @@ def _fault_sweeps(args: argparse.Namespace, task: str, out: Path, jobs: int, poo
     import json
     import re
 
-    from mission.sweep import SweepError, SweepSpec, run_sweep, validate
-    from mission.sweep_report import fault_conditions, fault_table
 
     specs = []
     for text in args.fault:

@@ -12,6 +12,20 @@ import cv2
 
 from mission.cli.common import UsageError, non_negative_int, number_in
 from robots.profiles import NOISE_LEVELS, load_profile, profile_names
+from perception import Vision
+from perception.annotate import draw_detections
+from mission.plots import save_plan
+from mission.worlds import resolve_world
+from robots.sim.floorplan import build_floor
+from control.coverage import PlanError
+from mission.config import load_config
+from mission.missions import map_areas
+from mission.search_plan import area_plans, footprint_of, plan_picture, planned_search_s
+from robots.schema import ConfigError
+from robots.sim.camera import CameraPose
+from robots.sim.noise import CameraNoise
+from robots.sim.simulator import Scene, Simulation
+from mission.demo import run_demo
 
 
 def _pose(text: str) -> tuple[float, float, float, float]:
@@ -108,9 +122,6 @@ def marker_spec(text: str) -> tuple[str, dict]:
 
 
 def detect_command(args: argparse.Namespace) -> int:
-    from perception import Vision
-    from perception.annotate import draw_detections
-
     specs = dict(marker_spec(m) for m in args.marker)
     try:
         vision = Vision(specs)
@@ -144,10 +155,6 @@ def detect_command(args: argparse.Namespace) -> int:
 
 
 def world_show_command(args: argparse.Namespace) -> int:
-    from mission.plots import save_plan
-    from mission.worlds import resolve_world
-    from robots.sim.floorplan import build_floor
-
     _check_png(args.out)
     world = resolve_world(args.world)
     path = save_plan(world, build_floor(world), args.out)
@@ -157,13 +164,6 @@ def world_show_command(args: argparse.Namespace) -> int:
 
 
 def plan_command(args: argparse.Namespace) -> int:
-    from control.coverage import PlanError
-    from mission.config import load_config
-    from mission.missions import map_areas
-    from mission.search_plan import area_plans, footprint_of, plan_picture, planned_search_s
-    from mission.worlds import resolve_world
-    from robots.schema import ConfigError
-
     _check_png(args.out)
     world = resolve_world(args.world)
     if not world.areas:
@@ -200,10 +200,6 @@ def plan_command(args: argparse.Namespace) -> int:
 
 
 def world_camera_command(args: argparse.Namespace) -> int:
-    from mission.worlds import resolve_world
-    from robots.sim.camera import CameraPose
-    from robots.sim.noise import CameraNoise
-    from robots.sim.simulator import Scene, Simulation
     import numpy as np
 
     _check_png(args.out)
@@ -228,10 +224,6 @@ def world_camera_command(args: argparse.Namespace) -> int:
 
 
 def demo_command(args: argparse.Namespace) -> int:
-    from mission.demo import run_demo
-    from mission.worlds import resolve_world
-    from robots.sim.simulator import Scene
-
     world = resolve_world(args.world)
     profile = load_profile(args.profile)
     result = run_demo(Scene.build(world), profile, args.out, seed=args.seed, noise=args.noise,

@@ -13,6 +13,10 @@ from mission.registry import NodeRegistry
 from mission.xml.build import load_charts
 from mission.xml import (TreeError, build_tree, check_loops, checked_document, count_nodes, export_tree, render_tree, to_dot,
                          tree_nodes_model)
+from mission.missions import tree_path
+from robots.schema import ConfigError
+from mission.statechart import chart_dot, chart_outline
+from mission.xml.build import load_chart_root
 
 
 def add_commands(subparsers: argparse._SubParsersAction) -> None:
@@ -50,9 +54,6 @@ def tree_command(args: argparse.Namespace) -> int:
 
 
 def _tree_file(name_or_path: str) -> Path:
-    from mission.missions import tree_path
-    from robots.schema import ConfigError
-
     try:
         return tree_path(name_or_path)
     except ConfigError as exc:
@@ -101,9 +102,6 @@ def run_tree_command(args: argparse.Namespace, registry: NodeRegistry, out: Text
 
 def _chart_command(command: str, args: argparse.Namespace, path, registry: NodeRegistry, out: TextIO) -> int:
     """`tree validate|show|export` of a chart: its check, its states, or the tree around it."""
-    from mission.statechart import chart_dot, chart_outline
-    from mission.xml.build import load_chart_root
-
     node = load_chart_root(path, registry)
     doc = node.document
     activities = sum(len(a) for a in doc.activities.values())
