@@ -25,7 +25,7 @@ test: $(STAMP)
 	$(PY) -m pytest -q -n 2 --dist loadgroup
 
 bench: $(STAMP)
-	$(PY) -m bench
+	$(PY) -m bench --markdown docs/results/benchmarks.md
 
 $(DOCS_STAMP): $(STAMP) pyproject.toml constraints.txt
 	$(PY) -m pip install --quiet -c constraints.txt -e '.[docs]'

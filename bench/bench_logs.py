@@ -71,7 +71,7 @@ def run() -> list[dict]:
         {"name": f"logs: mission with logging, per simulated s ({result.mission_time_s / wall:.1f}x real time)",
          "median_ms": wall / result.mission_time_s * 1e3, "target_ms": 200.0, "frames": ticks},
         {"name": f"logs: replay one tick ({report.ticks / replay:.0f} ticks/s)",
-         "median_ms": replay / report.ticks * 1e3, "target_ms": 1e3 / 600, "frames": report.ticks},
+         "median_ms": replay / report.ticks * 1e3, "target_ms": 1.0, "frames": report.ticks},   # issue 32: >= 1000 ticks/s
     ]
 
 

@@ -5,7 +5,11 @@ Targets (one core): >= 15x real time without logging (<= 66.7 ms of wall time pe
 simulated second) and >= 5x with full logging (<= 200 ms). Throughput: trials per minute
 of a `forward-return` sweep with logging off on every core of this machine (no target;
 it is what a user plans a Monte Carlo study with), on the process pool and on a Dask
-LocalCluster of as many workers, whose rows must be identical."""
+LocalCluster of as many workers, whose rows must be identical.
+
+Issue 32's targets here: full logging adds <= 10 % to a mission's time (paired runs of
+the same seed), and the process-pool sweep flies a trial in <= 1.2 s of wall time on
+both cores (1000 trials in 20 minutes)."""
 
 from __future__ import annotations
 
@@ -63,9 +67,13 @@ def run() -> list[dict]:
          "median_ms": plain_ms, "target_ms": 1e3 / 15, "frames": ticks},
         {"name": f"missions: forward-return, full logging, per simulated s ({1e3 / logged_ms:.1f}x real time)",
          "median_ms": logged_ms, "target_ms": 200.0, "frames": ticks},
+        {"name": "missions: what full logging adds to a mission's time (median of paired runs)",
+         "median_ms": float(np.median([(lg - pl) / pl * 100 for pl, lg in zip(plain, logged)])),
+         "target_ms": 10.0, "frames": len(plain), "unit": "%"},
         *({"name": f"sweep: forward-return, logging off, {jobs} jobs, {k} ({60 / t:.1f} trials/min"
                    + ("" if k == "process" else f", rows {'identical' if same else 'DIFFER'}") + ")",
-           "median_ms": t * 1e3, "target_ms": None, "frames": SWEEP_TRIALS} for k, t in per_trial.items()),
+           "median_ms": t * 1e3, "target_ms": 1200.0 if k == "process" else None, "frames": SWEEP_TRIALS}
+          for k, t in per_trial.items()),
     ]
 
 

@@ -5,7 +5,7 @@ every tick timed, reported as median and p95 per tick beside the tick's total.
 Stages are exclusive (a stage nested in another, such as the detection inside the tree's
 tick, counts only in itself): render (the floor and deck warps at the sensor's
 resolution), camera (noise, the scaling to the stream and navdata: the rest of
-`drone.read`), detection (Vision, computed once per frame), odometry, tree (py_trees and
+`drone.read`), codec (the H.264 encode and decode of the frame inside it), detection (Vision, computed once per frame), odometry, tree (py_trees and
 the leaves, less detection), physics (the simulation's sub-steps), log (the MCAP
 recorder), other (the runner's own work: supervisor, blackboard, ground truth).
 
@@ -32,8 +32,10 @@ from mission.worlds import resolve_world
 from robots.sim.simulator import Scene
 
 TREE, WORLD, SEED = "forward_return_land", "paper", 0
-STAGES = ("render", "camera", "detection", "odometry", "tree", "physics", "log", "other")
+STAGES = ("render", "camera", "codec", "detection", "odometry", "tree", "physics", "log", "other")
 TARGET_TICK_MS = 1e3 / 30 / 15
+# Issue 32: the whole tick at most 1.5x the H.264 encode + decode of its own frames, this run.
+TARGET_TICK_PER_CODEC = 1.5
 
 
 class StageClock:
@@ -90,6 +92,8 @@ def run() -> list[dict]:
         runner.observers.append(clock.timed(recorder, "log"))
         clock.wrap(sim.renderer, "render", "render")
         clock.wrap(sim.drone, "read", "camera")
+        clock.wrap(sim.drone._encoder, "encode_access_unit", "codec")
+        clock.wrap(sim.drone._decoder, "decode_access_unit", "codec")
         clock.wrap(mission.context.vision, "_compute", "detection")
         if runner.odometry is not None:
             clock.wrap(runner.odometry, "update", "odometry")
@@ -110,6 +114,10 @@ def run() -> list[dict]:
         rows.append({"name": f"tick:   {stage}", "median_ms": float(np.median(ms)),
                      "p95_ms": float(np.percentile(ms, 95)), "mean_ms": float(np.mean(ms)),
                      "target_ms": None, "frames": len(ms)})
+    codec = clock.per_stage_ms("codec")
+    rows.append({"name": "tick: whole tick / the codec of its own frames (median ratio, this run)",
+                 "median_ms": float(np.median(total) / np.median(codec)), "target_ms": TARGET_TICK_PER_CODEC,
+                 "frames": len(total), "unit": "x"})
     return rows
 
 
