@@ -29,8 +29,10 @@ from robots.sim.camera import CameraPose
 from robots.sim.simulator import GroundTruth
 
 # 1.1: navdata carries the link ages the supervisor acted on. 2.0: /camera/image is H.264
-# (foxglove.CompressedVideo), /bt/status holds changes plus keyframe snapshots.
-FORMAT_VERSION = "2.0"
+# (foxglove.CompressedVideo), /bt/status holds changes plus keyframe snapshots. 2.1:
+# /perception/detections holds what the tree's vision found and says whether it looked
+# (`looked`); a frame it did not look at is not detected (2.0 ran its own detectors on it).
+FORMAT_VERSION = "2.1"
 
 # Topics ------------------------------------------------------------------------------
 IMAGE = "/camera/image"                        # H.264 access units (format 1.x: raw frames)
@@ -92,10 +94,11 @@ _DETECTION = _obj(None, {
 
 SCHEMAS: dict[str, dict[str, Any]] = {
     "cosearch.Detections": _obj("cosearch.Detections", {
-        "tick": _INT, "stamp_ns": _INT, "frame_stamp_ns": _INT,
+        "tick": _INT, "stamp_ns": _INT, "frame_stamp_ns": _INT, "looked": {"type": "boolean"},
         "markers": {"type": "object", "additionalProperties": {"type": "array", "items": _DETECTION}},
         "detections": {"type": "array", "items": _DETECTION},
-    }, "Every configured marker's detections in the tick's frame (best first), and all of them flat."),
+    }, "What the tree's vision found in the tick's frame, per marker (best first) and all of them flat; "
+       "looked is false (and nothing is listed) when no leaf looked at this frame."),
     "cosearch.VelocityCommand": _obj("cosearch.VelocityCommand", {
         "tick": _INT, "vx": _NUM, "vy": _NUM, "vz": _NUM, "yaw_rate": _NUM,
         "source": _STR, "hover": {"type": "boolean"},
@@ -339,10 +342,16 @@ def parse_cobot(data: dict[str, Any]) -> CoBotStatus:
 
 # Detections -----------------------------------------------------------------------------
 def detections_message(tick: int, stamp_ns: int, frame_stamp_ns: int,
-                       found: dict[str, tuple[Detection, ...]]) -> dict[str, Any]:
-    markers = {name: [d.to_dict() for d in dets] for name, dets in found.items()}
-    return {"tick": tick, "stamp_ns": stamp_ns, "frame_stamp_ns": int(frame_stamp_ns), "markers": markers,
-            "detections": [d for dets in markers.values() for d in dets]}
+                       found: dict[str, tuple[Detection, ...]] | None) -> dict[str, Any]:
+    """`found` is what the tree's vision found in the frame, None when no leaf looked."""
+    markers = {name: [d.to_dict() for d in dets] for name, dets in (found or {}).items()}
+    return {"tick": tick, "stamp_ns": stamp_ns, "frame_stamp_ns": int(frame_stamp_ns), "looked": found is not None,
+            "markers": markers, "detections": [d for dets in markers.values() for d in dets]}
+
+
+def detections_looked(data: dict[str, Any]) -> bool:
+    """Whether the tree looked at the frame (logs before 2.1 detected every frame)."""
+    return bool(data.get("looked", True))
 
 
 def parse_detections(data: dict[str, Any]) -> dict[str, tuple[Detection, ...]]:

@@ -86,6 +86,7 @@ class LoggedTick:
     events: tuple[tuple[int, str, str], ...] = ()     # (level, node, text) of /log
     link: LinkStatus = LinkStatus()    # the link ages the supervisor saw (live backends)
     video: tuple[bytes, ...] = ()      # the tick's H.264 access units, as logged
+    looked: bool = True                # a leaf looked at the frame (else `detections` is empty)
     # Each StateChart node's transitions on the tick: ((chart, event, source, target), ...).
     chart_transitions: tuple[tuple[str, str, str, str], ...] = ()
     # "tree", or "landing": a tick of the runner's safety landing after the tree stopped
@@ -434,6 +435,7 @@ class McapLog:
             tree_status=self._tree_status, phase="landing" if landing is not None else "tree",
             landing_reason=str(landing["reason"]) if landing is not None else "",
             detections=m.parse_detections(det) if det is not None else {},
+            looked=m.detections_looked(det) if det is not None else False,
             truth=m.parse_truth(truth) if truth is not None else None, events=tuple(events),
             link=m.parse_link(nav), video=units, chart_transitions=m.parse_chart_transitions(by_topic.get(m.CHART_STATUS)))
 

@@ -205,17 +205,12 @@ class McapRecorder:
         version, git, start time, packages and `replayable` are added.
     attachments: name -> content (bytes or text), e.g. mission.xml, world.yaml, config.yaml.
     calibration: the camera intrinsics, written once on /camera/calibration.
-    vision: detectors for the ticks whose frame the tree did not look at (the tree's own
-        Vision must not be asked: that would change its one-frame cache, and with it what
-        the tree sees on a stamp collision, between recording and replay).
     """
 
     def __init__(self, path: str | Path | None, metadata: Mapping[str, Any] | None = None,
                  attachments: Mapping[str, bytes | str] | None = None, *,
-                 calibration: CameraIntrinsics | None = None, vision: Vision | None = None,
-                 context: Context | None = None) -> None:
+                 calibration: CameraIntrinsics | None = None, context: Context | None = None) -> None:
         self.path = Path(path) if path is not None else None
-        self.vision = vision
         self.calibration = calibration
         self.context = context or Context()       # held for the recorder's whole life
         self.ticks = 0
@@ -314,9 +309,13 @@ class McapRecorder:
             frame_state = m.FRAME_DROPPED
         else:
             frame_state = m.FRAME_LOGGED if video else m.FRAME_REPEATED
-        found = self._detections(tick)
+        # What the tree's vision found, from its one-frame cache; a frame no leaf looked at
+        # (take-off, the drive, landing) is not detected here: that was a fifth of a logged
+        # run's time, and `log export --video` detects such frames when it draws them.
+        vision = tick.context.vision
+        found = vision.cached(obs.stamp_ns) if vision is not None and obs.frame is not None else None
         self._json[m.DETECTIONS].log(m.dumps(m.detections_message(i, t, obs.stamp_ns, found)), log_time=t)
-        self._annotations.log(self._annotate(found, t), log_time=t)
+        self._annotations.log(self._annotate(found or {}, t), log_time=t)
         self._json[m.CMD_VEL].log(m.dumps(m.command_message(i, tick.command, tick.source)), log_time=t)
         self._json[m.NAVDATA].log(m.dumps(m.navdata_message(i, obs.navdata, obs.stamp_ns, frame_state,
                                                             tick.link)), log_time=t)
@@ -346,18 +345,6 @@ class McapRecorder:
             # A kill loses at most the last second of mission, however slow the chunk fills.
             self._writer.flush()
             self._flushed_ns = t
-
-    def _detections(self, tick: RecordedTick) -> dict[str, tuple]:
-        obs = tick.observation
-        vision = tick.context.vision
-        # The tree's cached result when it looked at this frame (the usual case) ...
-        seen = vision.cached(obs.stamp_ns) if vision is not None else None
-        if seen is not None:
-            return seen
-        # ... otherwise our own detectors, so the tree's cache stays as the tree left it.
-        if self.vision is not None:
-            return self.vision.detect(obs.frame, obs.stamp_ns)
-        return {}
 
     def _annotate(self, found: dict[str, tuple], t: int) -> ImageAnnotations:
         circles, points, texts = [], [], []

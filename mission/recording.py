@@ -18,7 +18,6 @@ from logs.recorder import LIVE_HOST, LIVE_PORT, McapRecorder
 from mission.config import MissionConfig, parse_config
 from mission.missions import MAP_AREAS_ATTACHMENT, HardwareMission, SimMission, map_areas_json, mission_registry
 from mission.runner import MissionResult
-from perception import Vision
 from perception.portable import NUMERICS
 from robots.profiles import profile_names
 from robots.schema import read_bounded
@@ -106,8 +105,7 @@ def mission_recorder(mission: Mission, path: str | Path | None, **metadata: Any)
     fields["numerics"] = NUMERICS       # perception.portable: how the tree's numbers were made
     fields["frame_view"] = m.dumps(dataclasses.asdict(mission.context.drone.frame_view())).decode()
     fields.update({k: v if isinstance(v, str) else json.dumps(v) for k, v in metadata.items()})
-    return McapRecorder(path, fields, mission_attachments(mission), calibration=mission.profile.camera,
-                        vision=Vision(mission.config.markers))
+    return McapRecorder(path, fields, mission_attachments(mission), calibration=mission.profile.camera)
 
 
 def start_time_us(iso: str) -> int:

@@ -26,6 +26,7 @@ from mission.registry import NodeRegistry
 from mission.runner import MissionRunner, Tick
 from mission.recording import CHART_ATTACHMENT_PREFIX, start_time_us
 from mission.xml import load_tree
+from perception import Vision
 from perception.portable import NUMERICS
 from robots.profiles import PlatformProfile, load_profile, parse_profile, profile_names
 from robots.schema import parse_yaml
@@ -40,6 +41,16 @@ class _Diverged(Exception):
 def _yaml(text: bytes, where: str) -> Any:
     """An attachment's YAML, safe-loaded and bounded like a file (ConfigError naming `where`)."""
     return parse_yaml(text, where)
+
+
+def logged_vision(log: McapLog) -> Vision | None:
+    """Detectors for the mission's markers (the config.yaml attachment; None without one):
+    what `log export --video` draws on the frames no leaf looked at."""
+    files = log.attachments()
+    if "config.yaml" not in files:
+        return None
+    where = f"{log.path}:config.yaml"
+    return Vision(parse_config(_yaml(files["config.yaml"], where), where).markers)
 
 
 def logged_map_areas(log: McapLog) -> dict[str, MapArea]:

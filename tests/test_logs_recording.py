@@ -18,7 +18,7 @@ from logs import messages as m
 from logs.reader import REPLAY_TOPICS, LogError, McapLog, decoder_factories, log_info, read_metadata
 from logs.recorder import McapRecorder, live_server
 from mission.recording import record_mission
-from mission.replay import check
+from mission.replay import check, logged_vision
 from mission.testing import assert_replays
 from mission.missions import sim_mission
 from mission.worlds import resolve_world
@@ -44,6 +44,7 @@ class Seen:
         self.frames: list[np.ndarray | None] = []
         self.stamps: list[int] = []
         self.commands: list[tuple] = []
+        self.detections: list[dict | None] = []    # the tree's vision's cache: None = no leaf looked
 
     def __call__(self, tick) -> None:
         frame = tick.observation.frame
@@ -51,6 +52,7 @@ class Seen:
         self.stamps.append(tick.stamp_ns)
         c = tick.command
         self.commands.append((c.vx, c.vy, c.vz, c.yaw_rate, tick.source))
+        self.detections.append(None if frame is None else tick.context.vision.cached(tick.observation.stamp_ns))
 
 
 @pytest.fixture(scope="module")
@@ -113,6 +115,23 @@ def test_frames_commands_and_stamps_are_bit_exact(recorded):
         c = tick.command
         assert (c.vx, c.vy, c.vz, c.yaw_rate, tick.source) == command
     assert any(f is not None for f in seen.frames)
+
+
+def test_the_log_holds_what_the_tree_saw_and_says_where_it_did_not_look(recorded):
+    """/perception/detections is the tree's vision's result per frame; a frame no leaf
+    looked at (take-off, landing) is marked so and not detected (format 2.1)."""
+    path, _, seen, _ = recorded
+    with McapLog(path) as log:
+        assert log.metadata()["cosearch.run"]["format_version"] == "2.1"
+        ticks = list(log.ticks(REPLAY_TOPICS + [m.DETECTIONS]))
+        vision = logged_vision(log)
+    assert [t.looked for t in ticks] == [d is not None for d in seen.detections]
+    assert any(t.looked for t in ticks) and not all(t.looked for t in ticks)
+    for tick, found in zip(ticks, seen.detections):
+        expected = {name: [d.to_dict() for d in ds] for name, ds in (found or {}).items()}
+        assert {name: [d.to_dict() for d in ds] for name, ds in tick.detections.items()} == expected
+    # what log export --video detects on the frames the tree did not look at
+    assert vision is not None and set(vision.markers) >= {"target"}
 
 
 def test_the_recorded_mission_replays_identically(recorded):

@@ -23,7 +23,7 @@ from logs.reader import LogError, McapLog
 from robots.errors import CosearchError
 from mission.cli.common import EXIT_FAILED, EXIT_OK, EXIT_USAGE, add_leaves_option, cli_registry
 from mission.leaves import check_log_leaves
-from mission.replay import check
+from mission.replay import check, logged_vision
 from mission.missions import tree_path
 from mission.kernel_matrix import cells, replay_in_cell
 from logs.repair import repair
@@ -228,9 +228,13 @@ def _export_video(args: argparse.Namespace, out: TextIO) -> int:
             return 0
         with McapLog(args.log) as log:
             log.check_data_crc()      # a damaged log is refused before a frame is written
+            vision = logged_vision(log)    # for the frames no leaf looked at, which the log does not detect
             with AnnotatedVideo(args.video, _frame_rate(log)) as video:
                 for tick in log.ticks(REPLAY_TOPICS + [m.DETECTIONS]):
-                    video.add(tick.frame, tick.detections)
+                    found = tick.detections
+                    if not tick.looked and vision is not None and tick.frame is not None:
+                        found = vision.detect(tick.frame, tick.stamp_ns)
+                    video.add(tick.frame, found)
     except VideoError as exc:
         raise LogError(str(exc)) from None
     if video.frames == 0:
