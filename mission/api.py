@@ -25,7 +25,7 @@ from logs.replay import ReplayReport
 from mission.leaves import LeafModule, LeafModuleError, load_leaf_modules
 from mission.missions import SimMission, mission_registry, sim_mission, tree_path
 from mission.registry import NodeRegistry
-from mission.runner import MissionResult
+from mission.mission_result import MissionResult
 from mission.sweep import SweepError, SweepResult, SweepSpec
 from mission.xml import TreeError
 from robots.schema import ConfigError

@@ -18,7 +18,8 @@ from mission.bundled import bundled_names, bundled_path
 from mission.config import MissionConfig, check_area_plans, check_tree_markers, check_tree_places, load_config
 from mission.hardware import HardwareBackend, drone_profile, open_drone
 from mission.registry import NodeRegistry, default_registry
-from mission.runner import MissionResult, MissionRunner, SimBackend, Tick
+from mission.mission_result import MissionResult
+from mission.runner import MissionRunner, SimBackend, Tick
 from mission.worlds import resolve_world
 from mission.statechart_node import StateChart
 from mission.xml import export_tree, load_charts, load_tree

@@ -17,7 +17,7 @@ from logs import messages as m
 from logs.recorder import LIVE_HOST, LIVE_PORT, McapRecorder
 from mission.config import MissionConfig, parse_config
 from mission.missions import MAP_AREAS_ATTACHMENT, HardwareMission, SimMission, map_areas_json, mission_registry
-from mission.runner import MissionResult
+from mission.mission_result import MissionResult
 from perception.portable import NUMERICS
 from robots.profiles import profile_names
 from robots.schema import read_bounded

@@ -8,13 +8,12 @@ see the whole tick, then the backend advances its clock."""
 
 from __future__ import annotations
 
-import ctypes
 import math
 import signal
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass
 from typing import Any, Protocol
 
 import py_trees
@@ -30,6 +29,8 @@ from mission.bt import tick_once
 from mission.coverage import CoverageWatch
 from mission.groot2.view import GrootView
 from mission.registry import NodeRegistry
+from mission.mission_result import MissionResult, milestones_dict, visit_dict
+from mission.run_errors import NodeFailure, TickOverrun, TickWatchdog, located, run_time_error
 from mission.supervisor import SafetyLimits, SafetySupervisor
 from perception import VisualOdometry
 from robots.interfaces import CoBot, CoBotState, CoBotStatus, Drone, FlightState, LinkStatus, Observation
@@ -124,53 +125,6 @@ class Tick:
     landing_reason: str = ""
 
 
-@dataclass
-class MissionResult:
-    status: str                       # succeeded | not_found | incomplete | failed | timeout | aborted
-    reason: str
-    found: bool
-    target_seen_px: tuple[float, float] | None
-    target_seen_s: float | None
-    target_seen_m: tuple[float, float] | None     # sim: where the drone was (ground truth)
-    centred: bool
-    landed: bool
-    landed_on_cobot: bool | None
-    landing_error_m: float | None
-    mission_time_s: float
-    ticks: int
-    wall_time_s: float
-    real_time_factor: float
-    path_length_m: float | None
-    tree_status: str
-    commands_conflicting: int = 0
-    events: list[dict] = field(default_factory=list)
-    areas: list[dict] = field(default_factory=list)      # every area visit, in order (AreaVisit)
-    found_in: str | None = None                           # the area the target was located in
-    target_map_m: tuple[float, float] | None = None       # where the mission put it on the map
-    target_true_m: tuple[float, float] | None = None      # sim: where it really is
-    target_true_area: str | None = None                   # sim: the area it really lies in
-    target_map_error_m: float | None = None
-    target_located_s: float | None = None                 # when it was put on the map
-    stopped_by: str | None = None                         # the signal that stopped the mission (SIGTERM, ...)
-    coverage: list[dict] = field(default_factory=list)    # per search area: floor seen (mission.coverage)
-    took_off_s: float | None = None                       # the first TakeOff succeeded
-    land_commanded_s: float | None = None                 # the first Land commanded the landing
-    # marker -> [started, centred] of each centring on it, and how long each took (s)
-    centrings: dict[str, list[tuple[float, float]]] = field(default_factory=dict)
-    centring_s: dict[str, list[float]] = field(default_factory=dict)
-
-    @property
-    def exit_code(self) -> int:
-        """0 succeeded, 1 did not; 128 + the signal's number when a signal stopped it (130
-        SIGINT, 143 SIGTERM, 129 SIGHUP), as a shell reports it."""
-        if self.stopped_by is not None:
-            return 128 + int(getattr(signal, self.stopped_by))
-        return 0 if self.status == "succeeded" else 1
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-
 def _leaves(root: Behaviour) -> list[MissionLeaf]:
     """The tree's mission leaves, and those a StateChart node's states run."""
     out = []
@@ -193,112 +147,6 @@ def failing_leaf(root: Behaviour) -> Behaviour | None:
         if node.status == Status.FAILURE and not node.children:
             found = node
     return found
-
-
-class TickOverrun(Exception):
-    """Raised in the mission thread by the tick watchdog: one tick ran past its budget (a
-    synchronous loop that never yields, in the tree or in a leaf)."""
-
-
-class TickWatchdog:
-    """Stops a tick that runs past `budget_s` of wall time: a thread raises TickOverrun in
-    the mission thread (between two Python bytecodes, so a loop in C is not stopped until it
-    returns). Armed around the tree's tick only."""
-
-    def __init__(self, budget_s: float) -> None:
-        self.budget_s = budget_s
-        self._lock = threading.Lock()
-        self._deadline: float | None = None
-        self._target = threading.get_ident()
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
-
-    def start(self) -> None:
-        self._target = threading.get_ident()
-        self._thread = threading.Thread(target=self._watch, name="tick-watchdog", daemon=True)
-        self._thread.start()
-
-    def stop(self) -> None:
-        self._stop.set()
-        self.disarm()
-
-    def arm(self) -> None:
-        with self._lock:
-            self._deadline = time.monotonic() + self.budget_s
-
-    def disarm(self) -> None:
-        with self._lock:
-            self._deadline = None
-
-    def _watch(self) -> None:
-        period = min(0.05, self.budget_s / 4)
-        while not self._stop.wait(period):
-            with self._lock:
-                if self._deadline is not None and time.monotonic() > self._deadline:
-                    self._deadline = None
-                    ctypes.pythonapi.PyThreadState_SetAsyncExc(ctypes.c_ulong(self._target),
-                                                               ctypes.py_object(TickOverrun))
-
-
-class NodeFailure(Exception):
-    """A tree node raised mid-tick (its exception is the cause): the flight ends safely with
-    one sentence. Exceptions of the backend or an observer propagate, after the landing."""
-
-
-def raising_nodes(exc: BaseException) -> list[Behaviour]:
-    """The tree nodes whose methods were running when `exc` was raised, outermost first
-    (from the traceback's frames)."""
-    found: list[Behaviour] = []
-    tb = exc.__traceback__
-    while tb is not None:
-        candidate = tb.tb_frame.f_locals.get("self")
-        if isinstance(candidate, Behaviour) and (not found or found[-1] is not candidate):
-            found.append(candidate)
-        tb = tb.tb_next
-    return found
-
-
-def raising_node(exc: BaseException) -> Behaviour | None:
-    """The innermost tree node whose method was running when `exc` was raised, or None."""
-    nodes = raising_nodes(exc)
-    return nodes[-1] if nodes else None
-
-
-def _where(node: Behaviour) -> str:
-    source = getattr(node, "bt_source", None)
-    return f"{source}: {node.name}" if source else node.name
-
-
-def _is_mission_leaf(node: Behaviour) -> bool:
-    """A mission leaf (built-in or a user's) does its own work: if it loops, it is the loop."""
-    return isinstance(node, MissionLeaf)
-
-
-def located(exc: BaseException) -> str:
-    """`exc`'s sentence, led by where its node was written (file:line) when that is known."""
-    node = raising_node(exc)
-    source = getattr(node, "bt_source", None) if node is not None else None
-    return f"{source}: {exc}" if source else str(exc)
-
-
-def run_time_error(exc: BaseException, budget_s: float) -> str:
-    """One sentence for an error raised mid-flight: where the node was written, its name,
-    and what went wrong."""
-    nodes = raising_nodes(exc)
-    node = nodes[-1] if nodes else None
-    where = f"{_where(node)}: " if node is not None else ""
-    if isinstance(exc, TickOverrun):
-        # Where the watchdog found the tick: in a loop's synchronous child (a Repeat over an
-        # AlwaysSuccess) the innermost parent on the stack is named, unless a leaf of its own
-        # was looping. (Generator frames of suspended parents are not on the stack, so this
-        # is where the tick was, not always the loop itself.)
-        loops = [n for n in nodes if n.children]
-        if loops and node is not None and not getattr(node, "children", None) and not _is_mission_leaf(node):
-            where = f"{_where(loops[-1])} (at {node.name}): "
-        return (f"{where}one tick ran for more than {budget_s:g} s of wall time without yielding (a loop that "
-                "cannot make progress), so the watchdog stopped it")
-    text = " ".join(str(exc).split())[:300] or "no message"
-    return f"{where}{type(exc).__name__} at run time: {text}"
 
 
 class MissionRunner:
@@ -655,7 +503,7 @@ class MissionRunner:
             commands_conflicting=self.context.commands_conflicting,
             events=[{"t_s": (e.stamp_ns - start_ns) * 1e-9, "level": e.level, "node": e.node, "text": e.text}
                     for e in self.context.events],
-            areas=[_visit_dict(v, start_ns) for v in self.context.area_visits],
+            areas=[visit_dict(v, start_ns) for v in self.context.area_visits],
             found_in=located.area if located is not None else None,
             target_map_m=(float(located.x), float(located.y)) if located is not None else None,
             target_true_m=truth,
@@ -663,27 +511,4 @@ class MissionRunner:
             target_map_error_m=float(math.dist((located.x, located.y), truth)) if located and truth else None,
             target_located_s=(located.stamp_ns - start_ns) * 1e-9 if located is not None else None,
             coverage=[c.to_dict() for c in self.coverage.report(self.time_low, truth is not None)],
-            **_milestones(self.context.milestones, start_ns))
-
-
-def _milestones(milestones, start_ns: int) -> dict:
-    """The context's milestones for MissionResult: seconds from the mission start."""
-    def since(ns: int | None) -> float | None:
-        return None if ns is None else (ns - start_ns) * 1e-9
-
-    centrings = {marker: [(since(a), since(b)) for a, b in spans] for marker, spans in milestones.centrings.items()}
-    return {"took_off_s": since(milestones.took_off_ns), "land_commanded_s": since(milestones.land_commanded_ns),
-            "centrings": centrings,
-            "centring_s": {marker: [(b - a) * 1e-9 for a, b in spans] for marker, spans in milestones.centrings.items()}}
-
-
-def _visit_dict(visit, start_ns: int) -> dict:
-    """One AreaVisit for result.json: times in seconds from the mission start."""
-    return {"area": visit.area, "outcome": visit.outcome,
-            "start_s": (visit.start_ns - start_ns) * 1e-9,
-            "end_s": (visit.end_ns - start_ns) * 1e-9 if visit.end_ns is not None else None,
-            "drive_s": visit.drive_s, "charge_s": visit.charge_s, "flight_s": visit.flight_s,
-            "search_s": visit.search_s, "battery_start_pct": visit.battery_start_pct,
-            "battery_end_pct": visit.battery_end_pct,
-            "coverage_pct": None if visit.coverage_pct is None else round(visit.coverage_pct, 2),
-            "cut_short_by": visit.cut_short_by}
+            **milestones_dict(self.context.milestones, start_ns))
