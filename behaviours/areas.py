@@ -148,7 +148,7 @@ class MarkerCentred(MissionLeaf):
 
     def update(self) -> Status:
         marker = self.port("marker")
-        if marker in self.context.centred:
+        if self.context.centred_on(marker):
             self.feedback_message = f"{marker} centred"
             return Status.SUCCESS
         self.feedback_message = f"{marker} not centred"

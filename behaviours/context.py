@@ -172,7 +172,6 @@ class MissionContext:
     trajectory: Trajectory = field(default_factory=Trajectory)
     leg_trajectory: Trajectory = field(default_factory=Trajectory)  # the imagined-target legs only
     sightings: dict[str, Sighting] = field(default_factory=dict)
-    centred: dict[str, int] = field(default_factory=dict)    # marker -> mission time centred
     milestones: Milestones = field(default_factory=Milestones)
     last_seen: dict[str, tuple[float, float]] = field(default_factory=dict)  # marker -> odometry (fwd, left) m
     events: list[MissionEvent] = field(default_factory=list)
@@ -254,6 +253,10 @@ class MissionContext:
         """Per cent of an area's free floor seen so far (None for an unknown area)."""
         grid = self.coverage.get(area)
         return None if grid is None else 100.0 * grid.fraction()
+
+    def centred_on(self, marker: str) -> bool:
+        """Whether a CentreOnMarker has centred on `marker` in this mission."""
+        return marker in self.milestones.centrings
 
     def make_controller(self, threshold_px: float | None = None) -> PidController | PaperController:
         """A fresh controller of this mission's preset, with the profile's focal length,

@@ -109,7 +109,6 @@ class CentreOnMarker(MissionLeaf):
             if abs(descend_to - nav.altitude_m) > 0.05:
                 self._inside = min(self._inside, self.port("hold_frames") - 1)
         if self._inside >= self.port("hold_frames"):
-            self.context.centred.setdefault(marker, self.now())
             self.context.milestones.centrings.setdefault(marker, []).append((self._start, self.now()))
             self.feedback_message = f"centred on {marker} ({error:.0f} px)"
             self.log(f"centred on {marker!r} after {(self.now() - self._start) * 1e-9:.2f} s")

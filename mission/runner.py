@@ -428,12 +428,12 @@ class MissionRunner:
                 short = self._incomplete()
                 return ("incomplete", short) if short else ("not_found", "target not found")
             return "failed", why
-        if self.supervisor.battery_low and self._centres_on(self.target) and self.target not in self.context.centred:
+        if self.supervisor.battery_low and self._centres_on(self.target) and not self.context.centred_on(self.target):
             return "aborted", "battery low: search halted, flew home"
         if searched and self.target not in self.context.sightings:
             short = self._incomplete()
             return ("incomplete", short) if short else ("not_found", "target not found")
-        if self._centres_on(self.target) and self.target not in self.context.centred:
+        if self._centres_on(self.target) and not self.context.centred_on(self.target):
             return "failed", "target seen but lost before the drone centred over it"
         return "succeeded", "mission complete"
 
@@ -492,7 +492,7 @@ class MissionRunner:
             target_seen_px=(sighting.u, sighting.v) if sighting else None,
             target_seen_s=(sighting.stamp_ns - start_ns) * 1e-9 if sighting else None,
             target_seen_m=self._target_truth,
-            centred=self.target in self.context.centred,
+            centred=self.context.centred_on(self.target),
             landed=landed,
             landed_on_cobot=(landing.surface == "cobot") if landing is not None else None,
             landing_error_m=landing.pad_error_m if landing is not None else None,

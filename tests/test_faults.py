@@ -175,7 +175,7 @@ def _fly(job: tuple[str, tuple[str, ...], int]) -> dict:
             if last["frame"] is not None and np.array_equal(obs.frame, last["frame"]):
                 seen["frozen_runs"] += 1
             last["frame"] = obs.frame
-        if seen["centred_at"] is None and "target" in tick.context.centred:
+        if seen["centred_at"] is None and tick.context.centred_on("target"):
             seen["centred_at"] = tick.stamp_ns * 1e-9
             seen["pose_at_centred"] = (tick.truth.drone.x, tick.truth.drone.y)
 
