@@ -35,7 +35,7 @@ from py_trees.common import Status
 
 from behaviours.base import scope_of
 from mission.groot2.protocol import (Hook, ProtocolError, RequestHeader, RequestType, parse_json, reply_header,
-                                     status_of, transitions_body, tree_uuid)
+                                     STATUS_NAMES, transitions_body, tree_uuid)
 from mission.groot2.status import FAILURE, SUCCESS, StatusTracker
 from mission.groot2.tree import GrootTree
 from robots.errors import CosearchError
@@ -47,6 +47,14 @@ LOOPBACK = "127.0.0.1"
 HEARTBEAT_S = 5.0              # BT.CPP's max_heartbeat_delay
 RECORDING_CAP = 1000           # BT.CPP keeps the newest 1000 transitions
 _BREAKPOINT, _REPLACE = 0, 1
+SKIPPED = STATUS_NAMES["SKIPPED"]     # a hook's answer meaning "run the node as usual"
+_HANDLERS = {RequestType.FULLTREE: "_full_tree", RequestType.STATUS: "_status", RequestType.BLACKBOARD: "_blackboard",
+             RequestType.HOOK_INSERT: "_hook_insert", RequestType.BREAKPOINT_UNLOCK: "_breakpoint_unlock",
+             RequestType.HOOK_REMOVE: "_hook_remove", RequestType.HOOKS_DUMP: "_hooks_dump",
+             RequestType.REMOVE_ALL_HOOKS: "_remove_all_hooks", RequestType.DISABLE_ALL_HOOKS: "_disable_all_hooks",
+             RequestType.TOGGLE_RECORDING: "_toggle_recording", RequestType.GET_TRANSITIONS: "_get_transitions"}
+_TWO_PARTS = (RequestType.BLACKBOARD, RequestType.HOOK_INSERT, RequestType.HOOK_REMOVE, RequestType.BREAKPOINT_UNLOCK,
+              RequestType.TOGGLE_RECORDING)
 _PRE, _POST = 0, 1
 _STATUSES = {SUCCESS: Status.SUCCESS, FAILURE: Status.FAILURE}
 
@@ -210,62 +218,75 @@ class Groot2Publisher:
 
     def _answer(self, frames: list[bytes]) -> list[bytes]:
         request = RequestHeader.unpack(frames[0])
-        head = reply_header(request, self.uuid)
-        kind = request.type
-        if kind in (RequestType.BLACKBOARD, RequestType.HOOK_INSERT, RequestType.HOOK_REMOVE,
-                    RequestType.BREAKPOINT_UNLOCK, RequestType.TOGGLE_RECORDING) and len(frames) != 2:
+        handler = _HANDLERS.get(request.type)
+        if handler is None:
+            raise ProtocolError("Request not recognized")
+        if request.type in _TWO_PARTS and len(frames) != 2:
             raise ProtocolError("must be 2 parts message")
-        if kind == RequestType.FULLTREE:
-            return [head, self.xml.encode("utf-8")]
-        if kind == RequestType.STATUS:
-            return [head, self.tracker.status_buffer()]
-        if kind == RequestType.BLACKBOARD:
-            return [head, self._blackboards(frames[1].decode("utf-8", "replace"))]
-        if kind == RequestType.HOOK_INSERT:
-            data = parse_json(frames[1])
-            for item in data if isinstance(data, list) else [data]:
-                self._insert(Hook.from_json(item))
-            return [head]
-        if kind == RequestType.BREAKPOINT_UNLOCK:
-            self._unlock(parse_json(frames[1]))
-            return [head]
-        if kind == RequestType.HOOK_REMOVE:
-            data = parse_json(frames[1])
-            if not isinstance(data, dict) or not self._remove(data.get("position"), data.get("uid")):
-                raise ProtocolError("Node ID not found")
-            return [head]
-        if kind == RequestType.HOOKS_DUMP:
+        return [reply_header(request, self.uuid), *getattr(self, handler)(frames)]
+
+    # One method per request type (BT.CPP's Groot2Publisher::serverLoop); each returns the
+    # reply's parts after its header.
+    def _full_tree(self, frames: list[bytes]) -> list[bytes]:
+        return [self.xml.encode("utf-8")]
+
+    def _status(self, frames: list[bytes]) -> list[bytes]:
+        return [self.tracker.status_buffer()]
+
+    def _blackboard(self, frames: list[bytes]) -> list[bytes]:
+        return [self._blackboards(frames[1].decode("utf-8", "replace"))]
+
+    def _hook_insert(self, frames: list[bytes]) -> list[bytes]:
+        data = parse_json(frames[1])
+        for item in data if isinstance(data, list) else [data]:
+            self._insert(Hook.from_json(item))
+        return []
+
+    def _breakpoint_unlock(self, frames: list[bytes]) -> list[bytes]:
+        self._unlock(parse_json(frames[1]))
+        return []
+
+    def _hook_remove(self, frames: list[bytes]) -> list[bytes]:
+        data = parse_json(frames[1])
+        if not isinstance(data, dict) or not self._remove(data.get("position"), data.get("uid")):
+            raise ProtocolError("Node ID not found")
+        return []
+
+    def _hooks_dump(self, frames: list[bytes]) -> list[bytes]:
+        with self._lock:
+            hooks = [h.to_json() for position in self._hooks for h in position.values()]
+        return [json.dumps(hooks, separators=(",", ":"), sort_keys=True).encode()]
+
+    def _remove_all_hooks(self, frames: list[bytes]) -> list[bytes]:
+        with self._lock:
+            for hooks in self._hooks:
+                for hook in hooks.values():
+                    hook.enabled = False
+                hooks.clear()
+            self._lock.notify_all()
+        return []
+
+    def _disable_all_hooks(self, frames: list[bytes]) -> list[bytes]:
+        self._enable_all(False)
+        return []
+
+    def _toggle_recording(self, frames: list[bytes]) -> list[bytes]:
+        command = frames[1].decode("utf-8", "replace")
+        if command == "start":
             with self._lock:
-                hooks = [h.to_json() for position in self._hooks for h in position.values()]
-            return [head, json.dumps(hooks, separators=(",", ":"), sort_keys=True).encode()]
-        if kind == RequestType.REMOVE_ALL_HOOKS:
-            with self._lock:
-                for hooks in self._hooks:
-                    for hook in hooks.values():
-                        hook.enabled = False
-                    hooks.clear()
-                self._lock.notify_all()
-            return [head]
-        if kind == RequestType.DISABLE_ALL_HOOKS:
-            self._enable_all(False)
-            return [head]
-        if kind == RequestType.TOGGLE_RECORDING:
-            command = frames[1].decode("utf-8", "replace")
-            if command == "start":
-                with self._lock:
-                    self._record_start_us = self.tracker.clock_us()
-                    self._transitions.clear()
-                    self._recording = True
-                return [head, str(time.time_ns() // 1000).encode()]
-            if command == "stop":
-                self._recording = False
-            return [head]
-        if kind == RequestType.GET_TRANSITIONS:
-            with self._lock:
-                taken = list(self._transitions)
+                self._record_start_us = self.tracker.clock_us()
                 self._transitions.clear()
-            return [head, transitions_body(taken)]
-        raise ProtocolError("Request not recognized")
+                self._recording = True
+            return [str(time.time_ns() // 1000).encode()]
+        if command == "stop":
+            self._recording = False
+        return []
+
+    def _get_transitions(self, frames: list[bytes]) -> list[bytes]:
+        with self._lock:
+            taken = list(self._transitions)
+            self._transitions.clear()
+        return [transitions_body(taken)]
 
     def _blackboards(self, names: str) -> bytes:
         """BLACKBOARD: each named subtree instance's own entries; "ROOT" added (the root
@@ -308,7 +329,8 @@ class Groot2Publisher:
             wanted = data["desired_status"]
         except KeyError as exc:
             raise ProtocolError(f"an unlock needs the field {exc.args[0]!r}") from None
-        status = status_of(wanted, "desired_status") if wanted in ("SUCCESS", "FAILURE") else status_of("SKIPPED", "")
+        # As BT.CPP's unlock: SUCCESS or FAILURE replaces the node's result; anything else runs it.
+        status = STATUS_NAMES[wanted] if wanted in ("SUCCESS", "FAILURE") else SKIPPED
         with self._lock:
             hook = self._hooks[position].get(uid) if position in (_PRE, _POST) else None
             if hook is None or self.tree.by_uid(uid) is None:
@@ -377,7 +399,7 @@ class Groot2Publisher:
         """Fire `hook` in the tick: the status the node should return (SKIPPED: run it)."""
         with self._lock:
             if not hook.enabled:
-                return status_of("SKIPPED", "")
+                return SKIPPED
         self._announce(uid)
         with self._lock:
             if hook.mode == _BREAKPOINT and hook.enabled and not hook.ready:
@@ -392,7 +414,7 @@ class Groot2Publisher:
                         self._resume(node)
             hook.ready = False
             if not hook.enabled or self._interrupted():
-                return status_of("SKIPPED", "")
+                return SKIPPED
             status = hook.desired_status
             if hook.once:
                 hook.enabled = False
