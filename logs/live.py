@@ -108,6 +108,7 @@ class LiveServer:
                  origins: frozenset[str]) -> None:
         self.backend = backend
         self.origins = origins
+        self.host: str = listener.getsockname()[0]     # the address it listens on, as bound
         self.port: int = listener.getsockname()[1]
         self._listener = listener
         self._tls: ssl.SSLContext | None = None

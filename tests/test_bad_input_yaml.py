@@ -182,18 +182,31 @@ def test_an_unknown_field_anywhere_is_named(tmp_path, kind, source):
             message
 
 
+# The top-level fields a file may leave out (each has a documented default); every other
+# field is required, and leaving it out is one sentence naming it.
+OPTIONAL_TOP_LEVEL = {
+    "world": {"areas", "corridors", "description", "distractors", "markers"},
+    "config": {"centre", "close_legs_on", "controller", "limits", "profile", "search"},
+    "profile": {"conventions", "description"},
+}
+
+
 @pytest.mark.parametrize("kind,source", FILES, ids=lambda v: v if isinstance(v, str) else v.stem)
 def test_a_missing_required_field_is_named(tmp_path, kind, source):
     data = _load(source)
     parse = PARSERS[kind]
-    for key in list(data):
+    required = [key for key in data if key not in OPTIONAL_TOP_LEVEL[kind]]
+    assert required, f"{source}: no required top-level field to leave out"
+    for key in data:
         mutated = copy.deepcopy(data)
         del mutated[key]
-        try:
+        if key in OPTIONAL_TOP_LEVEL[kind]:
+            parse(mutated, str(source))          # accepted: the default stands in
+            continue
+        with pytest.raises(ConfigError) as caught:
             parse(mutated, str(source))
-        except ConfigError as exc:
-            assert str(exc).startswith(f"{source}: "), str(exc)
-            assert key in str(exc), (key, str(exc))
+        assert str(caught.value).startswith(f"{source}: "), str(caught.value)
+        assert key in str(caught.value), (key, str(caught.value))
 
 
 # Random mutations of the structure ---------------------------------------------------------

@@ -266,18 +266,15 @@ def test_live_server_streams_on_loopback_and_stops(tmp_path):
             break
         assert time.monotonic() < deadline, "the live server still accepts connections after close()"
         time.sleep(0.05)
-    assert live_server.__defaults__[0] == "127.0.0.1"
-    # Only loopback: another address of this host does not answer.
-    server = live_server(port=0)
+    # Only loopback unless asked: the listening socket is bound to 127.0.0.1 (a recorder's
+    # and a bare server's), and to every address only when the host says so.
+    assert server.host == "127.0.0.1"
+    bare, everywhere = live_server(port=0), live_server(host="0.0.0.0", port=0)
     try:
-        others = {ai[4][0] for ai in socket.getaddrinfo(socket.gethostname(), None, socket.AF_INET)}
-        for address in others - {"127.0.0.1"}:
-            if address.startswith("127."):
-                continue
-            with pytest.raises(OSError):
-                socket.create_connection((address, server.port), timeout=1).close()
+        assert bare.host == "127.0.0.1" and everywhere.host == "0.0.0.0"
     finally:
-        server.stop()
+        bare.stop()
+        everywhere.stop()
 
 
 @pytest.mark.parametrize("tree", ["centre_on_marker", "forward_search", "forward_return_land", "square_search",

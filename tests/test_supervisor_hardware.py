@@ -14,6 +14,7 @@ import time
 import pytest
 from py_trees.behaviour import Behaviour
 from py_trees.common import Status
+from logs import messages as m
 
 from robots.interfaces import FlightState
 from tests.emulators.tello import TelloEmulator
@@ -183,7 +184,11 @@ def test_a_hardware_flight_logs_the_access_units_the_drone_sent_and_replays(emul
         ticks = list(opened.ticks())
     logged = [unit for tick in ticks for unit in tick.video]
     # Never decoded and re-encoded: the bytes the emulator put on the wire, in order.
-    assert len(logged) >= 5 and logged == emulator.units_sent[:len(logged)]
-    assert sum(t.frame is not None for t in ticks) >= 5
+    assert logged == emulator.units_sent[:len(logged)]
+    # The 3 s mission and its landing at the camera's 30 Hz: 161 ticks and 163 access units
+    # measured with the machine's two cores shared four ways; bounded at about 1/1.5 of that.
+    assert len(ticks) >= 100 and len(logged) >= 100, (len(ticks), len(logged))
+    assert len(logged) >= sum(t.frame_state == m.FRAME_LOGGED for t in ticks)
+    assert sum(t.frame is not None for t in ticks) >= 0.6 * len(ticks)   # measured 0.90 (before the first keyframe: none)
     report = check(log)
     assert report.identical, report.summary()

@@ -63,8 +63,9 @@ def test_each_worker_process_flies_several_trials_and_reports_its_memory(centre_
     assert sum(memory["trials_per_worker"]) == 4
     for first, end in zip(memory["rss_mb_after_first_trial"], memory["rss_mb_at_end"]):
         assert first > 50 and end > 50      # a worker with the world painted and a mission flown
-    assert memory["growth_mb_max"] == pytest.approx(
-        max(e - f for f, e in zip(memory["rss_mb_after_first_trial"], memory["rss_mb_at_end"])), abs=0.2)
+    # What a user reads it for: no worker leaks across its trials. 100-trial sweeps here
+    # grew 14-23 MB a worker (one, over random buildings, 103 MB); two centre trials, a few.
+    assert memory["growth_mb_max"] < 40, memory
 
 
 def test_same_seed_gives_identical_rows(centre_sweep, tmp_path):
