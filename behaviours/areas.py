@@ -25,6 +25,8 @@ class LawnmowerForArea(MissionLeaf):
     single row, for a narrow room). SUCCESS once written; FAILURE when the map has no such
     area, the place gives no heading, or the area lies behind the stop."""
 
+    FLIGHT_AFTER = "unchanged"
+
     PORTS = (Port("area", str, description="search area of the building map"),
              Port("spacing", float, 0.8, "distance between the rows (m)"),
              Port("margin", float, 0.5, "the rows stop this far short of the far wall (m)"),
@@ -90,6 +92,8 @@ class BeginArea(MissionLeaf):
     after closing a visit still open as `interrupted` and starting a new one with this
     tick's battery. The runner adds drive and flight time to the open visit every tick."""
 
+    FLIGHT_AFTER = "unchanged"
+
     PORTS = (Port("area", str, description="search area (a place on the CoBot's map)"),)
 
     def update(self) -> Status:
@@ -112,6 +116,8 @@ class EndArea(MissionLeaf):
     when the battery or time flag is up (the search was cut short: `cut_short_by` says
     which), `not_found` otherwise; the visit keeps the area's coverage at its end. SUCCESS
     with nothing to do when no visit is open."""
+
+    FLIGHT_AFTER = "unchanged"
 
     PORTS = (Port("marker", str, description="marker name from the mission config"),)
 

@@ -74,13 +74,17 @@ class ChargeBattery(MissionLeaf):
     RUNNING while the battery charges (Drone.charge), SUCCESS at the level, FAILURE when
     the drone is not landed or the backend cannot charge it. Halting it stops the charge."""
 
+    FLIGHT_NEEDED = "landed"
+    FLIGHT_AFTER = "unchanged"
+
     PORTS = (Port("to_pct", float, 95.0, "battery percent to charge to", minimum=1.0, maximum=100.0),)
 
     def initialise(self) -> None:
         self._started = self.now()
         self._error: str | None = None
         nav = self.observation.navdata
-        if nav.state != FlightState.LANDED:
+        self._airborne = nav.state != FlightState.LANDED
+        if self._airborne:
             self._error = "the drone is not landed on the CoBot"
         elif nav.battery_pct < self.port("to_pct") and not self.context.drone.charge(True):
             self._error = "this drone cannot be charged by the mission (swap its battery)"
@@ -89,7 +93,10 @@ class ChargeBattery(MissionLeaf):
 
     def update(self) -> Status:
         if self._error is not None:
-            self.feedback_message = self._error
+            if self._airborne:
+                self.wrong_flight_state(self._error)
+            else:
+                self.feedback_message = self._error
             return Status.FAILURE
         battery = self.observation.navdata.battery_pct
         visit = self.context.visit

@@ -17,6 +17,9 @@ class CoBotNavigate(MissionLeaf):
     if the CoBot reports failure or stops, or if the drone is not landed. Halting it
     cancels the drive."""
 
+    FLIGHT_NEEDED = "landed"
+    FLIGHT_AFTER = "unchanged"
+
     PORTS = (Port("goal", str, description="place on the CoBot's map"),)
     RIDES_COBOT = True
 
@@ -24,7 +27,7 @@ class CoBotNavigate(MissionLeaf):
         self._goal = self.port("goal")
         self._sent = False
         if self.observation.navdata.state != FlightState.LANDED:
-            self.feedback_message = "the drone is not landed on the CoBot"
+            self.wrong_flight_state("the drone is not landed on the CoBot")
             return
         self.context.cobot.navigate_to(self._goal)
         self._sent = True

@@ -94,6 +94,8 @@ class SearchAreas(MissionLeaf):
     queue). Reads the mission's map areas and @cobot_status. SUCCESS once written; FAILURE
     when `only` names an area the map does not have, or there is no area at all."""
 
+    FLIGHT_AFTER = "unchanged"
+
     PORTS = (Port("only", str, "", "the areas to search, 'a;b;c' (default: all of the map's)"),
              Port("order", str, "route", "route (nearest first, as the CoBot reaches them) or listed"),
              Port("areas", str, direction="output", description="the areas in visiting order, 'a;b;c'"))
@@ -133,6 +135,8 @@ class PlanCoverage(MissionLeaf):
     is not yet seen (all before the first flight), as many as one full battery flies out
     and back. SUCCESS once written; FAILURE when the map has no such area or it cannot be
     covered (the map check refuses such maps before flight)."""
+
+    FLIGHT_AFTER = "unchanged"
 
     PORTS = (Port("area", str, description="search area of the building map"),
              Port("altitude", float, 1.0, "flight altitude (m)", minimum=0.3, maximum=10.0),

@@ -22,6 +22,8 @@ class TakeOff(MissionLeaf):
     says flying within 0.1 m of the altitude (correcting with vz once flying), SUCCESS
     then; FAILURE if the drone is not flying after 15 s."""
 
+    FLIGHT_AFTER = "flying"
+
     PORTS = (Port("altitude", float, 1.0, "metres above the surface below", minimum=0.2, maximum=10.0),)
 
     def initialise(self) -> None:
@@ -70,6 +72,8 @@ class Land(MissionLeaf):
     No ports. Reads @observation (navdata). RUNNING until navdata says landed, then
     SUCCESS; FAILURE if not landed after 20 s."""
 
+    FLIGHT_AFTER = "landed"
+
     def initialise(self) -> None:
         self._start = self.now()
         if self.observation.navdata.state != FlightState.LANDED:
@@ -97,6 +101,8 @@ class Hover(MissionLeaf):
     the paper's P control on it, as the paper's drone "hovers above the marker"; out of
     view, or with no marker, it sends the hover command (the firmware holds on its optical
     flow). RUNNING until the time has passed, then SUCCESS."""
+
+    FLIGHT_AFTER = "unchanged"
 
     PORTS = (Port("duration", float, description="seconds", minimum=0.0, maximum=3600.0),
              Port("marker", str, "", "hold over this marker while it is in view (optional)"))

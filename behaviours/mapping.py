@@ -29,6 +29,8 @@ class AnchorOnPad(MissionLeaf):
     on the CoBot's pose (half a metre off after a drifting climb) looks for it after a
     FAILURE and anchors again."""
 
+    FLIGHT_AFTER = "unchanged"
+
     PORTS = (Port("marker", str, "home", "the pad on the CoBot (a marker name)"),
              Port("unseen", str, "cobot_pose", "pad not in view within 1 s: fail, or cobot_pose (anchor on the "
                                                "CoBot's pose)"))
@@ -86,6 +88,8 @@ class LocateMarker(MissionLeaf):
     and the 3-D panel); RUNNING for up to 1 s while the marker is out of view (a dropped
     frame); FAILURE without a map anchor or after that second."""
 
+    FLIGHT_AFTER = "unchanged"
+
     PORTS = (Port("marker", str, description="marker name from the mission config"),
              Port("area", str, "", "the search area, for the report"))
     WAIT_S = 1.0
@@ -133,6 +137,8 @@ class CloseLoopOnPad(MissionLeaf):
     (drift grows with the distance flown). Reads the map anchor, the odometry and
     @cobot_status. SUCCESS (with nothing to do when no marker was located this flight, or
     the flight has no anchor)."""
+
+    FLIGHT_AFTER = "unchanged"
 
     PORTS = (Port("marker", str, "target", "the located marker to correct"),)
 

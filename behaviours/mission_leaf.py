@@ -3,7 +3,7 @@ blackboard, detections from Vision, and the tick's one velocity command."""
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 from behaviours.base import Leaf
 from behaviours.context import COBOT_STATUS_KEY, COMMAND_KEY, OBSERVATION_KEY, MissionContext, Sighting
@@ -19,10 +19,20 @@ class MissionLeaf(Leaf):
     `searched_marker()` (the marker this leaf looks for or centres on: a mission that
     searched and never saw it ends `not_found`), `centring_marker()` (the marker it
     centres over: a mission that saw it and never centred failed) and `RIDES_COBOT`
-    (the drone travels on the CoBot: a flight that ends on the floor failed)."""
+    (the drone travels on the CoBot: a flight that ends on the floor failed).
+
+    `FLIGHT_NEEDED` and `FLIGHT_AFTER` tell the check before flight (mission.xml.flight)
+    the flight state this leaf needs when it starts ("flying", "landed", or None: either)
+    and the one it leaves the drone in ("flying", "landed", "unchanged", or None: it may
+    take off or land, not known; a Condition never changes it). A leaf that finds the
+    drone in the wrong state fails through `wrong_flight_state`, so the mission's reason
+    names where the node was written (file:line)."""
 
     context: MissionContext
     RIDES_COBOT = False
+    FLIGHT_NEEDED: ClassVar[str | None] = None
+    FLIGHT_AFTER: ClassVar[str | None] = None
+    _wrong_state: str | None = None     # wrong_flight_state's reason
 
     def searched_marker(self) -> str | None:
         return None
@@ -105,8 +115,18 @@ class MissionLeaf(Leaf):
         drone is still on the ground: a leaf that flies needs a TakeOff before it."""
         if self.observation.navdata.state != FlightState.LANDED:
             return False
-        self.feedback_message = "the drone is on the ground; a TakeOff must come before it"
+        self.wrong_flight_state("the drone is on the ground; a TakeOff must come before it")
         return True
+
+    def wrong_flight_state(self, reason: str) -> None:
+        """Say (as feedback) that the drone is not in the flight state this leaf needs; the
+        caller returns FAILURE and the mission's reason leads with the node's file:line."""
+        self.feedback_message = reason
+        self._wrong_state = reason
+
+    def failed_on_flight_state(self) -> bool:
+        """Whether this leaf's feedback is wrong_flight_state's (its last failure's reason)."""
+        return self._wrong_state is not None and self.feedback_message == self._wrong_state
 
     # What the tick does -----------------------------------------------------------------
     def command(self, command: VelocityCommand, record: bool = True) -> None:

@@ -26,6 +26,9 @@ class _ImaginedFlight(MissionLeaf):
     today's camera image (MissionContext.heading_rad), so a yawed drone still flies the
     leg's direction over the floor."""
 
+    FLIGHT_NEEDED = "flying"
+    FLIGHT_AFTER = "unchanged"
+
     def _check_frame(self, ports: dict[str, Any]) -> None:
         if not is_reference(ports.get("frame", "")) and self.port("frame") not in FRAMES:
             raise PortError(f"{self._label()}: port 'frame' expects takeoff or heading, got {self.port('frame')!r}")
@@ -248,6 +251,9 @@ class ReverseTrajectory(MissionLeaf):
     keeps only the part not yet flown back, so it still describes the way from home to
     here."""
 
+    FLIGHT_NEEDED = "flying"
+    FLIGHT_AFTER = "unchanged"
+
     HOME_FRAMES = 5   # frames within the controller's threshold of the estimated start
     INCLUDE = ("all", "legs")
     PORTS = (
@@ -326,6 +332,9 @@ class GoToLastSighting(MissionLeaf):
     Ports: marker. Needs the mission's odometry (close_legs_on: odometry). RUNNING while
     flying there, FAILURE on the ground, SUCCESS over the spot (or at once when the marker was never seen or there
     is no odometry: there is nowhere better to look from)."""
+
+    FLIGHT_NEEDED = "flying"
+    FLIGHT_AFTER = "unchanged"
 
     PORTS = (Port("marker", str, description="marker name from the mission config"),)
 

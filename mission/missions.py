@@ -22,7 +22,7 @@ from mission.registry import NodeRegistry, default_registry
 from mission.runner import MissionResult, MissionRunner, SimBackend, Tick
 from mission.worlds import resolve_world
 from mission.statechart_node import StateChart
-from mission.xml import export_tree, load_charts, load_tree
+from mission.xml import check_flight_states, export_tree, load_charts, load_tree
 from perception import Vision, VisualOdometry
 from robots.clock import WallClock
 from robots.interfaces import CoBot
@@ -186,6 +186,7 @@ def sim_mission(tree: str | Path | Behaviour = "cobot_search", world: str | Worl
     else:
         root = load_tree(tree_path(str(tree)), registry)
     check_tree_markers(config, root)
+    check_flight_states(root)         # a leaf certainly in the wrong flight state, before anything flies
     tree_xml = export_tree(root, registry)
     world = world if isinstance(world, (Scene, World)) else resolve_world(world)
     check_tree_places(world.world if isinstance(world, Scene) else world, root)
@@ -239,6 +240,7 @@ def hardware_mission(tree: str | Path | Behaviour, url: str, *, controller: str 
     if isinstance(tree, Behaviour):
         load_charts(root, registry)
     check_tree_markers(config, root)
+    check_flight_states(root)
     tree_xml = export_tree(root, registry)
     platform = load_profile(config.profile)
     clock = WallClock()

@@ -576,6 +576,9 @@ class MissionRunner:
             leaf = failing_leaf(self.root)
             why = f"{leaf.name}: {leaf.feedback_message}" if leaf is not None and leaf.feedback_message else (
                 leaf.name if leaf is not None else "the tree failed")
+            if isinstance(leaf, MissionLeaf) and leaf.failed_on_flight_state():
+                # known only in flight (the check before flight refuses what is certain): where it was written
+                why = f"{_where(leaf)}: {leaf.feedback_message}"
             if searched and self.target not in self.context.sightings:
                 short = self._incomplete()
                 return ("incomplete", short) if short else ("not_found", "target not found")

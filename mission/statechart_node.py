@@ -117,7 +117,20 @@ class StateChart(Leaf):
                 raise
             raise TreeError(f"{where}: invoke src {src!r}: {exc}") from None
         node.parent = self            # its blackboard scope is this node's
+        if src.startswith("node:"):   # where it was written, for a run-time error (a tree file's nodes have theirs)
+            node.bt_source = f"{self.document.source}:{activity.line}"  # type: ignore[attr-defined]
         return node
+
+    def _note_failure(self, node: Behaviour) -> None:
+        """Keep why an activity failed when it found the drone in the wrong flight state
+        (known only in flight): the chart's failure then names the node, file and line."""
+        failed = [n for n in node.iterate() if not n.children and n.status == Status.FAILURE]
+        leaf = failed[-1] if failed else None
+        check = getattr(leaf, "failed_on_flight_state", None)
+        if leaf is not None and check is not None and check():
+            written = getattr(leaf, "bt_source", None)
+            where = f"{written}: " if written else ""
+            self._flight_failure = f"{where}{leaf.name}: {leaf.feedback_message}"
 
     def setup(self, **kwargs: Any) -> None:
         super().setup(**kwargs)
@@ -129,6 +142,7 @@ class StateChart(Leaf):
     # Running ------------------------------------------------------------------------------
     def initialise(self) -> None:
         self._running, self._finished, self._seen, self._flags = {}, set(), {}, {}
+        self._flight_failure: str | None = None
         self._trace = _Trace(self)
         self._machine = self._class(model=ChartModel(self), listeners=[self._trace])
         self._record()
@@ -147,6 +161,8 @@ class StateChart(Leaf):
                     for inner in node.iterate():        # as py_trees' BehaviourTree.setup does
                         inner.setup(**self._setup_kwargs)
                 node.tick_once()
+                if node.status == Status.FAILURE:
+                    self._note_failure(node)
                 if node.status in (Status.SUCCESS, Status.FAILURE):
                     self._finished.add(activity.id)
                     del self._running[activity.id]
@@ -156,8 +172,11 @@ class StateChart(Leaf):
         self._record()
         if self._machine.is_terminated:
             finals = [s.id for s in self._machine.configuration]
+            failed = any(f in FAILURE_FINALS for f in finals)
             self.feedback_message = f"chart ended in {', '.join(finals)}"
-            return Status.FAILURE if any(f in FAILURE_FINALS for f in finals) else Status.SUCCESS
+            if failed and self._flight_failure:
+                self.feedback_message += f" ({self._flight_failure})"
+            return Status.FAILURE if failed else Status.SUCCESS
         self.feedback_message = "in " + ", ".join(self._active_in_order())
         return Status.RUNNING
 

@@ -56,7 +56,7 @@ def validate(spec: SweepSpec) -> None:
     """Raise SweepError (one sentence) for a request that cannot run."""
     from mission.missions import tree_path
     from mission.worlds import resolve_world
-    from mission.xml import load_tree
+    from mission.xml import check_flight_states, load_tree
 
     if spec.trials < 1:
         raise SweepError(f"--trials: expected at least 1, got {spec.trials}")
@@ -76,7 +76,7 @@ def validate(spec: SweepSpec) -> None:
     if spec.random_building and spec.world is not None:
         raise SweepError("--random-building draws a building per trial; drop --world")
     try:
-        load_tree(tree_path(spec.tree), cached_registry(spec.leaves))
+        check_flight_states(load_tree(tree_path(spec.tree), cached_registry(spec.leaves)))
         world = trial_world(spec, 0) if spec.random_building or spec.random_target else resolve_world(spec.world_name)
         cached_config(spec.config_path)
         from robots.sim.faults import check_markers

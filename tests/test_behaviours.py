@@ -72,7 +72,13 @@ def test_a_tree_driving_to_an_unknown_place_is_refused_before_the_mission():
 
 
 def test_cobot_navigate_refuses_while_the_drone_flies():
-    tree = Sequence([TakeOff(), CoBotNavigate(goal="office"), Land()])
+    from mission.bt import ForceSuccess, ScriptCondition
+
+    with pytest.raises(TreeError, match="CoBotNavigate needs the drone landed"):     # certain: before flight
+        sim_mission(Sequence([TakeOff(), CoBotNavigate(goal="office"), Land()]), "office", noise="none")
+    # A Land the tree may skip: only the flight tells, and the leaf refuses to drive.
+    tree = Sequence([TakeOff(), ForceSuccess(Sequence([ScriptCondition(code="false"), Land()])),
+                     CoBotNavigate(goal="office"), Land()])
     mission, result = run(tree, "office", noise="none")
     assert result.status == "failed" and "not landed" in result.reason
     assert result.landed        # the runner still brought it down

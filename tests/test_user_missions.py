@@ -243,26 +243,31 @@ def test_assert_replays_loads_leaves_given_or_beside_the_log(hover_for_log, tmp_
 
 # --- guard rails -------------------------------------------------------------------------
 
-TAKE_OFF_MISSING = """<root BTCPP_format="4">
+# A TakeOff the tree may skip: the check before flight cannot refuse it (the branch that
+# takes off may run), so the leg finds the drone on the ground in flight.
+TAKE_OFF_SKIPPED = """<root BTCPP_format="4">
   <BehaviorTree ID="Main">
-    <Sequence><FlyLeg direction="forward" distance="2"/><Land/></Sequence>
+    <Fallback>
+      <Sequence><ScriptCondition code="false"/><TakeOff/></Sequence>
+      <FlyLeg direction="forward" distance="2"/>
+    </Fallback>
   </BehaviorTree>
 </root>
 """
 
 
-def test_a_leg_before_take_off_fails_with_its_reason(tmp_path, capsys):
+def test_a_leg_the_drone_reaches_on_the_ground_fails_with_its_file_and_line(tmp_path, capsys):
     out = tmp_path / "run"
-    assert main(["run", str(write(tmp_path, TAKE_OFF_MISSING)), "--world", "paper", "--out", str(out),
-                 "--no-log"]) == 1
+    tree = write(tmp_path, TAKE_OFF_SKIPPED)
+    assert main(["run", str(tree), "--world", "paper", "--out", str(out), "--no-log"]) == 1
     result = json.loads((out / "result.json").read_text())
     assert result["status"] == "failed"
-    assert result["reason"] == "FlyLeg: the drone is on the ground; a TakeOff must come before it"
+    assert result["reason"] == f"{tree}:5: FlyLeg: the drone is on the ground; a TakeOff must come before it"
     assert "landed        never took off" in capsys.readouterr().out
 
 
 def test_log_options_that_contradict_or_point_nowhere_are_refused(tmp_path, capsys):
-    tree = str(write(tmp_path, TAKE_OFF_MISSING))
+    tree = str(write(tmp_path, TAKE_OFF_SKIPPED))
     assert main(["run", tree, "--no-log", "--log", str(tmp_path / "x.mcap"), "--out", str(tmp_path / "a")]) == 2
     assert one_sentence(capsys) == (f"cosearch run: --no-log and --log {tmp_path / 'x.mcap'} contradict each "
                                     "other; give one of them")
@@ -276,7 +281,7 @@ def test_the_summary_names_a_log_written_elsewhere(tmp_path, capsys):
     (tmp_path / "logs").mkdir()
     log = tmp_path / "logs" / "flight.mcap"
     out = tmp_path / "run"
-    main(["run", str(write(tmp_path, TAKE_OFF_MISSING)), "--world", "paper", "--out", str(out), "--log", str(log)])
+    main(["run", str(write(tmp_path, TAKE_OFF_SKIPPED)), "--world", "paper", "--out", str(out), "--log", str(log)])
     line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("  run folder"))
     assert line == f"  run folder    {out}/ (result.json, trajectory.png); log {log} (and its .btlog for Groot2)"
     assert log.is_file() and log.with_suffix(".btlog").is_file() and not (out / "flight.mcap").exists()

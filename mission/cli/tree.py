@@ -11,7 +11,7 @@ from typing import TextIO
 from mission.cli.common import EXIT_OK, EXIT_USAGE, add_leaves_option, cli_registry
 from mission.registry import NodeRegistry
 from mission.xml.build import load_charts
-from mission.xml import (TreeError, build_tree, check_loops, checked_document, count_nodes, export_tree, render_tree, to_dot,
+from mission.xml import (TreeError, build_tree, check_flight_states, check_loops, checked_document, count_nodes, export_tree, render_tree, to_dot,
                          tree_nodes_model)
 
 
@@ -79,6 +79,7 @@ def run_tree_command(args: argparse.Namespace, registry: NodeRegistry, out: Text
         check_loops(root, document.source)
         load_charts(root, registry)
         if command == "validate":
+            check_flight_states(root, document.source)
             out.write(f"{document.source}: OK, tree {main!r}, {count_nodes(root)} nodes, "
                       f"{len(document.trees)} BehaviorTree{'s' if len(document.trees) != 1 else ''}\n")
         elif command == "show":

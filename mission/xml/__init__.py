@@ -3,7 +3,8 @@
 Modules by job: `parse` (safe reading into elements), `check` (structure, node IDs,
 ports, SubTrees), `build` (py_trees construction), `export` (XML and palette writing),
 `render` (text and DOT drawings), `values` (what reaches each port through SubTrees and
-`{key}`s, checked before flight).
+`{key}`s, checked before flight), `flight` (the flight state each leaf needs, followed
+from the ground through the built tree, checked before flight).
 
 Loading is safe: the text is parsed by defusedxml with DTDs (and so entities, internal or
 external) forbidden, nothing in it is executed or imported, and size, element count,
@@ -26,10 +27,11 @@ from mission.xml.build import (MAX_NODES, MAX_TREE_DEPTH, build_tree, check_loop
                                load_tree)
 from mission.xml.check import TreeDefinition, TreeDocument, TreeWarning, parse_document
 from mission.xml.export import export_tree, tree_nodes_model
+from mission.xml.flight import check_flight_states
 from mission.xml.parse import MAX_BYTES, MAX_DEPTH, MAX_ELEMENTS, TreeError, XmlElement
 from mission.xml.render import count_nodes, render_tree, to_dot
 from mission.xml.values import check_values
 
 __all__ = ["TreeError", "TreeWarning", "TreeDocument", "TreeDefinition", "XmlElement", "parse_document", "build_tree", "check_loops", "load_tree", "load_charts",
-           "check_values", "checked_document", "export_tree", "tree_nodes_model", "to_dot", "render_tree", "count_nodes",
+           "check_values", "check_flight_states", "checked_document", "export_tree", "tree_nodes_model", "to_dot", "render_tree", "count_nodes",
            "MAX_BYTES", "MAX_ELEMENTS", "MAX_DEPTH", "MAX_NODES", "MAX_TREE_DEPTH"]
