@@ -17,9 +17,12 @@ moves the floor toward the bottom of the picture.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import logging
 import math
 import sys
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -265,6 +268,57 @@ def _side(flow_x: float, flow_y: float) -> str:
 
 
 # The command line --------------------------------------------------------------------------
+class _Counted(logging.Handler):
+    """Counts the records it is given (the link messages a check keeps to itself)."""
+
+    def __init__(self) -> None:
+        super().__init__(logging.WARNING)
+        self.count = 0
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.count += 1
+
+
+@contextlib.contextmanager
+def link_messages(verbose: bool) -> Iterator[_Counted]:
+    """The backends' own messages (a refused datagram, a malformed packet) while the check
+    runs: on stderr, indented, with `verbose`; otherwise only counted, so the check says
+    its problems in its own sentences. Restores the `robots` logger afterwards."""
+    logger = logging.getLogger("robots")
+    counted = _Counted()
+    shown = logging.StreamHandler(sys.stderr)
+    shown.setFormatter(logging.Formatter("  link: %(message)s"))
+    saved = logger.propagate, logger.level
+    logger.addHandler(counted)
+    if verbose:
+        logger.addHandler(shown)
+        logger.setLevel(logging.INFO)
+    logger.propagate = False
+    try:
+        yield counted
+    finally:
+        logger.removeHandler(counted)
+        logger.removeHandler(shown)
+        logger.propagate, _ = saved
+        logger.setLevel(saved[1])
+
+
+def made_folders(folder: Path) -> list[Path]:
+    """Make `folder` and its missing parents; returns those it made, deepest first."""
+    missing = [f for f in (folder, *folder.parents) if not f.exists()]
+    folder.mkdir(parents=True, exist_ok=True)
+    return missing
+
+
+def remove_if_empty(folders: list[Path]) -> None:
+    """Remove the folders a command made (deepest first) that it left empty."""
+    for folder in folders:
+        try:
+            folder.rmdir()
+        except OSError:          # not empty (a frame, a user's file) or gone: kept
+            return
+
+
 def add_drone_command(sub: argparse._SubParsersAction, parser_class: type) -> argparse.ArgumentParser:
     """Add `cosearch drone check` to `sub`; returns the `drone` parser."""
     drone = sub.add_parser("drone", help="real-drone bring-up")
@@ -281,15 +335,14 @@ def add_drone_command(sub: argparse._SubParsersAction, parser_class: type) -> ar
                        help="also take off, fly ~0.3 m forward and back, land, and check the conventions")
     check.add_argument("--distance", type=float, default=0.3, help="metres per leg with --fly (default 0.3)")
     check.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for the connection")
+    check.add_argument("--verbose", action="store_true",
+                       help="also print the backend's own link messages (refused datagrams, malformed packets)")
     return drone
 
 
 def run_drone_command(args: argparse.Namespace, usage_error: type[Exception]) -> int:
-    """Run `cosearch drone check`; bad arguments raise `usage_error` (one sentence)."""
-    from mission.hardware import drone_profile, open_drone
-    from robots.clock import WallClock
-    from robots.profiles import load_profile
-
+    """Run `cosearch drone check`; bad arguments raise `usage_error` (one sentence). The
+    folders made for --out are removed again when the check leaves nothing in them."""
     if args.drone_command != "check":
         raise usage_error("cosearch drone: expected an action, check (see --help)")
     for name, low, high in (("seconds", 0.5, 60.0), ("distance", 0.1, 1.0), ("timeout", 1.0, 120.0)):
@@ -299,10 +352,21 @@ def run_drone_command(args: argparse.Namespace, usage_error: type[Exception]) ->
     if args.out.suffix.lower() != ".png":
         raise usage_error(f"cosearch drone check: --out {args.out}: expected a .png file name")
     try:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
+        made = made_folders(args.out.parent)       # removed again if the check writes nothing there
     except OSError as exc:
         raise usage_error(f"cosearch drone check: --out {args.out}: cannot create its folder "
                           f"({exc.strerror or exc})") from None
+    try:
+        return _check(args, usage_error)
+    finally:
+        remove_if_empty(made)
+
+
+def _check(args: argparse.Namespace, usage_error: type[Exception]) -> int:
+    from mission.hardware import drone_profile, open_drone
+    from robots.clock import WallClock
+    from robots.profiles import load_profile
+
     if args.out.is_dir():
         raise usage_error(f"cosearch drone check: --out {args.out}: is a directory, expected a .png file name")
     try:
@@ -316,22 +380,24 @@ def run_drone_command(args: argparse.Namespace, usage_error: type[Exception]) ->
         f"your copy of robots/platforms/{name}.yaml (pass it as --profile FILE)"
     report = CheckReport()
     print(f"cosearch drone check {args.url} (profile {profile.name})")
-    try:
+    with link_messages(args.verbose) as messages:
         try:
-            drone.connect(args.timeout)
-        except (ConnectionError, OSError) as exc:
-            report.problems.append(f"could not connect: {str(exc).rstrip('.')}.")
-        except ImportError as exc:
-            report.problems.append(f"video needs PyAV: {exc}.")
-        else:
-            check_link(drone, profile, args.seconds, args.out, report)
-            if args.fly:
-                check_flight(drone, profile, source, args.distance, report)
-    finally:
-        drone.close()
+            try:
+                drone.connect(args.timeout)
+            except (ConnectionError, OSError) as exc:
+                report.problems.append(f"could not connect: {str(exc).rstrip('.')}.")
+            except ImportError as exc:
+                report.problems.append(f"video needs PyAV: {exc}.")
+            else:
+                check_link(drone, profile, args.seconds, args.out, report)
+                if args.fly:
+                    check_flight(drone, profile, source, args.distance, report)
+        finally:
+            drone.close()
     for line in report.lines:
         print(f"  {line}")
     for problem in report.problems:
         print(f"problem: {problem}", file=sys.stderr)
-    print("all is well" if report.ok else f"{len(report.problems)} problem(s)")
+    hidden = f" (--verbose shows the link's {messages.count} own messages)" if messages.count and not args.verbose else ""
+    print("all is well" if report.ok else f"{len(report.problems)} problem(s){hidden}")
     return 0 if report.ok else 1

@@ -219,10 +219,21 @@ class HardwareMission:
     sim: None = None
     registry: NodeRegistry | None = None
 
-    def run(self, connect_timeout_s: float = 10.0) -> MissionResult:
+    def connect(self, connect_timeout_s: float = 10.0) -> None:
+        """Connect to the drone now (ConnectionError, the link closed, when it does not
+        answer), so a caller can make its run folder and log only once there is a drone to
+        fly; `run()` then goes on over this link."""
         drone = self.backend.drone
         try:
             drone.connect(connect_timeout_s)
+        except BaseException:
+            drone.close()
+            raise
+
+    def run(self, connect_timeout_s: float = 10.0) -> MissionResult:
+        drone = self.backend.drone
+        try:
+            drone.connect(connect_timeout_s)     # at once when connect() came first
             return self.runner.run()
         finally:
             drone.close()

@@ -183,3 +183,66 @@ def test_following_the_advice_in_a_profile_copy_makes_the_check_pass(tello_facto
                                "--out", str(tmp_path / "b.png"))
     assert code == 0, err
     assert "all is well" in out
+
+
+# --- the messages of a drone that is not there (issue 30, point 7) --------------------------
+
+def _nobody_ardrone() -> str:
+    ports = {name: free_udp_port() for name in ("at_port", "navdata_port", "video_port", "control_port")}
+    return "ardrone2://127.0.0.1?" + "&".join(f"{k}={v}" for k, v in ports.items())
+
+
+def test_no_ardrone_there_is_one_problem_line_and_no_folder_left(capsys, tmp_path):
+    url = _nobody_ardrone()
+    png = tmp_path / "runs" / "drone-check" / "bottom.png"
+    code, out, err = run_check(capsys, url, "--timeout", "1", "--out", str(png))
+    assert code == 1
+    navdata_port = url.split("navdata_port=")[1].split("&")[0]
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err           # not the socket's own "AT command datagram not sent" lines
+    assert re.fullmatch(rf"problem: could not connect: no navdata from 127\.0\.0\.1:{navdata_port} in 1\.\d s: "
+                        r"127\.0\.0\.1 refused the datagrams \(nothing listens on the AR\.Drone's ports there; is it "
+                        r"the drone's address and is this machine on its Wi-Fi\?\)\.", lines[0]), lines[0]
+    assert "1 problem(s) (--verbose shows the link's" in out
+    assert not (tmp_path / "runs").exists()          # nothing was written, so no empty runs/drone-check/
+
+
+def test_verbose_shows_the_link_messages(capsys, tmp_path):
+    code, _, err = run_check(capsys, _nobody_ardrone(), "--timeout", "1", "--verbose",
+                             "--out", str(tmp_path / "b.png"))
+    assert code == 1
+    assert "  link: AT command datagram not sent: [Errno 111] Connection refused" in err
+    assert err.count("problem:") == 1
+
+
+def test_a_tello_url_naming_our_own_command_port_says_so_at_once(capsys, tmp_path):
+    port = free_udp_port()       # as tello://127.0.0.1 is: our end of the link is bound to the drone's 8889
+    url = f"tello://127.0.0.1?command_port={port}&local_command_port={port}&state_port={free_udp_port()}" \
+          f"&video_port={free_udp_port()}"
+    code, _, err = run_check(capsys, url, "--timeout", "5", "--out", str(tmp_path / "b.png"))
+    assert code == 1
+    assert err.strip() == (f"problem: could not connect: Tello at 127.0.0.1:{port} is this program's own command "
+                           f"socket (local UDP port {port}): `command` came back to it unanswered, so no Tello is "
+                           "there; give the drone's address (192.168.10.1 on its own Wi-Fi).")
+    assert "within 5 s" not in err
+
+
+def test_a_tello_that_does_not_answer_says_how_long_it_waited(capsys, tmp_path):
+    url = (f"tello://127.0.0.1?command_port={free_udp_port()}&state_port={free_udp_port()}"
+           f"&video_port={free_udp_port()}&local_command_port=0")
+    code, _, err = run_check(capsys, url, "--timeout", "1", "--out", str(tmp_path / "b.png"))
+    assert code == 1
+    assert re.search(r"did not enter SDK mode: `command` got no answer in 1\.\d s; is the drone on", err), err
+
+
+def test_run_on_a_drone_that_is_not_there_leaves_no_run_folder(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    port = free_udp_port()
+    url = f"tello://127.0.0.1?command_port={port}&local_command_port={port}&state_port={free_udp_port()}" \
+          f"&video_port={free_udp_port()}"
+    assert main(["run", "forward_search", "--drone", url]) == 1
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "Traceback" not in err
+    assert err.startswith(f"cosearch run: --drone {url}: Tello at 127.0.0.1:{port} is this program's own command "
+                          "socket") and err.endswith("; nothing was flown or written")
+    assert not (tmp_path / "runs").exists()

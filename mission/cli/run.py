@@ -394,6 +394,7 @@ def _fly(mission, args: argparse.Namespace, log: Path | None, **metadata: str):
 
 def _run_hardware(args: argparse.Namespace, config, registry) -> int:
     """`cosearch run --drone URL`: the same tree, config and log, on a real drone."""
+    from mission.drone_check import link_messages
     from mission.missions import hardware_mission, tree_path
     from mission.xml import TreeError
 
@@ -409,7 +410,23 @@ def _run_hardware(args: argparse.Namespace, config, registry) -> int:
     except ValueError as exc:
         raise UsageError(f"cosearch run: {exc}") from None
     _serve_groot(mission, args, registry)
-    out, log = _run_folder_or_stop_groot(mission, args)
+    # Connected before the run folder and the log are made: a drone that does not answer
+    # leaves nothing on disk, and its sentence says what happened (the link's own messages
+    # on the way are counted, not printed).
+    try:
+        with link_messages(verbose=False):
+            mission.connect()
+    except ConnectionError as exc:
+        if mission.runner.groot is not None:
+            mission.runner.groot.close()
+        print(f"cosearch run: --drone {args.drone}: {str(exc).rstrip('.')}; nothing was flown or written",
+              file=sys.stderr)
+        return 1
+    try:
+        out, log = _run_folder_or_stop_groot(mission, args)
+    except BaseException:
+        mission.backend.drone.close()
+        raise
     print(f"cosearch run: {Path(tree).stem} on {args.drone} ({mission.profile.name}); Ctrl-C lands the drone",
           file=sys.stderr if args.json else sys.stdout)
     try:

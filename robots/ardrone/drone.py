@@ -148,6 +148,8 @@ class ARDroneDrone(Drone):
         self._navdata_packets = 0
         self._navdata_rejected = 0
         self._closed = False
+        self._connect_started = time.monotonic()
+        self._link_error: OSError | None = None        # the last socket error, for connect's sentence
 
     @property
     def profile(self) -> PlatformProfile:
@@ -164,7 +166,9 @@ class ARDroneDrone(Drone):
             return
         if self._closed:
             raise ConnectionError("this ARDroneDrone was closed; make a new one to reconnect.")
-        deadline = time.monotonic() + timeout_s
+        self._connect_started = time.monotonic()
+        self._link_error = None
+        deadline = self._connect_started + timeout_s
         try:
             self._at_sock = self._udp(self.at_port)
             self._nav_sock = self._udp(self.navdata_port)
@@ -392,7 +396,7 @@ class ARDroneDrone(Drone):
             try:
                 sock.send("".join(parts).encode("ascii"))
             except OSError as error:        # e.g. ICMP port unreachable from a previous send
-                self._warn("at-send", f"AT command datagram not sent: {error}")
+                self._warn("at-send", f"AT command datagram not sent: {error}", error)
                 return
             wait = self.command_period_s if repeat else max(self.command_period_s, REPEAT_AFTER_SEND_S)
             self._next_send = time.monotonic() + wait
@@ -426,7 +430,7 @@ class ARDroneDrone(Drone):
                 if done():
                     return
             if time.monotonic() >= deadline:
-                raise ConnectionError(f"{failure} in time.")
+                raise self._gave_up(failure)
             self._transmit(extra=[build])
             with self._lock:
                 self._changed.wait(min(CONFIG_RESEND_S, max(0.0, deadline - time.monotonic())))
@@ -445,7 +449,7 @@ class ARDroneDrone(Drone):
                 try:
                     sock.send(NAVDATA_INIT)
                 except OSError as error:
-                    self._warn("nav-send", f"navdata wake-up not sent: {error}")
+                    self._warn("nav-send", f"navdata wake-up not sent: {error}", error)
             try:
                 data = sock.recv(65536)
             except socket.timeout:
@@ -453,7 +457,7 @@ class ARDroneDrone(Drone):
             except OSError as error:     # ICMP unreachable while the drone's port is closed
                 if self._stop.is_set():
                     return
-                self._warn("nav-recv", f"navdata receive failed: {error}")
+                self._warn("nav-recv", f"navdata receive failed: {error}", error)
                 self._stop.wait(0.05)
                 continue
             if self._accept_navdata(data):
@@ -505,8 +509,11 @@ class ARDroneDrone(Drone):
             self._changed.notify_all()
 
     # Helpers ---------------------------------------------------------------------------
-    def _warn(self, kind: str, message: str) -> None:
-        """A warning about bad input or a broken link, at most one per kind and period."""
+    def _warn(self, kind: str, message: str, error: OSError | None = None) -> None:
+        """A warning about bad input or a broken link, at most one per kind and period; a
+        socket `error` is kept for the sentence a failed connect ends with."""
+        if error is not None:
+            self._link_error = error
         self._warnings.setdefault(kind, RateLimitedLog(log, WARN_PERIOD_S)).warning("%s", message)
 
     def _udp(self, port: int) -> socket.socket:
@@ -526,10 +533,24 @@ class ARDroneDrone(Drone):
         self._threads.append(thread)
         thread.start()
 
+    def _gave_up(self, failure: str) -> ConnectionError:
+        """What a connect that ran out of time says: what did not come, after how long, and
+        the socket's own reason when it had one (refused: nothing listens there)."""
+        elapsed = time.monotonic() - self._connect_started
+        error = self._link_error
+        if isinstance(error, ConnectionRefusedError):
+            why = (f": {self.host} refused the datagrams (nothing listens on the AR.Drone's ports there; is it "
+                   f"the drone's address and is this machine on its Wi-Fi?)")
+        elif error is not None:
+            why = f" (the last socket error: {error.strerror or error})"
+        else:
+            why = ""
+        return ConnectionError(f"{failure} in {elapsed:.1f} s{why}.")
+
     def _wait(self, condition: Callable[[], bool], deadline: float, failure: str) -> None:
         with self._changed:
             while not condition():
                 remaining = deadline - time.monotonic()
                 if remaining <= 0:
-                    raise ConnectionError(f"{failure} in time.")
+                    raise self._gave_up(failure)
                 self._changed.wait(min(remaining, 0.1))

@@ -252,9 +252,10 @@ class TelloDrone(Drone):
         try:
             self._open_sockets()
             self._start_threads(decoder)
-            if self._commands.request("command", deadline, retry=True) != "ok":
-                raise ConnectionError(f"Tello at {self.host}:{self.command_port} did not enter SDK "
-                                      f"mode (`command` was not answered ok within {timeout_s:g} s)")
+            started = time.monotonic()
+            answer = self._commands.request("command", deadline, retry=True)
+            if answer != "ok":
+                raise ConnectionError(self._not_in_sdk_mode(answer, time.monotonic() - started))
             answer = self._commands.request("downvision 1", deadline, retry=True)
             if answer != "ok":
                 raise ConnectionError(f"Tello at {self.host} refused `downvision 1` ({answer or 'no answer'}): "
@@ -277,6 +278,29 @@ class TelloDrone(Drone):
         except BaseException:
             self.close()
             raise
+
+    def _not_in_sdk_mode(self, answer: str | None, elapsed_s: float) -> str:
+        """Why `command` did not put the drone in SDK mode: no answer in the time waited,
+        our own datagram come back (the address is this machine's own command port), or
+        the answer that came."""
+        where = f"Tello at {self.host}:{self.command_port}"
+        if answer is None:
+            return (f"{where} did not enter SDK mode: `command` got no answer in {elapsed_s:.1f} s; is the drone on, "
+                    f"and this machine on its Wi-Fi?")
+        if answer == "command" and self._talks_to_itself():
+            return (f"{where} is this program's own command socket (local UDP port {self.local_command_port}): "
+                    f"`command` came back to it unanswered, so no Tello is there; give the drone's address "
+                    f"(192.168.10.1 on its own Wi-Fi)")
+        return f"{where} did not enter SDK mode: it answered `command` with {answer[:60]!r}, not ok"
+
+    def _talks_to_itself(self) -> bool:
+        """Whether the command socket is connected to its own address (a Tello URL naming
+        this machine, with our end bound to the drone's port 8889)."""
+        sock = self._command_sock
+        try:
+            return sock is not None and sock.getsockname() == sock.getpeername()
+        except OSError:
+            return False
 
     def close(self) -> None:
         """Stop the streams and threads and close the sockets; safe to call twice.
