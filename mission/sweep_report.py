@@ -185,10 +185,10 @@ _EM_PER_CHAR = 0.62
 
 def plot_title(summary: dict, width_in: float) -> str:
     """summary.png's title, wrapped to a figure `width_in` inches wide: the task (for a tree
-    file its file name only: the full path is in summary.json, and a deep one would not fit),
-    controller, world, successes and the sweep seed."""
+    or chart file its file name only: the full path is in summary.json, and a deep one would
+    not fit), controller, world, successes and the sweep seed."""
     task = summary["task"]
-    name = Path(task).name if task.endswith(".xml") else task
+    name = Path(task).name if task.endswith((".xml", ".scxml")) else task
     rate = summary["success_rate"]
     failed = summary["trials_done"] - summary["successes"]
     title = (f"{name} ({summary['controller']} controller, {summary['world']}): "

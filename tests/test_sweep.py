@@ -334,22 +334,26 @@ def test_the_summary_prints_the_time_to_first_sighting():
     assert "time to first sighting: -" in "\n".join(summary_lines(summary))
 
 
-def test_the_summary_png_title_fits_a_long_tree_path(tmp_path, monkeypatch):
-    """A tree file deep in a folder tree: the title names the file and stays inside the figure."""
+@pytest.mark.parametrize("folder, name", [
+    ("/home/someone/projects/drone-experiments/2024/autumn/trees/", "a_rather_long_search_pattern_with_retries.xml"),
+    ("/home/someone/projects/drone-experiments/2024/autumn/charts/", "a_long_statechart_search.scxml"),
+])
+def test_the_summary_png_title_fits_a_long_tree_path(tmp_path, monkeypatch, folder, name):
+    """A tree or chart file deep in a folder tree: the title names the file and stays inside
+    the figure."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     from mission.sweep_report import save_plot
 
-    rows, summary = _summary("/home/someone/projects/drone-experiments/2024/autumn/trees/"
-                             "a_rather_long_search_pattern_with_retries.xml")
+    rows, summary = _summary(folder + name)
     figures = []
     monkeypatch.setattr(plt, "close", figures.append)      # keep the figure to measure it
     save_plot(summary, rows, tmp_path / "summary.png")
     fig = figures[0]
     title = fig._suptitle
-    assert "a_rather_long_search_pattern_with_retries.xml" in title.get_text()
+    assert title.get_text().startswith(name)
     assert "/home/someone" not in title.get_text()
     box = title.get_window_extent(fig.canvas.get_renderer())
     assert 0 <= box.x0 and box.x1 <= fig.bbox.width and box.y1 <= fig.bbox.height
