@@ -1,7 +1,7 @@
-"""The camera as an MP4: with the detections drawn, for `cosearch run --video` (live, as
-the mission flies) and `cosearch log export --video` (from a log); or, `remux_h264`, the
-logged H.264 access units as they are, put in an MP4 without re-encoding
-(`cosearch log export --video --raw`)."""
+"""The camera as an MP4: with the detections drawn, encoded as H.264 (libx264) for
+`cosearch run --video` (live, as the mission flies) and `cosearch log export --video` (from
+a log); or, `remux_h264`, the logged H.264 access units as they are, put in an MP4 without
+re-encoding (`cosearch log export --video --raw`: lossless, no detections drawn)."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ import numpy as np
 
 from perception.annotate import draw_detections
 from perception.vision import Detections
-from robots.video import H264Decoder, is_self_contained_keyframe
+from robots.video import H264Decoder, bgr_to_i420, is_self_contained_keyframe
 from robots.errors import CosearchError
 
 
@@ -67,14 +67,23 @@ def remux_h264(units: Iterable[tuple[int, bytes]], path: str | Path) -> int:
 
 
 class AnnotatedVideo:
-    """Frames in, annotated MP4 out. A missing frame (dropped by the video link)
-    repeats the last one, so the video runs at mission time."""
+    """Frames in, annotated MP4 out: H.264 (libx264, High profile, yuv420p: what players and
+    browsers play), with the detections drawn. A missing frame (dropped by the video link)
+    repeats the last one, so the video runs at mission time. A frame of odd width or height
+    gets its last column or row repeated (4:2:0 needs even sizes).
+
+    One encoder thread and cosearch's own colour conversion (robots.video.bgr_to_i420, bit
+    exact on every CPU path), so the same frames give the same bytes."""
+
+    PRESET = "veryfast"      # a few hundred 640x360 frames/s on one core: cheap beside a mission's tick
+    CRF = 20                 # constant quality; the overlays' thin lines stay sharp
 
     def __init__(self, path: str | Path, fps: float) -> None:
         self.path = check_video_path(Path(path))
         self.fps = fps
         self.frames = 0
-        self._writer: cv2.VideoWriter | None = None
+        self._out: av.container.OutputContainer | None = None
+        self._stream: av.video.stream.VideoStream | None = None
         self._last: np.ndarray | None = None
 
     def add(self, frame: np.ndarray | None, detections: Detections | None = None) -> None:
@@ -85,19 +94,42 @@ class AnnotatedVideo:
             self._last = draw_detections(frame, found)
         if self._last is None:
             return          # nothing seen yet: the video starts at the first frame
-        if self._writer is None:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            h, w = self._last.shape[:2]
-            self._writer = cv2.VideoWriter(str(self.path), cv2.VideoWriter_fourcc(*"mp4v"), self.fps, (w, h))
-            if not self._writer.isOpened():
-                raise VideoError(f"--video {self.path}: OpenCV cannot write an mp4v video there")
-        self._writer.write(self._last)
+        if self._stream is None:
+            self._open(*self._last.shape[:2])
+        h, w = self._last.shape[:2]
+        even = np.pad(self._last, ((0, h % 2), (0, w % 2), (0, 0)), mode="edge") if h % 2 or w % 2 else self._last
+        picture = av.VideoFrame.from_ndarray(bgr_to_i420(np.ascontiguousarray(even)), format="yuv420p")
+        picture.pts = self.frames
+        for packet in self._stream.encode(picture):
+            self._out.mux(packet)
         self.frames += 1
 
+    def _open(self, height: int, width: int) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            out = av.open(str(self.path), "w", format="mp4", options={"movflags": "+faststart"})
+        except (av.FFmpegError, OSError) as exc:
+            raise VideoError(f"--video {self.path}: cannot write an MP4 there ({exc})") from None
+        rate = Fraction(self.fps).limit_denominator(1001)
+        stream = out.add_stream("libx264", rate=rate)
+        stream.width, stream.height = width + width % 2, height + height % 2
+        stream.pix_fmt = "yuv420p"
+        stream.codec_context.time_base = 1 / rate
+        stream.options = {"preset": self.PRESET, "crf": str(self.CRF), "profile": "high", "threads": "1",
+                          "x264-params": "threads=1:lookahead-threads=1"}
+        self._out, self._stream = out, stream
+
     def close(self) -> None:
-        if self._writer is not None:
-            self._writer.release()
-            self._writer = None
+        """Flush the encoder and finish the file (safe to call twice)."""
+        out, stream = self._out, self._stream
+        self._out = self._stream = None
+        if out is None:
+            return
+        try:
+            for packet in stream.encode(None):
+                out.mux(packet)
+        finally:
+            out.close()
 
     def __enter__(self) -> "AnnotatedVideo":
         return self

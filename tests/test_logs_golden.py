@@ -171,6 +171,39 @@ def test_cli_log_export_video(tmp_path):
     assert code == 2 and ".mp4" in err
 
 
+def test_the_annotated_export_is_h264_that_browsers_play_and_the_same_bytes_twice(tmp_path):
+    """H.264 (not MPEG-4 Part 2), yuv420p, even size, at the camera's rate; a second export
+    of the same log writes the same bytes."""
+    import av
+
+    first, second = tmp_path / "a.mp4", tmp_path / "b.mp4"
+    for video in (first, second):
+        assert _cli("log", "export", str(GOLDEN), "--video", str(video))[0] == 0
+    with av.open(str(first)) as container:
+        stream = container.streams.video[0]
+        codec = stream.codec_context
+        assert (codec.name, codec.pix_fmt, stream.width % 2, stream.height % 2) == ("h264", "yuv420p", 0, 0)
+        assert codec.profile in ("High", "Main", "Constrained Baseline", "Baseline")
+        assert stream.frames == log_info(GOLDEN).ticks and round(float(stream.average_rate)) == 30
+        frame = next(container.decode(stream))
+        assert (frame.width, frame.height) == (640, 360)
+    assert first.read_bytes() == second.read_bytes()
+
+
+def test_an_odd_sized_frame_is_padded_to_even(tmp_path):
+    import av
+    import numpy as np
+
+    from logs.mp4 import AnnotatedVideo
+
+    with AnnotatedVideo(tmp_path / "odd.mp4", 30.0) as video:
+        for i in range(5):
+            video.add(np.full((121, 161, 3), 40 * i, np.uint8))
+    with av.open(str(tmp_path / "odd.mp4")) as container:
+        stream = container.streams.video[0]
+        assert (stream.codec_context.name, stream.width, stream.height, stream.frames) == ("h264", 162, 122, 5)
+
+
 def test_cli_log_without_an_action_is_a_usage_error():
     code, _, err = _cli("log")
     assert code == 2 and "expected an action" in err

@@ -3,7 +3,7 @@
     cosearch replay LOG [LOG ...] [--tree OTHER.xml] [--leaves F.py] [--every-kernel]
                                                               exit 0 identical, 1 diverged, 2 bad file
     cosearch log info LOG [--json]
-    cosearch log export LOG --video out.mp4 [--raw]
+    cosearch log export LOG --video out.mp4 [--raw]   annotated H.264; --raw: the logged H.264, remuxed
     cosearch log export LOG --btlog out.btlog [--leaves F.py]   Groot2's tree log, replayed from the MCAP
     cosearch log repair LOG --out FIXED.mcap
 
@@ -50,9 +50,12 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
     export = actions.add_parser("export", help="the camera with the detections drawn, as a video; or the tree's "
                                                "statuses as Groot2's .btlog")
     export.add_argument("log", type=Path)
-    export.add_argument("--video", type=Path, default=None, help="the .mp4 to write")
+    export.add_argument("--video", type=Path, default=None,
+                        help="the .mp4 to write: the camera with the detections drawn, re-encoded as H.264 "
+                             "(libx264, yuv420p), which players and browsers play")
     export.add_argument("--raw", action="store_true",
-                        help="the H.264 the camera sent, remuxed without re-encoding (no detections drawn)")
+                        help="with --video: instead, the H.264 the camera sent, remuxed into the MP4 as it is "
+                             "(lossless, not re-encoded; no detections drawn)")
     export.add_argument("--btlog", type=Path, default=None,
                         help="the .btlog to write: the tree replayed on the log, its statuses as BT.CPP's "
                              "FileLogger2 writes them (Groot2 opens it)")

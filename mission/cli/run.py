@@ -58,8 +58,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                      help="MCAP log to write (default RUN_FOLDER/mission.mcap); lossless, replayable")
     run.add_argument("--no-log", action="store_true", help="do not record an MCAP log")
     run.add_argument("--video", type=path_named("an .mp4 file path"), default=None, metavar="MP4",
-                     help="also write the camera with the detections drawn as an MP4 (a new file in an "
-                          "existing folder; an existing file only with --force)")
+                     help="also write the camera with the detections drawn as an H.264 MP4 (a new file in "
+                          "an existing folder; an existing file only with --force)")
     run.add_argument("--live", action="store_true",
                      help="also stream to the Foxglove app over WebSocket on 127.0.0.1:8765")
     run.add_argument("--fault", type=fault_arg, action="append", default=[], metavar="NAME[:PARAM=VALUE,...]",
