@@ -56,10 +56,13 @@ def load_tree(tree: str | Path, registry: NodeRegistry | None = None, main_tree:
 
 def validate_tree(tree: str | Path, registry: NodeRegistry | None = None, main_tree: str | None = None) -> int:
     """Check a tree as `cosearch tree validate` does; returns its node count, raises
-    TreeError (one sentence with file:line) otherwise."""
-    from mission.xml import count_nodes
+    TreeError (one sentence with file:line) otherwise, a leaf certainly in the wrong flight
+    state included (mission.xml.flight)."""
+    from mission.xml import check_flight_states, count_nodes
 
-    return count_nodes(load_tree(tree, registry, main_tree))
+    root = load_tree(tree, registry, main_tree)
+    check_flight_states(root)
+    return count_nodes(root)
 
 
 def export_tree(root: Behaviour, registry: NodeRegistry | None = None) -> str:

@@ -161,6 +161,13 @@ class Steady(MissionLeaf):
                                          "the drone is on the ground (no TakeOff comes before it)")
 
 
+def test_the_api_validates_as_the_command_does(tmp_path):
+    from mission.api import validate_tree
+
+    with pytest.raises(TreeError, match=r"line 4: FlyLeg needs the drone flying"):
+        validate_tree(write(tmp_path, NO_TAKEOFF))
+
+
 def test_a_tree_built_in_python_is_checked_too():
     from behaviours import FlyLeg, Land
     from mission.bt import Sequence
