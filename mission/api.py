@@ -30,7 +30,7 @@ from mission.sweep import SweepError, SweepResult, SweepSpec
 from mission.xml import TreeError
 from robots.schema import ConfigError
 from mission.xml import load_tree as load
-from mission.xml import count_nodes
+from mission.xml import check_flight_states, count_nodes
 from mission.xml import export_tree as export
 from mission.config import load_config
 from mission.recording import record_mission
@@ -63,8 +63,11 @@ def load_tree(tree: str | Path, registry: NodeRegistry | None = None, main_tree:
 
 def validate_tree(tree: str | Path, registry: NodeRegistry | None = None, main_tree: str | None = None) -> int:
     """Check a tree as `cosearch tree validate` does; returns its node count, raises
-    TreeError (one sentence with file:line) otherwise."""
-    return count_nodes(load_tree(tree, registry, main_tree))
+    TreeError (one sentence with file:line) otherwise, a leaf certainly in the wrong flight
+    state included (mission.xml.flight)."""
+    root = load_tree(tree, registry, main_tree)
+    check_flight_states(root)
+    return count_nodes(root)
 
 
 def export_tree(root: Behaviour, registry: NodeRegistry | None = None) -> str:

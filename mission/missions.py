@@ -22,7 +22,7 @@ from mission.mission_result import MissionResult
 from mission.runner import MissionRunner, SimBackend, Tick
 from mission.worlds import resolve_world
 from mission.statechart_node import StateChart
-from mission.xml import export_tree, load_charts, load_tree
+from mission.xml import check_flight_states, export_tree, load_charts, load_tree
 from perception import Vision, VisualOdometry
 from robots.clock import WallClock
 from robots.interfaces import CoBot
@@ -177,6 +177,7 @@ def sim_mission(tree: str | Path | Behaviour = "cobot_search", world: str | Worl
     else:
         root = load_tree(tree_path(str(tree)), registry)
     check_tree_markers(config, root)
+    check_flight_states(root)         # a leaf certainly in the wrong flight state, before anything flies
     tree_xml = export_tree(root, registry)
     world = world if isinstance(world, (Scene, World)) else resolve_world(world)
     check_tree_places(world.world if isinstance(world, Scene) else world, root)
@@ -208,10 +209,21 @@ class HardwareMission:
     sim: None = None
     registry: NodeRegistry | None = None
 
-    def run(self, connect_timeout_s: float = 10.0) -> MissionResult:
+    def connect(self, connect_timeout_s: float = 10.0) -> None:
+        """Connect to the drone now (ConnectionError, the link closed, when it does not
+        answer), so a caller can make its run folder and log only once there is a drone to
+        fly; `run()` then goes on over this link."""
         drone = self.backend.drone
         try:
             drone.connect(connect_timeout_s)
+        except BaseException:
+            drone.close()
+            raise
+
+    def run(self, connect_timeout_s: float = 10.0) -> MissionResult:
+        drone = self.backend.drone
+        try:
+            drone.connect(connect_timeout_s)     # at once when connect() came first
             return self.runner.run()
         finally:
             drone.close()
@@ -229,6 +241,7 @@ def hardware_mission(tree: str | Path | Behaviour, url: str, *, controller: str 
     if isinstance(tree, Behaviour):
         load_charts(root, registry)
     check_tree_markers(config, root)
+    check_flight_states(root)
     tree_xml = export_tree(root, registry)
     platform = load_profile(config.profile)
     clock = WallClock()

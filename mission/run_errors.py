@@ -82,7 +82,8 @@ def raising_node(exc: BaseException) -> Behaviour | None:
     return nodes[-1] if nodes else None
 
 
-def _where(node: Behaviour) -> str:
+def node_where(node: Behaviour) -> str:
+    """Where a node was written (file:line) and its name, or its name alone."""
     source = getattr(node, "bt_source", None)
     return f"{source}: {node.name}" if source else node.name
 
@@ -104,7 +105,7 @@ def run_time_error(exc: BaseException, budget_s: float) -> str:
     and what went wrong."""
     nodes = raising_nodes(exc)
     node = nodes[-1] if nodes else None
-    where = f"{_where(node)}: " if node is not None else ""
+    where = f"{node_where(node)}: " if node is not None else ""
     if isinstance(exc, TickOverrun):
         # Where the watchdog found the tick: in a loop's synchronous child (a Repeat over an
         # AlwaysSuccess) the innermost parent on the stack is named, unless a leaf of its own
@@ -112,7 +113,7 @@ def run_time_error(exc: BaseException, budget_s: float) -> str:
         # is where the tick was, not always the loop itself.)
         loops = [n for n in nodes if n.children]
         if loops and node is not None and not getattr(node, "children", None) and not _is_mission_leaf(node):
-            where = f"{_where(loops[-1])} (at {node.name}): "
+            where = f"{node_where(loops[-1])} (at {node.name}): "
         return (f"{where}one tick ran for more than {budget_s:g} s of wall time without yielding (a loop that "
                 "cannot make progress), so the watchdog stopped it")
     text = " ".join(str(exc).split())[:300] or "no message"

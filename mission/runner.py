@@ -30,7 +30,7 @@ from mission.coverage import CoverageWatch
 from mission.groot2.view import GrootView
 from mission.registry import NodeRegistry
 from mission.mission_result import MissionResult, milestones_dict, visit_dict
-from mission.run_errors import NodeFailure, TickOverrun, TickWatchdog, located, run_time_error
+from mission.run_errors import NodeFailure, TickOverrun, TickWatchdog, located, node_where, run_time_error
 from mission.supervisor import SafetyLimits, SafetySupervisor
 from perception import VisualOdometry
 from robots.interfaces import CoBot, CoBotState, CoBotStatus, Drone, FlightState, LinkStatus, Observation
@@ -424,6 +424,9 @@ class MissionRunner:
             leaf = failing_leaf(self.root)
             why = f"{leaf.name}: {leaf.feedback_message}" if leaf is not None and leaf.feedback_message else (
                 leaf.name if leaf is not None else "the tree failed")
+            if isinstance(leaf, MissionLeaf) and leaf.failed_on_flight_state():
+                # known only in flight (the check before flight refuses what is certain): where it was written
+                why = f"{node_where(leaf)}: {leaf.feedback_message}"
             if searched and self.target not in self.context.sightings:
                 short = self._incomplete()
                 return ("incomplete", short) if short else ("not_found", "target not found")

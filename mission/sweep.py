@@ -42,7 +42,7 @@ from mission.sweep_trial import (cached_config, cached_registry, cached_scene, p
                                   trial_executor, trial_world, worker_memory)
 from mission.missions import tree_path
 from mission.worlds import resolve_world
-from mission.xml import load_tree
+from mission.xml import check_flight_states, load_tree
 from robots.sim.faults import check_markers
 
 @dataclass
@@ -76,7 +76,7 @@ def validate(spec: SweepSpec) -> None:
     if spec.random_building and spec.world is not None:
         raise SweepError("--random-building draws a building per trial; drop --world")
     try:
-        load_tree(tree_path(spec.tree), cached_registry(spec.leaves))
+        check_flight_states(load_tree(tree_path(spec.tree), cached_registry(spec.leaves)))
         world = trial_world(spec, 0) if spec.random_building or spec.random_target else resolve_world(spec.world_name)
         cached_config(spec.config_path)
         check_markers(parse_faults(spec.faults), [m.name for m in world.markers], world.name)

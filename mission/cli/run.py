@@ -14,6 +14,7 @@ from mission.cli.common import UsageError, add_leaves_option, cli_registry, non_
 from robots.profiles import NOISE_LEVELS
 from robots.sim.faults import FaultError, parse_fault
 from mission.config import load_config
+from mission.drone_check import link_messages
 from mission.missions import hardware_mission, sim_mission, tree_path
 from mission.plots import FlightTrace, save_trajectory
 from mission.worlds import resolve_world
@@ -71,8 +72,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                      help="MCAP log to write (default RUN_FOLDER/mission.mcap); lossless, replayable")
     run.add_argument("--no-log", action="store_true", help="do not record an MCAP log")
     run.add_argument("--video", type=path_named("an .mp4 file path"), default=None, metavar="MP4",
-                     help="also write the camera with the detections drawn as an MP4 (a new file in an "
-                          "existing folder; an existing file only with --force)")
+                     help="also write the camera with the detections drawn as an H.264 MP4 (a new file in "
+                          "an existing folder; an existing file only with --force)")
     run.add_argument("--live", action="store_true",
                      help="also stream to the Foxglove app over WebSocket on 127.0.0.1:8765")
     run.add_argument("--fault", type=fault_arg, action="append", default=[], metavar="NAME[:PARAM=VALUE,...]",
@@ -401,7 +402,23 @@ def _run_hardware(args: argparse.Namespace, config, registry) -> int:
     except ValueError as exc:
         raise UsageError(f"cosearch run: {exc}") from None
     _serve_groot(mission, args, registry)
-    out, log = _run_folder_or_stop_groot(mission, args)
+    # Connected before the run folder and the log are made: a drone that does not answer
+    # leaves nothing on disk, and its sentence says what happened (the link's own messages
+    # on the way are counted, not printed).
+    try:
+        with link_messages(verbose=False):
+            mission.connect()
+    except ConnectionError as exc:
+        if mission.runner.groot is not None:
+            mission.runner.groot.close()
+        print(f"cosearch run: --drone {args.drone}: {str(exc).rstrip('.')}; nothing was flown or written",
+              file=sys.stderr)
+        return 1
+    try:
+        out, log = _run_folder_or_stop_groot(mission, args)
+    except BaseException:
+        mission.backend.drone.close()
+        raise
     print(f"cosearch run: {Path(tree).stem} on {args.drone} ({mission.profile.name}); Ctrl-C lands the drone",
           file=sys.stderr if args.json else sys.stdout)
     try:
