@@ -9,6 +9,10 @@ from behaviours.mission_leaf import MissionLeaf
 from control import VelocityCommand
 from control.descent import REFERENCE_ALTITUDE_M, DescentScaling
 from control.image_controller import level_pixel
+from perception.framing import frame_cut
+
+# CentreOnMarker's descend_to is reached within this much (m).
+ALTITUDE_TOLERANCE_M = 0.05
 
 
 class MarkerVisible(MissionLeaf):
@@ -53,7 +57,16 @@ class CentreOnMarker(MissionLeaf):
     there is no odometry.
 
     While descending below the reference altitude a pixel-gain controller's error is
-    scaled down by control.descent.DescentScaling (the paper's k would oscillate there)."""
+    scaled down by control.descent.DescentScaling (the paper's k would oscillate there).
+
+    A marker too large to be seen whole when centred (a pad low under the camera) is cut off
+    by the frame's edge, and the middle of the part in view is not its centre: there the
+    leaf centres on the marker's size instead (perception.framing: half its width from the
+    visible edge; square pads and discs are as tall as wide). Where it fills the frame from
+    edge to edge its centre on that axis is unobservable: the leaf does not descend
+    further, cannot count the frame as centred, and climbs when no horizontal move could
+    show which way the centre is; the descent then ends that much higher (5 cm above
+    where the pad last filled the frame)."""
 
     PORTS = (
         Port("marker", str, description="marker name from the mission config"),
@@ -76,6 +89,8 @@ class CentreOnMarker(MissionLeaf):
         self._descent = DescentScaling()
         self._last_seen = self.now()
         self._start = self.now()
+        self._size_px: float | None = None     # the marker's size in the last frame that gave it
+        self._floor_m = 0.0                    # as low as the marker lets the descent go
 
     def update(self) -> Status:
         marker = self.port("marker")
@@ -100,13 +115,17 @@ class CentreOnMarker(MissionLeaf):
         self._last_seen = self.now()
         threshold = self.port("threshold_px")
         cu, cv = self._controller.gains.centre
-        error = ((found.u - cu) ** 2 + (found.v - cv) ** 2) ** 0.5
-        self._inside = self._inside + 1 if error <= threshold else 0
+        marker_uv, fills = self._marker_centre(found, (cu, cv), nav.altitude_m)
+        error = ((marker_uv[0] - cu) ** 2 + (marker_uv[1] - cv) ** 2) ** 0.5
+        self._inside = self._inside + 1 if error <= threshold and not fills else 0
         descend_to = self.port("descend_to")
         climb = 0.0
         if descend_to > 0:
+            descend_to = max(descend_to, self._floor_m)
             climb = max(-0.5, min(0.5, 1.5 * (descend_to - nav.altitude_m)))
-            if abs(descend_to - nav.altitude_m) > 0.05:
+            if fills:
+                climb = max(climb, 0.0)      # no lower while the marker's centre is unobservable
+            if abs(descend_to - nav.altitude_m) > ALTITUDE_TOLERANCE_M:
                 self._inside = min(self._inside, self.port("hold_frames") - 1)
         if self._inside >= self.port("hold_frames"):
             self.context.centred.setdefault(marker, self.now())
@@ -114,7 +133,7 @@ class CentreOnMarker(MissionLeaf):
             self.feedback_message = f"centred on {marker} ({error:.0f} px)"
             self.log(f"centred on {marker!r} after {(self.now() - self._start) * 1e-9:.2f} s")
             return Status.SUCCESS      # no command: the next node (or the runner's hover) flies
-        aim = (found.u, found.v)
+        aim = marker_uv
         gains = self._controller.gains
         attitude = self.frame_attitude()
         if gains.level_with_attitude and attitude is not None:
@@ -129,3 +148,21 @@ class CentreOnMarker(MissionLeaf):
         self.command(command)
         self.feedback_message = f"centring on {marker}: {error:.0f} px"
         return Status.RUNNING
+
+    def _marker_centre(self, found, centre: tuple[float, float], altitude_m: float) -> tuple[tuple[float, float], bool]:
+        """The marker's centre to centre on, and whether it fills the frame on some axis.
+        The detection's own centre unless the marker, centred, could not be wholly in view
+        (perception.framing)."""
+        camera = self.context.camera
+        cut = frame_cut(found.bbox, (found.u, found.v), camera.width, camera.height, self._size_px)
+        if cut.size_px is not None and cut.size_px != self._size_px and not (cut.cut_u and cut.cut_v):
+            self._size_px = cut.size_px
+        fits = cut.fits(centre, camera.width, camera.height)
+        if cut.size_px is not None and not fits:
+            # too low to see it whole when centred: the descent ends this much higher
+            self._floor_m = max(self._floor_m, altitude_m + ALTITUDE_TOLERANCE_M)
+        if not cut.cut or (not cut.fills and (fits or cut.size_px is None)):
+            return (found.u, found.v), False
+        u = found.u if cut.u is None else cut.u
+        v = found.v if cut.v is None else cut.v
+        return (u, v), cut.fills
