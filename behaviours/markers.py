@@ -63,10 +63,12 @@ class CentreOnMarker(MissionLeaf):
     by the frame's edge, and the middle of the part in view is not its centre: there the
     leaf centres on the marker's size instead (perception.framing: half its width from the
     visible edge; square pads and discs are as tall as wide). Where it fills the frame from
-    edge to edge its centre on that axis is unobservable: the leaf does not descend
-    further, cannot count the frame as centred, and climbs when no horizontal move could
-    show which way the centre is; the descent then ends that much higher (5 cm above
-    where the pad last filled the frame)."""
+    edge to edge its centre on that axis is unobservable: the leaf counts no such frame as
+    centred and descends no further. A descent ends 5 cm above the lowest altitude at
+    which the marker, centred, was still too large for the frame (a real drone would not
+    land blind off a pad it cannot see the edges of; the firmware's blind landing from
+    there drifts a few cm).
+    The frame's size is the profile's camera (context.camera)."""
 
     PORTS = (
         Port("marker", str, description="marker name from the mission config"),

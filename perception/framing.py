@@ -55,20 +55,6 @@ class FrameCut:
         """The frame cuts the marker off on some side."""
         return bool(self.cut_u or self.cut_v)
 
-    def ambiguous(self, centre: tuple[float, float], width: int, height: int) -> bool:
-        """Whether, on an axis the marker fills, `centre` lies where the marker's centre could
-        be (so that no horizontal move shows which way it is: only a climb does). True when
-        the size is unknown."""
-        for cut, c, extent in ((self.cut_u, centre[0], width), (self.cut_v, centre[1], height)):
-            if cut != "both":
-                continue
-            if self.size_px is None:
-                return True
-            half = self.size_px / 2
-            if extent - half <= c <= half:
-                return True
-        return False
-
     def fits(self, centre: tuple[float, float], width: int, height: int) -> bool:
         """Whether the marker, centred on `centre`, would be wholly in the frame (False when
         its size is unknown)."""

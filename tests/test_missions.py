@@ -5,6 +5,7 @@ the CoBot near the pad centre. These run on both cores; they are the slowest tes
 
 from __future__ import annotations
 
+import math
 import statistics
 from pathlib import Path
 
@@ -24,12 +25,33 @@ PAD_MEDIAN_M = 0.06
 PAD_MAX_M = 0.12
 
 
+# Centring on home (result.json's centring_s, per marker: each CentreOnMarker that centred,
+# from its start to its hold): at most 10 s at the 95th percentile over the 20 seeds
+# (issue 30: low over the pad it hunted for 30-65 s). A flight that never centred on home
+# counts as endless.
+HOME_CENTRING_P95_S = 10.0
+
+
+def home_centring_p95(rows: list[dict]) -> float:
+    """The 95th percentile (nearest rank) over the flights of each flight's longest
+    centring on home."""
+    longest = sorted(max(r["centring_s"].get("home") or [math.inf]) for r in rows)
+    return longest[math.ceil(0.95 * len(longest)) - 1]
+
+
+def check_home_centring(rows: list[dict], p95_s: float = HOME_CENTRING_P95_S) -> None:
+    p95 = home_centring_p95(rows)
+    assert p95 <= p95_s, (f"centring on home p95 {p95:.2f} s > {p95_s} s: "
+                          + "; ".join(f"seed {r['seed']}: {r['centring_s'].get('home')}" for r in rows))
+
+
 def check_landed_on_pad(rows: list[dict], median_m: float = PAD_MEDIAN_M, max_m: float = PAD_MAX_M) -> None:
     assert all(r["status"] == "succeeded" for r in rows), summary(rows)
     assert all(r["found"] and r["centred"] and r["landed_on_cobot"] for r in rows), summary(rows)
     errors = [r["landing_error_m"] for r in rows]
     assert statistics.median(errors) <= median_m, summary(rows)
     assert max(errors) <= max_m, summary(rows)
+    check_home_centring(rows)
 
 
 @pytest.mark.parametrize("tree", ["cobot_search", "square_search", "lawnmower_search", "expanding_square_search"])
@@ -72,6 +94,7 @@ def test_target_removed_reports_not_found_and_still_lands_on_the_cobot():
     assert all(r["status"] == "not_found" and r["reason"] == "target not found" for r in rows), summary(rows)
     assert all(r["landed_on_cobot"] for r in rows), summary(rows)
     assert all(not r["found"] for r in rows)
+    check_home_centring(rows)
 
 
 def test_hand_written_lawnmower_xml_needs_no_new_python():

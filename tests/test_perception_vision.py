@@ -168,3 +168,27 @@ def test_bad_specs_raise_value_error_naming_marker_and_key(specs, text):
     with pytest.raises(ValueError) as err:
         Vision(specs)
     assert text in str(err.value)
+
+
+# --- a marker the frame cuts off (issue 30) ------------------------------------------------
+
+def test_a_cut_off_pad_is_centred_on_its_size_from_the_axis_that_shows_it_whole():
+    from perception.framing import frame_cut
+
+    # 480 px wide, cut off at the bottom of a 640x360 frame from v = 30: its centre is
+    # 240 px below its top edge, not the middle of the part in view (195).
+    cut = frame_cut((80, 30, 480, 330), (320.0, 190.0), 640, 360)
+    assert (cut.cut_u, cut.cut_v, cut.size_px) == ("", "high", 480.0)
+    assert (cut.u, cut.v) == (320.0, 270.0) and not cut.fills
+    assert not cut.fits((319.5, 218.7), 640, 360)
+    # top and bottom both cut: the v centre is unobservable, u is the blob's own
+    full = frame_cut((120, 0, 484, 360), (362.0, 179.5), 640, 360)
+    assert full.fills and full.cut_v == "both" and full.v is None and full.u == 362.0
+    # wholly in view: the detection's own centre; a 218 px pad fits when centred
+    whole = frame_cut((210, 110, 218, 218), (319.0, 219.0), 640, 360)
+    assert not whole.cut and (whole.u, whole.v) == (319.0, 219.0)
+    assert whole.fits((319.5, 218.7), 640, 360)
+    # cut on both axes with no size of this frame: the caller's size, else none
+    corner = frame_cut((0, 0, 200, 150), (90.0, 70.0), 640, 360)
+    assert corner.size_px is None and corner.u is None
+    assert frame_cut((0, 0, 200, 150), (90.0, 70.0), 640, 360, size_px=300.0).u == 200.0 - 150.0

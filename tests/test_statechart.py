@@ -235,7 +235,8 @@ def _fly(job: tuple[str, int]) -> dict:
     tree, seed = job
     r = sim_mission(tree, "office", seed=seed).run()
     return {"status": r.status, "on_cobot": r.landed_on_cobot, "landing": r.landing_error_m,
-            "time": r.mission_time_s, "seen": r.target_seen_s, "centred": r.centred}
+            "time": r.mission_time_s, "seen": r.target_seen_s, "centred": r.centred,
+            "home_centring_s": r.centring_s.get("home", [])}
 
 
 SEEDS = (0, 1)
@@ -260,6 +261,10 @@ def test_each_pattern_chart_flies_what_its_tree_flies(flown, name, seed):
     # predecessor's geometry, not its clock): up to two ticks a leg, 0.7 s over ten legs.
     assert abs(chart_run["seen"] - tree_run["seen"]) < 1.0
     assert abs(chart_run["time"] - tree_run["time"]) < 1.5
+    # The chart centres on home with its tree's ReturnHome (return_home.xml), whose 20-seed
+    # bound tests/test_missions.py holds on the tree: the chart's centring is as prompt.
+    from tests.test_missions import HOME_CENTRING_P95_S
+    assert chart_run["home_centring_s"] and max(chart_run["home_centring_s"]) <= HOME_CENTRING_P95_S
 
 
 def test_a_chart_inside_a_tree_and_its_log_replay_identically(tmp_path):
