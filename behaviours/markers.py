@@ -64,8 +64,8 @@ class CentreOnMarker(MissionLeaf):
     leaf centres on the marker's size instead (perception.framing: half its width from the
     visible edge; square pads and discs are as tall as wide). Where it fills the frame from
     edge to edge its centre on that axis is unobservable: the leaf counts no such frame as
-    centred and descends no further. A descent ends 5 cm above the lowest altitude at
-    which the marker, centred, was still too large for the frame (a real drone would not
+    centred and descends no further. A descent ends (within 5 cm) at the highest altitude
+    at which the marker, centred, was seen too large for the frame (a real drone would not
     land blind off a pad it cannot see the edges of; the firmware's blind landing from
     there drifts a few cm).
     The frame's size is the profile's camera (context.camera)."""
@@ -161,8 +161,8 @@ class CentreOnMarker(MissionLeaf):
             self._size_px = cut.size_px
         fits = cut.fits(centre, camera.width, camera.height)
         if cut.size_px is not None and not fits:
-            # too low to see it whole when centred: the descent ends this much higher
-            self._floor_m = max(self._floor_m, altitude_m + ALTITUDE_TOLERANCE_M)
+            # too low to see it whole when centred: the descent ends no lower than here
+            self._floor_m = max(self._floor_m, altitude_m)
         if not cut.cut or (not cut.fills and (fits or cut.size_px is None)):
             return (found.u, found.v), False
         u = found.u if cut.u is None else cut.u
