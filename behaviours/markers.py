@@ -70,6 +70,8 @@ class CentreOnMarker(MissionLeaf):
     there drifts a few cm).
     The frame's size is the profile's camera (context.camera)."""
 
+    FLIGHT_NEEDED = "flying"      # it steers the drone over the marker; it never lands
+    FLIGHT_AFTER = "unchanged"
     PORTS = (
         Port("marker", str, description="marker name from the mission config"),
         Port("threshold_px", float, 50.0, "success radius (px) around the centring point: the camera's principal point (config centre)", minimum=0.0, maximum=1000.0),

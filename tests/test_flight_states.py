@@ -115,6 +115,11 @@ def test_certainly_grounded_legs_are_refused_through_any_control(tmp_path, body)
     assert said is not None and "FlyLeg needs the drone flying" in said
 
 
+def test_a_centring_before_the_take_off_is_refused(tmp_path):
+    said = refusal(tmp_path, """    <Sequence><CentreOnMarker marker="home"/><TakeOff/></Sequence>""")
+    assert said is not None and "CentreOnMarker needs the drone flying" in said
+
+
 @pytest.mark.parametrize("body", [
     # the TakeOff may be skipped: known only in flight
     """    <Fallback><Sequence><ScriptCondition code="false"/><TakeOff/></Sequence><FlyLeg distance="1"/></Fallback>""",
