@@ -223,11 +223,13 @@ def test_replay_every_kernel_on_the_command_line(tmp_path, monkeypatch, capsys):
     """`cosearch replay --every-kernel` prints one verdict a cell, the replay's own lines
     under a diverged one (two cells here: the format-1 golden replays on the recorder's
     path, not on the SSE4.2 IPP path), and refuses a bad file in one sentence."""
+    import mission.cli.logs as log_cli
     import mission.kernel_matrix as matrix
     from mission.cli import main
 
     chosen = [c for c in cells() if c.name in ("default", "ipp-sse42")]
     monkeypatch.setattr(matrix, "cells", lambda: chosen)
+    monkeypatch.setattr(log_cli, "cells", lambda: chosen)     # where the command reads it
     code = main(["replay", "--every-kernel", str(FORMAT1)])
     lines = capsys.readouterr().out.splitlines()
     verdicts = [line.split()[:2] for line in lines if not line.startswith(" ")]
