@@ -12,13 +12,16 @@ controller, configs/paper.yaml) is flown over the same 20 seeds, and the score i
     ((mean - 9.40) / 0.82)^2 + ((sd - 0.82) / 0.82)^2
 
 on the whole-second clock (mission.sweep.paper_clock). Task 3 is not looked at: it is the
-held-out check. The table it prints is what docs/RESULTS.md quotes.
+held-out check. With `--out DIR` the candidates' profiles, configs and sweep folders are
+kept in DIR beside `calibration.json` (which folder is which scale), which
+`python -m mission.results_tables drift_fit --runs DIR` makes docs/results/drift_fit.md of.
 """
 
 from __future__ import annotations
 
 import argparse
 import copy
+import json
 import sys
 import tempfile
 from pathlib import Path
@@ -32,6 +35,7 @@ from robots.schema import load_yaml
 
 GRID_S = (0.005, 0.01, 0.02, 0.03)
 CORRELATIONS = ((2.0, 5.0),)
+CALIBRATION = "calibration.json"     # in --out: the fit's trials, seed and one entry per candidate
 
 
 def drift_model(scale: float, correlation: tuple[float, float], base: dict) -> dict:
@@ -64,7 +68,7 @@ def evaluate(scale: float, correlation: tuple[float, float], trials: int, seed: 
     result = run_sweep(SweepSpec("paper-forward", trials=trials, seed=seed, controller="paper",
                                  config=str(config_path), keep_logs="none"), folder / tag, jobs=jobs)
     clock, exact = result.summary["paper_clock_s"], result.summary["paper_time_s"]
-    return {"scale": scale, "correlation": correlation, "successes": result.summary["successes"],
+    return {"scale": scale, "correlation": correlation, "folder": tag, "successes": result.summary["successes"],
             "clock_mean": clock["mean"], "clock_sd": clock["sd"], "exact_mean": exact["mean"],
             "exact_sd": exact["sd"], "score": score(clock["mean"], clock["sd"]) if clock["n"] else float("inf")}
 
@@ -75,13 +79,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--scales", type=float, nargs="+", default=list(GRID_S))
+    parser.add_argument("--out", type=Path, default=None,
+                        help="keep the candidates' sweeps here, with calibration.json (default: a temporary folder)")
     args = parser.parse_args(argv)
     rows = []
     with tempfile.TemporaryDirectory(prefix="cosearch-calibrate-") as tmp:
+        folder = args.out if args.out is not None else Path(tmp)
+        folder.mkdir(parents=True, exist_ok=True)
         for correlation in CORRELATIONS:
             for scale in args.scales:
-                row = evaluate(scale, correlation, args.trials, args.seed, args.jobs, Path(tmp))
+                row = evaluate(scale, correlation, args.trials, args.seed, args.jobs, folder)
                 rows.append(row)
+                (folder / CALIBRATION).write_text(json.dumps(
+                    {"trials": args.trials, "seed": args.seed, "candidates": rows}, indent=2) + "\n")
                 print(f"s={row['scale']:<6g} corr={row['correlation']} {row['successes']}/{args.trials} "
                       f"clock {row['clock_mean']:.2f} sd {row['clock_sd']:.2f}  exact {row['exact_mean']:.2f} "
                       f"sd {row['exact_sd']:.2f}  score {row['score']:.2f}", flush=True)
