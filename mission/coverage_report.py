@@ -18,16 +18,26 @@ def _pct(values: list[float], q: float) -> float:
     return float(np.percentile(np.asarray(values, float), q))
 
 
+def found_figures(rows: list[dict]) -> dict:
+    """Of an object search's trials: those with a target placed, those that found it in the
+    area it lies in (`right`) and those that did not (`misses`), and over the right ones
+    the map errors (cm) and times to find (s)."""
+    placed = [r for r in rows if r.get("true_area")]
+    right = [r for r in placed if r.get("found_in") == r["true_area"]]
+    return {"placed": placed, "right": right,
+            "misses": [r for r in placed if r.get("found_in") != r["true_area"]],
+            "map_error_cm": [r["map_error_m"] * 100 for r in right if r.get("map_error_m") is not None],
+            "time_to_find_s": [r["time_to_find_s"] for r in right if r.get("time_to_find_s") is not None]}
+
+
 def row(folder: Path) -> str:
     summary = json.loads((folder / "summary.json").read_text())
     rows = [json.loads(line) for line in (folder / "trials.jsonl").read_text().splitlines() if line]
     o = summary.get("object_search", {})
-    placed = [r for r in rows if r.get("true_area")]
-    right = [r for r in placed if r.get("found_in") == r["true_area"]]
-    misses = [r for r in placed if r.get("found_in") != r["true_area"]]
+    found = found_figures(rows)
+    placed, right, misses = found["placed"], found["right"], found["misses"]
     why = "; ".join(f"seed {r['seed']}: {r['status']}, {r.get('areas_short') or 'no area short'}" for r in misses)
-    err = [r["map_error_m"] * 100 for r in right if r.get("map_error_m") is not None]
-    find = [r["time_to_find_s"] for r in right if r.get("time_to_find_s") is not None]
+    err, find = found["map_error_cm"], found["time_to_find_s"]
     truth = [r["searched_truth_min_pct"] for r in rows if r.get("searched_truth_min_pct") is not None]
     ratio = [r["searched_path_ratio_max"] for r in rows if r.get("searched_path_ratio_max") is not None]
     task = summary["task"].replace(str(Path.cwd()) + "/", "")

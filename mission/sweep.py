@@ -145,6 +145,45 @@ def read_rows(path: Path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
+def _typed(text: str) -> Any:
+    """One trials.csv cell as the value the sweep wrote (_csv_value's inverse): '' None,
+    True/False a bool, a number an int or float, anything else the text."""
+    if text == "":
+        return None
+    if text in ("True", "False"):
+        return text == "True"
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
+
+
+def load_sweep(folder: Path) -> SweepResult:
+    """A finished (or interrupted) sweep read back from its folder: the spec from
+    sweep.json, the rows from trials.csv (typed again) and summary.json; SweepError naming
+    the folder and what it lacks for anything else."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise SweepError(f"{folder}: no such folder; expected a sweep's folder (sweep.json, trials.csv, "
+                         "summary.json) as cosearch sweep writes it")
+    missing = [name for name in (SWEEP_STATE, "trials.csv", "summary.json") if not (folder / name).is_file()]
+    if missing:
+        raise SweepError(f"{folder}: has no {' or '.join(missing)}; expected a sweep's folder as cosearch sweep "
+                         "writes it")
+    try:
+        identity = json.loads((folder / SWEEP_STATE).read_text(encoding="utf-8"))["spec"]
+        summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
+        spec = SweepSpec(**{**identity, "faults": tuple(identity["faults"]), "leaves": tuple(identity["leaves"])},
+                         trials=summary["trials_requested"])
+        rows = [{k: _typed(v) for k, v in row.items()} for row in read_rows(folder / "trials.csv")]
+    except (OSError, ValueError, KeyError, TypeError, csv.Error):
+        raise SweepError(f"{folder}: its {SWEEP_STATE}, summary.json or trials.csv is not one this version of "
+                         "cosearch sweep writes") from None
+    return SweepResult(spec, folder, rows, summary, bool(summary.get("interrupted")), summary.get("versions", {}))
+
+
 def versions() -> dict:
     from importlib import metadata
 
@@ -366,4 +405,4 @@ def run_paper(trials: int, seed: int, out: Path, *, jobs: int | None = None, noi
 
 
 __all__ = ["PAPER_CONFIG", "SweepSpec", "SweepResult", "SweepError", "TASKS", "PAPER_TASKS", "PAPER_ROWS", "trial_seeds",
-           "run_sweep", "run_paper", "summarise", "stats", "read_rows", "run_trial", "validate", "csv_fields"]
+           "run_sweep", "run_paper", "summarise", "stats", "read_rows", "load_sweep", "run_trial", "validate", "csv_fields"]
