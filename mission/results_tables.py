@@ -45,6 +45,7 @@ import numpy as np
 from logs.reader import McapLog
 from mission import object_sweep
 from mission.calibrate import CALIBRATION, score
+from mission.cli.common import positive_int
 from mission.coverage_report import found_figures
 from mission.kernel_matrix import cells as kernel_cells
 from mission.sweep import SweepResult, load_sweep, versions
@@ -370,7 +371,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--runs", type=Path, default=None, help="the folder holding the table's sweep folders")
     parser.add_argument("--out", type=Path, default=None, help="write the Markdown here (default: print it)")
     parser.add_argument("--log", type=Path, default=GOLDEN_LOG, help="portable_numerics: the log (default the golden)")
-    parser.add_argument("--frames", type=int, default=None, help="portable_numerics: only the first N frames")
+    parser.add_argument("--frames", type=positive_int, default=None, help="portable_numerics: only the first N frames")
     parser.add_argument("--cells", default=None, help="portable_numerics: only these cells, comma-separated")
     args = parser.parse_args(argv)
     try:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import re
+from pathlib import Path
 
 import pytest
 
@@ -214,3 +215,18 @@ def test_portable_numerics_table_from_a_few_golden_frames(tmp_path, capsys):
     assert rows[1][1:] == ["0 (none of 1 cells: ipp-off)", "0"]
     assert main(["portable_numerics", "--cells", "default,nosuch"]) == 2
     assert "--cells default,nosuch: expected default and at least one other of default" in capsys.readouterr().err
+
+
+DOCS = Path(__file__).resolve().parent.parent / "docs"
+# Another engineer's: make bench is to write it (until then its comment says no command does).
+NOT_YET_WRITTEN = {"benchmarks.md"}
+
+
+def test_every_results_table_names_the_command_that_wrote_it_and_is_included():
+    included = {m for page in DOCS.glob("*.md")
+                for m in re.findall(r'--8<-- "results/([^"]+)"', page.read_text(encoding="utf-8"))}
+    tables = {p.name for p in (DOCS / "results").glob("*.md")}
+    assert included == tables, "a table no page includes, or an include of no table"
+    for name in sorted(tables - NOT_YET_WRITTEN):
+        first = (DOCS / "results" / name).read_text(encoding="utf-8").splitlines()[0]
+        assert first.startswith("<!-- written by: ") and first.endswith(" -->"), f"{name}: {first[:80]}"
