@@ -365,7 +365,8 @@ def write(name: str, argv: list[str], args: argparse.Namespace) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("name", choices=(*TABLES, "portable_numerics", "odometry-shifts"),
                         help="the table (odometry-shifts: one cell's shifts as JSON, what portable_numerics runs)")
     parser.add_argument("--runs", type=Path, default=None, help="the folder holding the table's sweep folders")

@@ -116,9 +116,10 @@ def test_drift_fit_table_marks_the_best_score(tmp_path, capsys):
     (folder / calibrate.CALIBRATION).write_text(json.dumps({"trials": 2, "seed": 0, "candidates": candidates}))
     rows = table_rows(generate("drift_fit", tmp_path / "runs", tmp_path, capsys))
     # ((9.5 - 9.40) / 0.82)^2 + ((0.71 - 0.82) / 0.82)^2 = 0.03, the best; the others 1.06 and 37.5.
-    assert [(r[0], r[2], r[3], r[6]) for r in rows] == [("0.005", "10.00", "1.41", f"{calibrate.score(10, 2 ** 0.5):.2f}"),
-                                                        ("**0.01**", "9.50", "0.71", f"**{calibrate.score(9.5, 0.5 ** 0.5):.2f}**"),
-                                                        ("0.02", "14.00", "2.83", f"{calibrate.score(14, 8 ** 0.5):.2f}")]
+    scores = [f"{calibrate.score(mean, sd):.2f}" for mean, sd in ((10, 2 ** 0.5), (9.5, 0.5 ** 0.5), (14, 8 ** 0.5))]
+    assert [(r[0], r[2], r[3], r[6]) for r in rows] == [("0.005", "10.00", "1.41", scores[0]),
+                                                        ("**0.01**", "9.50", "0.71", f"**{scores[1]}**"),
+                                                        ("0.02", "14.00", "2.83", scores[2])]
 
 
 def test_statecharts_table_sets_each_chart_beside_its_tree(tmp_path, capsys):
