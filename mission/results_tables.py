@@ -265,6 +265,8 @@ def cosearch_method(runs: Path) -> tuple[str, list[str]]:
     rows = [["succeeded", f"{n}/{n}", _succeeded(r)],
             ["paper clock, exact (forward leg start -> Land)", "<= 10 s mean", clock],
             ["spread", "sd <= 1 s", f"{_stat(r, 'paper_time_s', 'sd', digits=2)} s"],
+            ["paper clock, whole seconds (as the paper's log stamped them)", "-",
+             f"mean {_stat(r, 'paper_clock_s', 'mean', digits=2)} s, sd {_stat(r, 'paper_clock_s', 'sd', digits=2)} s"],
             ["landed on the CoBot", f"{n}/{n}", f"{_landed(r)}/{n}"],
             ["landing error on the pad", "p95 <= 5 cm",
              f"median {_stat(r, 'landing_error_m', 'median', 100)} cm, p95 {_stat(r, 'landing_error_m', 'p95', 100)} "

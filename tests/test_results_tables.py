@@ -87,6 +87,9 @@ def test_cosearch_method_table_gives_the_sweep_s_figures(forward_return, tmp_pat
     exact = summary["paper_time_s"]
     assert rows["paper clock, exact (forward leg start -> Land)"][1].startswith(f"{exact['mean']:.2f} s (median ")
     assert rows["spread"][1] == f"{exact['sd']:.2f} s"
+    clock = summary["paper_clock_s"]
+    assert rows["paper clock, whole seconds (as the paper's log stamped them)"][1] == (
+        f"mean {clock['mean']:.2f} s, sd {clock['sd']:.2f} s")
     assert rows["landing error on the pad"][1].startswith(f"median {summary['landing_error_m']['median'] * 100:.1f} cm")
 
 
