@@ -24,13 +24,14 @@ import copy
 import json
 import sys
 import tempfile
+from importlib import resources
 from pathlib import Path
 
 import yaml
 
 from mission.sweep import PAPER_CONFIG, SweepSpec, run_sweep
 from mission.sweep_report import PAPER_RESULTS
-from robots.profiles import profile_names
+
 from robots.schema import load_yaml
 
 GRID_S = (0.005, 0.01, 0.02, 0.03)
@@ -54,8 +55,6 @@ def score(mean: float, sd: float) -> float:
 
 def evaluate(scale: float, correlation: tuple[float, float], trials: int, seed: int, jobs: int,
              folder: Path) -> dict:
-    from importlib import resources
-    assert "ardrone2" in profile_names()
     profile = load_yaml(Path(str(resources.files("robots") / "platforms" / "ardrone2.yaml")))
     profile["drift"]["calibrated"] = drift_model(scale, correlation, profile["drift"]["calibrated"])
     tag = f"s{scale:g}-c{correlation[0]:g}-{correlation[1]:g}"

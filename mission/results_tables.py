@@ -237,7 +237,7 @@ def drift_fit(runs: Path) -> tuple[str, list[str]]:
     scored = []
     for scale, name in candidates:
         result = _folder(folder, name, _task_is("paper-forward", controller="paper"))
-        clock, exact = result.summary["paper_clock_s"], result.summary["paper_time_s"]
+        clock = result.summary["paper_clock_s"]
         scored.append((scale, result, score(clock["mean"], clock["sd"]) if clock["n"] else math.inf))
     best = min(s for _, _, s in scored)
     rows = []
