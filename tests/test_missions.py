@@ -112,15 +112,17 @@ def test_hand_written_lawnmower_xml_needs_no_new_python():
 
 
 
-@pytest.mark.parametrize("tree,world", [("forward_return_land", "paper"), ("cobot_search", "office")])
-def test_noise_free_missions_land_on_the_pad(tree, world):
+# Noise-free landings, measured on seeds 0-2 (2026-12-24): forward_return_land 4.32-4.47 cm,
+# cobot_search 2.82 cm on each; bounded at 1.5x the worst.
+@pytest.mark.parametrize("tree,world,max_m", [("forward_return_land", "paper", 0.067), ("cobot_search", "office", 0.042)])
+def test_noise_free_missions_land_on_the_pad(tree, world, max_m):
     """`--noise none` is where users start debugging a tree: with no drift to nudge it, the
     descent onto the pad must still finish, not hover in the gain-scaled dead band."""
     from mission.missions import sim_mission
 
     result = sim_mission(tree, world, seed=0, noise="none").run()
     assert result.status == "succeeded" and result.landed_on_cobot, (result.reason, result.mission_time_s)
-    assert result.landing_error_m < 0.10
+    assert result.landing_error_m < max_m, result.landing_error_m
 
 
 def test_scripted_search_flies_its_loop_of_legs_and_lands():
