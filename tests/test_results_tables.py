@@ -93,6 +93,26 @@ def test_cosearch_method_table_gives_the_sweep_s_figures(forward_return, tmp_pat
     assert rows["landing error on the pad"][1].startswith(f"median {summary['landing_error_m']['median'] * 100:.1f} cm")
 
 
+def committed_rows(name: str) -> dict[str, list[str]]:
+    """The rows of the table the docs hold now, by their first cell."""
+    text = (Path(__file__).resolve().parent.parent / "docs" / "results" / f"{name}.md").read_text()
+    return {r[0]: r[1:] for r in table_rows(text)}
+
+
+def test_today_s_flights_lie_within_the_committed_cosearch_method_figures(forward_return):
+    """RESULTS cannot drift from the code unseen: two flights of today's code fall inside the
+    committed 200-trial range (min..max of the exact clock, widened by 10 %; landing within
+    1.5x the committed max)."""
+    measured = committed_rows("cosearch_method")
+    clock = re.search(r"min ([0-9.]+), max ([0-9.]+)", measured["paper clock, exact (forward leg start -> Land)"][1])
+    landing = re.search(r"max ([0-9.]+) cm", measured["landing error on the pad"][1])
+    low, high = float(clock.group(1)) * 0.9, float(clock.group(2)) * 1.1
+    for row in load_sweep(forward_return / "forward-return-improved").rows:
+        assert row["success"] and row["landed_on_cobot"], row
+        assert low <= row["paper_time_s"] <= high, (row["paper_time_s"], low, high)
+        assert row["landing_error_m"] * 100 <= float(landing.group(1)) * 1.5, row["landing_error_m"]
+
+
 def test_drift_fit_table_from_what_calibrate_keeps(tmp_path, capsys):
     """python -m mission.calibrate --out keeps its sweeps (here one flight); the table is
     written from them."""
@@ -106,6 +126,9 @@ def test_drift_fit_table_from_what_calibrate_keeps(tmp_path, capsys):
     assert row[0] == "**0.01**" and row[1] == f"{candidate['successes']}/1"
     assert row[2] == f"{candidate['clock_mean']:.2f}" and row[4] == f"{candidate['exact_mean']:.2f}"
     assert row[6] == f"**{candidate['score']:.2f}**"
+    # ... and today's flight lies within the committed calibration's spread at this scale
+    mean, sd = (float(x) for x in (committed_rows("drift_fit")["**0.01**"][3], committed_rows("drift_fit")["**0.01**"][4]))
+    assert abs(candidate["exact_mean"] - mean) <= 3 * sd, (candidate["exact_mean"], mean, sd)
 
 
 def test_drift_fit_table_marks_the_best_score(tmp_path, capsys):
