@@ -56,8 +56,16 @@ class CentreOnMarker(MissionLeaf):
     steers on to where the odometry last put it (an overshoot, a gust), or hovers when
     there is no odometry.
 
-    While descending below the reference altitude a pixel-gain controller's error is
-    scaled down by control.descent.DescentScaling (the paper's k would oscillate there).
+    With brake (default true) and a law without damping (kd 0: the paper's P), a frame in
+    which navdata's speed toward the marker would carry the drone past it even after a
+    hover command is a hover command: the firmware's brake is the only damping such a law
+    gets, and its own small command toward the marker let a fast arrival coast on past it
+    and swing back and forth (forward_return_land comes home at 1.4 m/s). The paper's own
+    trees set brake false, as published.
+
+    While descending below the reference altitude a pixel-gain controller's error and its
+    hover radius are scaled down by control.descent.DescentScaling (the paper's k would
+    oscillate there), so it hovers exactly where the marker is within threshold_px.
 
     A marker too large to be seen whole when centred (a pad low under the camera) is cut off
     by the frame's edge, and the middle of the part in view is not its centre: there the
@@ -77,6 +85,8 @@ class CentreOnMarker(MissionLeaf):
         Port("threshold_px", float, 50.0, "success radius (px) around the centring point: the camera's principal point (config centre)", minimum=0.0, maximum=1000.0),
         Port("hold_frames", int, 3, "consecutive frames within the threshold", minimum=1, maximum=100000),
         Port("lost_timeout", float, 2.0, "seconds without the marker before failing", minimum=0.0, maximum=3600.0),
+        Port("brake", bool, True, "hover (the firmware brakes) while arriving too fast to stop over the marker; "
+             "only for a law without damping (kd 0, the paper's)"),
         Port("descend_to", float, 0.0, "also descend to this altitude (m) while centring; 0 = hold",
              minimum=0.0, maximum=10.0),
     )
@@ -146,14 +156,23 @@ class CentreOnMarker(MissionLeaf):
             return Status.SUCCESS      # no command: the next node (or the runner's hover) flies
         aim = marker_uv
         gains = self._controller.gains
+        if self.port("brake") and gains.kd == 0 and self.would_overshoot(
+                *self.context.metres_from_pixel(*marker_uv, nav.altitude_m)):
+            # A law with no damping (the paper's P) arriving fast: hover, the firmware brakes
+            # (an all-zero command only: with a climb rate the firmware would not hover).
+            self.command(VelocityCommand.hover())
+            self.feedback_message = f"braking over {marker}: {error:.0f} px"
+            return Status.RUNNING
         attitude = self.frame_attitude()
         if gains.level_with_attitude and attitude is not None:
             aim = level_pixel(aim, attitude, gains.focal_px)   # before the altitude scaling
         if descend_to > 0 and nav.altitude_m < REFERENCE_ALTITUDE_M and not gains.metric:
             # A pixel-gain law (the paper's) needs the descent's gain scaling; metric gains
             # already turn pixels into metres at this altitude.
-            aim = self._descent.aim(aim, gains.centre, nav.altitude_m, threshold, dt)
-        command = self._controller.command(aim, dt, nav.altitude_m, velocity=nav.velocity)
+            aim, hover_px = self._descent.aim(aim, gains.centre, nav.altitude_m, threshold, dt)
+        else:
+            hover_px = threshold
+        command = self._controller.command(aim, dt, nav.altitude_m, velocity=nav.velocity, hover_px=hover_px)
         if climb:
             command = VelocityCommand(command.vx, command.vy, climb, command.yaw_rate)
         self.command(command)

@@ -3,6 +3,8 @@ blackboard, detections from Vision, and the tick's one velocity command."""
 
 from __future__ import annotations
 
+import math
+
 from typing import Any, ClassVar
 
 from behaviours.base import Leaf
@@ -113,6 +115,17 @@ class MissionLeaf(Leaf):
         self.command(controller.command(target, self.context.frame_period_s, altitude, imagined=far,
                                         attitude=self.frame_attitude(), velocity=nav.velocity), record=False)
         return False
+
+    def would_overshoot(self, forward_m: float, left_m: float) -> bool:
+        """True when the drone's speed toward a point (forward, left) metres away in the
+        body frame (navdata's velocity estimate) would carry it past the point even if it
+        hovered now: the firmware's hover brake needs SpeedModel.brake_distance to stop."""
+        distance = math.hypot(forward_m, left_m)
+        if distance <= 0.0:
+            return True
+        vx, vy = self.observation.navdata.velocity
+        toward = (vx * forward_m + vy * left_m) / distance
+        return toward > 0.0 and self.context.speed.brake_distance(toward) >= distance
 
     def grounded(self) -> bool:
         """True (FAILURE the caller should return, with the reason as feedback) when the

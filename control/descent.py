@@ -2,9 +2,15 @@
 
 Pixels per metre grow as the drone descends (f / altitude), so a P law on pixel error has a
 loop gain that grows with 1 / altitude and oscillates low down. Below the reference
-altitude the error is fed to the controller as it would look from the reference altitude:
+altitude the error is fed to the controller as it would look from the reference altitude,
+and so is the success threshold, which the paper's law hovers inside:
 
     e_scaled = e * altitude / reference_altitude
+    hover_scaled = threshold * altitude / reference_altitude
+
+(the controller then hovers exactly where the marker is within the threshold; with the
+unscaled hover radius it parked the drone up to threshold / scale out, beyond the leaf's
+success radius, where a steady drift held it: object_search's slow centrings).
 
 A marker that then sits still outside the success threshold for `stuck_s` (the scaled
 error inside the controller's hover band, the firmware's brake holding the drone there)
@@ -39,16 +45,18 @@ class DescentScaling:
         self._still_s = 0.0
 
     def aim(self, marker_uv: PixelPoint, centre: PixelPoint, altitude_m: float, threshold_px: float,
-            dt_s: float) -> PixelPoint:
-        """The pixel to hand the controller this frame (marker_uv itself above the
-        reference altitude or when the marker is stuck outside the threshold)."""
+            dt_s: float) -> tuple[PixelPoint, float]:
+        """The pixel to hand the controller this frame and its hover radius (marker_uv
+        and threshold_px themselves above the reference altitude or when the marker is
+        stuck outside the threshold)."""
         g = self.gains
         error = math.hypot(marker_uv[0] - centre[0], marker_uv[1] - centre[1])
         stuck = self._stuck(marker_uv, error > threshold_px, dt_s)
         if altitude_m >= g.reference_altitude_m or stuck:
-            return marker_uv
+            return marker_uv, threshold_px
         scale = max(altitude_m, g.min_altitude_m) / g.reference_altitude_m
-        return (centre[0] + (marker_uv[0] - centre[0]) * scale, centre[1] + (marker_uv[1] - centre[1]) * scale)
+        scaled = (centre[0] + (marker_uv[0] - centre[0]) * scale, centre[1] + (marker_uv[1] - centre[1]) * scale)
+        return scaled, threshold_px * scale
 
     def _stuck(self, uv: PixelPoint, outside: bool, dt_s: float) -> bool:
         if not outside:

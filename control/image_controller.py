@@ -205,6 +205,7 @@ class PidController:
         imagined: bool = False,
         attitude: Optional[tuple[float, float]] = None,
         velocity: Optional[tuple[float, float]] = None,
+        hover_px: Optional[float] = None,
     ) -> VelocityCommand:
         """Command for this frame. target_uv None (nothing to fly to) hovers and resets.
 
@@ -215,7 +216,9 @@ class PidController:
         velocity: the platform's own body-frame (forward, left) velocity estimate, m/s
         (navdata), used by metric gains as the derivative of the measurement (a static
         target's error changes at minus the drone's velocity): current where the image is
-        ~0.1 s late, and there from the first frame of an approach.
+        ~0.1 s late, and there from the first frame of an approach. hover_px: this frame's
+        hover radius instead of threshold_px, with hover_inside_threshold (an error scaled by
+        control.descent comes with its scaled radius).
         """
         g = self.gains
         if not (math.isfinite(dt_s) and dt_s > 0):
@@ -244,7 +247,7 @@ class PidController:
             self.terms = ControlTerms(feedforward=_pair(ff), saturated=saturated)
             return VelocityCommand(vx=out[0], vy=out[1])
 
-        if g.hover_inside_threshold and math.hypot(e_u, e_v) <= g.threshold_px:
+        if g.hover_inside_threshold and math.hypot(e_u, e_v) <= (g.threshold_px if hover_px is None else hover_px):
             # Hover (paper). Keep the integral, drop the derivative memory: no kick on leaving.
             self._last_measurement = None
             self._last_error_px = None

@@ -45,9 +45,11 @@ class PaperController:
 
     def command(self, target_uv: Optional[PixelPoint], dt_s: float, altitude_m: Optional[float] = None, *,
                 imagined: bool = False, attitude: Optional[tuple[float, float]] = None,
-                velocity: Optional[tuple[float, float]] = None) -> VelocityCommand:
+                velocity: Optional[tuple[float, float]] = None,
+                hover_px: Optional[float] = None) -> VelocityCommand:
         """The command for this frame; dt_s, altitude_m, imagined, attitude and velocity do not enter
-        the paper's law (they are the interface's). None hovers."""
+        the paper's law (they are the interface's). None hovers. hover_px: this frame's hover
+        radius instead of the threshold (a scaled error's, control.descent)."""
         if not (math.isfinite(dt_s) and dt_s > 0):
             raise ValueError(f"dt_s must be a positive finite number of seconds, got {dt_s!r}")
         if target_uv is None:
@@ -55,7 +57,7 @@ class PaperController:
         error_x, error_y = self.error_px(target_uv)
         if not (math.isfinite(error_x) and math.isfinite(error_y)):
             raise ValueError(f"target_uv must be finite pixels, got {target_uv!r}")
-        if math.hypot(error_x, error_y) <= self.gains.threshold_px:
+        if math.hypot(error_x, error_y) <= (self.gains.threshold_px if hover_px is None else hover_px):
             self.terms = ControlTerms()
             return VelocityCommand.hover()
         k = self.gains.kp

@@ -200,9 +200,10 @@ PAPER_SEARCH_M = 3.0           # the forward leg; the marker is 2.0 m ahead (6.2
 
 def paper_centre(marker: str) -> Behaviour:
     """Navigation to a marker in the vision frame (4.3.1): toward its centre until it is
-    within the 50 px threshold (the first frame inside counts)."""
+    within the 50 px threshold (the first frame inside counts), by the P law alone (no
+    arrival brake: the paper's law has none)."""
     return CentreOnMarker(name=f"CentreOn{marker.capitalize()}", marker=marker, threshold_px=PAPER_THRESHOLD_PX,
-                          hold_frames=1)
+                          hold_frames=1, brake=False)
 
 
 def paper_centre_on_marker(altitude: float = 1.0) -> Behaviour:

@@ -171,6 +171,33 @@ def test_the_runner_ticks_like_bt_cpp_tick_once():
 
 
 
+def _fast_arrival(brake: bool) -> tuple[float, float]:
+    """Fly at the target 2 m ahead at 400 px of imagined offset (0.9 m/s), centre on it:
+    (how far past it the drone went, seconds to centre), noise-free."""
+    from mission.bt import ForceFailure, ReactiveFallback
+    reach = ReactiveFallback([MarkerVisible(marker="target"),
+                              ForceFailure(FlyLeg(direction="forward", distance=3.0, offset_px=400.0))])
+    tree = Sequence([TakeOff(), reach, CentreOnMarker(marker="target", brake=brake), Land()])
+    mission = sim_mission(tree, "paper", noise="none")
+    target_x = mission.sim.world.marker("target").x
+    past = []
+    mission.runner.observers.append(lambda tick: past.append(tick.truth.drone.x - target_x))
+    result = mission.run()
+    assert result.status == "succeeded", result.reason
+    return max(past), result.centring_s["target"][0]
+
+
+def test_a_fast_arrival_brakes_over_the_marker_instead_of_swinging_past_it():
+    # The paper's P law has no damping: arriving fast, its small command toward the marker
+    # lets the drone coast on (the velocity pole is 0.58 /s) and swing back. Hovering while
+    # navdata's speed would carry it past lets the firmware brake. Measured: 0.14 m past
+    # and centred in 0.40 s with the brake, 0.43 m and 0.53 s without.
+    braked_past, braked_s = _fast_arrival(brake=True)
+    coasted_past, coasted_s = _fast_arrival(brake=False)
+    assert coasted_past > 0.3 and braked_past < 0.5 * coasted_past, (braked_past, coasted_past)
+    assert braked_s < coasted_s
+
+
 @pytest.mark.parametrize("seed", [0, 2, 3])
 def test_a_pad_lost_low_during_the_descent_is_steered_back_to_at_the_tuned_gain(seed):
     # The Tello comes home fast and overshoots the pad on the way down. With 0.1 s of video

@@ -337,17 +337,31 @@ def test_paper_controller_is_equations_1_to_4():
     assert controller("improved", focal_px=510.0).gains.focal_px == 510.0
 
 
-def test_descent_scaling_scales_below_the_reference_altitude_and_frees_a_stuck_drone():
+def test_descent_scaling_scales_error_and_hover_radius_below_the_reference_altitude():
     from control import DescentScaling
     d = DescentScaling()
     centre = (320.0, 180.0)
-    assert d.aim((420.0, 180.0), centre, 1.2, 50.0, DT) == (420.0, 180.0)
-    assert d.aim((420.0, 180.0), centre, 0.5, 50.0, DT) == pytest.approx((370.0, 180.0))
-    # still 80 px out for a second at 0.5 m: the scaled 40 px would hover for ever
+    assert d.aim((420.0, 180.0), centre, 1.2, 50.0, DT) == ((420.0, 180.0), 50.0)
+    aim, hover_px = d.aim((420.0, 180.0), centre, 0.5, 50.0, DT)
+    assert aim == pytest.approx((370.0, 180.0)) and hover_px == pytest.approx(25.0)
+    # 60 px out at 0.5 m is outside the 50 px success radius: the paper's law must not hover
+    # there (with the unscaled radius the scaled 30 px would sit inside its 50 px band)
+    paper = controller("paper", focal_px=700.0)
+    aim, hover_px = DescentScaling().aim((380.0, 180.0), centre, 0.5, 50.0, DT)
+    assert paper.command(aim, DT, hover_px=hover_px).vy < 0.0
+    assert paper.command(aim, DT) == VelocityCommand.hover()
+    aim, hover_px = DescentScaling().aim((360.0, 180.0), centre, 0.5, 50.0, DT)     # 40 px: inside
+    assert paper.command(aim, DT, hover_px=hover_px) == VelocityCommand.hover()
+
+
+def test_descent_scaling_frees_a_drone_stuck_outside_the_threshold():
+    from control import DescentScaling
+    centre = (320.0, 180.0)
+    # still 80 px out for a second at 0.5 m: one frame on the unscaled error (and radius)
     stuck = DescentScaling()
     aims = [stuck.aim((400.0, 180.0), centre, 0.5, 50.0, DT) for _ in range(40)]
-    assert aims[0] == pytest.approx((360.0, 180.0))
-    assert (400.0, 180.0) in aims[25:]
+    assert aims[0][0] == pytest.approx((360.0, 180.0))
+    assert ((400.0, 180.0), 50.0) in aims[25:]
 
 
 # --------------------------------------------------------------------------- velocity and attitude
