@@ -56,12 +56,13 @@ class CentreOnMarker(MissionLeaf):
     steers on to where the odometry last put it (an overshoot, a gust), or hovers when
     there is no odometry.
 
-    With brake (default true) and a law without damping (kd 0: the paper's P), a frame in
-    which navdata's speed toward the marker would carry the drone past it even after a
-    hover command is a hover command: the firmware's brake is the only damping such a law
-    gets, and its own small command toward the marker let a fast arrival coast on past it
-    and swing back and forth (forward_return_land comes home at 1.4 m/s). The paper's own
-    trees set brake false, as published.
+    With brake true and a law without damping (kd 0: the paper's P), a frame in which
+    navdata's speed toward the marker would carry the drone past it even after a hover
+    command is a hover command: the firmware's brake is the only damping such a law gets,
+    and its own small command toward the marker let a fast arrival coast on past it and
+    swing back and forth (forward_return_land comes home at 1.4 m/s). The bundled trees set
+    it; its default, false, is the paper's law as published (and what trees written before
+    the port flew, so their logs replay).
 
     While descending below the reference altitude a pixel-gain controller's error and its
     hover radius are scaled down by control.descent.DescentScaling (the paper's k would
@@ -85,8 +86,8 @@ class CentreOnMarker(MissionLeaf):
         Port("threshold_px", float, 50.0, "success radius (px) around the centring point: the camera's principal point (config centre)", minimum=0.0, maximum=1000.0),
         Port("hold_frames", int, 3, "consecutive frames within the threshold", minimum=1, maximum=100000),
         Port("lost_timeout", float, 2.0, "seconds without the marker before failing", minimum=0.0, maximum=3600.0),
-        Port("brake", bool, True, "hover (the firmware brakes) while arriving too fast to stop over the marker; "
-             "only for a law without damping (kd 0, the paper's)"),
+        Port("brake", bool, False, "hover (the firmware brakes) while arriving too fast to stop over the marker; "
+             "for a law without damping (kd 0, the paper's)"),
         Port("descend_to", float, 0.0, "also descend to this altitude (m) while centring; 0 = hold",
              minimum=0.0, maximum=10.0),
     )

@@ -84,7 +84,7 @@ def find_and_centre(pattern: Behaviour, marker: str = "target", hover_s: float =
                             FollowPattern(name="LookAroundForTarget", pattern="expanding_square", step=0.3, legs=8)],
                            name="LookForTarget")
     centre = Sequence([until_found(marker, look_around, name="ReacquireTarget"),
-                       CentreOnMarker(name="CentreOnTarget", marker=marker,
+                       CentreOnMarker(name="CentreOnTarget", marker=marker, brake=True,
                                       **({} if lost_timeout_s is None else {"lost_timeout": lost_timeout_s}))],
                       name="AcquireTarget")
     locate = [LocateMarker(name="LocateTarget", marker=marker, area=area)] if area is not None else []
@@ -121,7 +121,7 @@ def return_home_and_land(home: str = "home", offset_px: float = 100.0) -> Behavi
 
 def centre_on_home(name: str, home: str = "home") -> Behaviour:
     return CentreOnMarker(name=name, marker=home, threshold_px=LANDING_THRESHOLD_PX, hold_frames=LANDING_HOLD_FRAMES,
-                          descend_to=LANDING_APPROACH_M)
+                          brake=True, descend_to=LANDING_APPROACH_M)
 
 
 def cobot_search(place: str = "office", pattern: str = "forward", altitude: float = 1.0, **params) -> Behaviour:
@@ -142,7 +142,7 @@ def centre_on_marker(altitude: float = 1.0) -> Behaviour:
     expanding square finds it again."""
     look_around = FollowPattern(name="LookAround", pattern="expanding_square", step=0.2, legs=8)
     centre = Sequence([until_found("target", look_around),
-                       CentreOnMarker(name="CentreOnTarget", marker="target")], name="FindAndCentre")
+                       CentreOnMarker(name="CentreOnTarget", marker="target", brake=True)], name="FindAndCentre")
     return Sequence([TakeOff(name="TakeOff", altitude=altitude),
                      land_or_return(RetryUntilSuccessful(centre, name="RetryCentre", num_attempts=3),
                                     name="CentreAndLand")], name="CentreOnMarker")
@@ -200,10 +200,9 @@ PAPER_SEARCH_M = 3.0           # the forward leg; the marker is 2.0 m ahead (6.2
 
 def paper_centre(marker: str) -> Behaviour:
     """Navigation to a marker in the vision frame (4.3.1): toward its centre until it is
-    within the 50 px threshold (the first frame inside counts), by the P law alone (no
-    arrival brake: the paper's law has none)."""
+    within the 50 px threshold (the first frame inside counts)."""
     return CentreOnMarker(name=f"CentreOn{marker.capitalize()}", marker=marker, threshold_px=PAPER_THRESHOLD_PX,
-                          hold_frames=1, brake=False)
+                          hold_frames=1)
 
 
 def paper_centre_on_marker(altitude: float = 1.0) -> Behaviour:

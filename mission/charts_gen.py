@@ -90,6 +90,7 @@ def mission_chart(name: str) -> str:
       <state id="centre">
         <invoke type="cosearch" id="centre" src="node:CentreOnMarker">
           <param name="marker" expr="'target'"/>
+          <param name="brake" expr="true"/>
         </invoke>
         <transition event="done.invoke.centre" target="hover"/>
         <transition event="error.invoke.centre" target="searched"/>

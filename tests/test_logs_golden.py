@@ -26,7 +26,7 @@ GOLDEN = Path(__file__).parent / "golden" / "cobot_search.mcap"
 FORMAT1 = Path(__file__).parent / "golden" / "format1_forward_search.mcap"
 # sha256 of the BGR bytes of tick 900's frame: H.264 decoding is bit-exact and the colour
 # conversion is fixed (robots.video.i420_to_bgr), so every machine gets these pixels.
-FRAME_900 = "a8d9bc4ed8b2399f"
+FRAME_900 = "68cbcf25440be304"
 
 
 def test_the_golden_log_is_small_and_of_this_format():

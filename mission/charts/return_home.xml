@@ -19,7 +19,7 @@
                                 </ForceFailure>
                             </ReactiveFallback>
                         </Fallback>
-                        <CentreOnMarker name="CentreOnHome" marker="home" threshold_px="30.0" hold_frames="15" descend_to="0.45"/>
+                        <CentreOnMarker name="CentreOnHome" marker="home" threshold_px="30.0" hold_frames="15" brake="true" descend_to="0.45"/>
                     </Sequence>
                 </RetryUntilSuccessful>
                 <Sequence name="FindHomeFarther">
@@ -43,7 +43,7 @@
                                     </Sequence>
                                 </ForceFailure>
                             </ReactiveFallback>
-                            <CentreOnMarker name="CentreOnHomeAfterWideSearch" marker="home" threshold_px="30.0" hold_frames="15" descend_to="0.45"/>
+                            <CentreOnMarker name="CentreOnHomeAfterWideSearch" marker="home" threshold_px="30.0" hold_frames="15" brake="true" descend_to="0.45"/>
                         </Sequence>
                     </RetryUntilSuccessful>
                 </Sequence>
@@ -57,7 +57,7 @@
             <input_port name="threshold_px" type="double" default="50.0">success radius (px) around the centring point: the camera's principal point (config centre)</input_port>
             <input_port name="hold_frames" type="int" default="3">consecutive frames within the threshold</input_port>
             <input_port name="lost_timeout" type="double" default="2.0">seconds without the marker before failing</input_port>
-            <input_port name="brake" type="bool" default="true">hover (the firmware brakes) while arriving too fast to stop over the marker; only for a law without damping (kd 0, the paper's)</input_port>
+            <input_port name="brake" type="bool" default="false">hover (the firmware brakes) while arriving too fast to stop over the marker; for a law without damping (kd 0, the paper's)</input_port>
             <input_port name="descend_to" type="double" default="0.0">also descend to this altitude (m) while centring; 0 = hold</input_port>
             <description>Fly over the named marker's centre by P control on its pixel error (paper eq. 1-4).</description>
         </Action>

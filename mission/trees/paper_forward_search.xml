@@ -9,7 +9,7 @@
                     <FlyLeg name="ForwardLeg" direction="forward" distance="3.0"/>
                 </ForceFailure>
             </ReactiveFallback>
-            <CentreOnMarker name="CentreOnTarget" marker="target" threshold_px="50.0" hold_frames="1" brake="false"/>
+            <CentreOnMarker name="CentreOnTarget" marker="target" threshold_px="50.0" hold_frames="1"/>
             <Hover name="HoverOverTarget" duration="2.0" marker="target"/>
             <Land/>
         </Sequence>
@@ -20,7 +20,7 @@
             <input_port name="threshold_px" type="double" default="50.0">success radius (px) around the centring point: the camera's principal point (config centre)</input_port>
             <input_port name="hold_frames" type="int" default="3">consecutive frames within the threshold</input_port>
             <input_port name="lost_timeout" type="double" default="2.0">seconds without the marker before failing</input_port>
-            <input_port name="brake" type="bool" default="true">hover (the firmware brakes) while arriving too fast to stop over the marker; only for a law without damping (kd 0, the paper's)</input_port>
+            <input_port name="brake" type="bool" default="false">hover (the firmware brakes) while arriving too fast to stop over the marker; for a law without damping (kd 0, the paper's)</input_port>
             <input_port name="descend_to" type="double" default="0.0">also descend to this altitude (m) while centring; 0 = hold</input_port>
             <description>Fly over the named marker's centre by P control on its pixel error (paper eq. 1-4).</description>
         </Action>
