@@ -28,20 +28,13 @@ PAD_MAX_M = 0.08
 # Centring on home (result.json's centring_s, per marker: each CentreOnMarker that centred,
 # from its start to its hold), at the 95th percentile over the 20 seeds of each flight's
 # longest (issue 30: low over the pad lawnmower_repeat.xml hunted for 31-46 s). A flight
-# that never centred on home counts as endless. Measured over seeds 0-19: cobot_search,
-# square_search and lawnmower_search p95 4.9 s, max 5.1 s; expanding_square_search p95
-# 7.3 s, max 8.0 s; the hand-written lawnmower (descend_to 0.45 m, 30 px, 15 frames) p95 8.0 s.
-# (Holding 1.0 m to 12 px, the paper's P law circled the pad: cobot_search p95 12.0 s.)
-# Bound: the issue's 10 s.
+# that never centred on home counts as endless. Measured over seeds 0-19 at a501798 (the
+# arrival brake and the descent's scaled hover radius): cobot_search, square_search and
+# lawnmower_search p95 4.8 s, max 4.8 s; expanding_square_search p95 4.9 s, max 5.2 s;
+# forward_return_land, which comes home at up to 1.4 m/s, p95 8.5 s, max 9.3 s (14.9 / 15.1 s
+# before, its arrival coasting past the pad). (Holding 1.0 m to 12 px, the paper's P law
+# circled the pad: cobot_search p95 12.0 s.) Bound: the issue's 10 s.
 HOME_CENTRING_P95_S = 10.0
-# forward_return_land flies home at up to 1.4 m/s (ReverseTrajectory offset_px 1000, cosearch's
-# fast way home, built for the improved controller): with the default config's paper P law
-# the arrival overshoots the pad and the centring comes back to it, p95 12.9 s, max 15.1 s
-# over seeds 0-19 (14.6 / 17.8 s holding 1.0 m). Steering back to a pad lost low at the
-# reference altitude's gain (so that a lagging Tello does not swing wider on each pass) made
-# seed 0 slower: p95 14.9 s, max 15.1 s (2026-12-24). With the improved controller it is 2.7 s.
-# Above the issue's 10 s, reported; bounded so that it cannot grow unseen.
-FAST_RETURN_HOME_CENTRING_P95_S = 16.0
 
 
 def home_centring_p95(rows: list[dict]) -> float:
@@ -101,9 +94,10 @@ def test_square_and_lawnmower_searches_fly_cobot_search_s_flight_in_office(tree,
 
 def test_forward_return_land_succeeds_over_20_seeds():
     # The default config (the paper's controller, odometry): measured 20/20, landing error
-    # median 2.7 cm, max 7.3 cm (seeds 0-19 at 599eafe; 4.2 / 6.8 cm holding 1.0 m).
-    check_landed_on_pad(run_seeds("forward_return_land", "paper"), median_m=0.045, max_m=0.095,
-                        home_p95_s=FAST_RETURN_HOME_CENTRING_P95_S)
+    # median 3.1 cm, max 4.5 cm (seeds 0-19 at a501798; 2.7 / 7.3 cm without the arrival
+    # brake, 4.2 / 6.8 cm holding 1.0 m). Bounded at 1.5x.
+    check_landed_on_pad(run_seeds("forward_return_land", "paper"), median_m=0.047, max_m=0.068,
+                        home_p95_s=HOME_CENTRING_P95_S)
 
 
 def test_the_fast_forward_return_land_no_longer_loops_over_the_pad():

@@ -191,16 +191,20 @@ def test_one_reliable_odometry_step_restarts_the_count_and_the_ground_does_not_c
 
 
 def test_a_drone_that_left_the_floor_lands_instead_of_flying_on_blind():
-    # The Tello with 0.2 s of video latency overshoots home off the floor's edge; reversing
-    # on odometry that measures only camera noise there, it flew on for the rest of the
-    # mission and ended 540 m away (measured before the rule). Now it lands within metres.
+    # Found by the Tello with 0.2 s of video latency overshooting home off the floor's edge
+    # (before CentreOnMarker's arrival brake): reversing on odometry that measured only camera
+    # noise there, it flew on for the rest of the mission and ended 540 m away. Here a 6 m
+    # leg backward leaves the paper's 6 x 4 m floor on purpose. Without the rule the leg
+    # "closed" on that odometry after 57 s, 13.4 m from the pad, and the mission reported
+    # success (measured); with it the drone lands after 3 s over the void.
+    from behaviours import FlyLeg, Land, TakeOff
+    from mission.bt import Sequence
     from mission.missions import sim_mission
-    from robots.sim.faults import parse_fault
 
-    lag = parse_fault("latency_spike:after=takeoff,at=0,duration=0,video=0.2,command=0.1")
-    result = sim_mission("forward_return_land", "paper", seed=0, profile="tello", faults=[lag]).run()
+    tree = Sequence([TakeOff(), FlyLeg(direction="back", distance=6.0), Land()])
+    result = sim_mission(tree, "paper", seed=0).run()
     assert result.status == "aborted" and "visual odometry lost" in result.reason, result.reason
-    assert result.landed and result.landing_error_m < 10.0
+    assert result.landed and result.landing_error_m < 6.0 and result.mission_time_s < 30.0
 
 
 def test_safety_section_of_the_mission_config():

@@ -13,10 +13,10 @@
           <FlyLeg name="ForwardLeg" direction="forward" distance="3.0"/>
         </ForceFailure>
       </ReactiveFallback>
-      <CentreOnMarker name="CentreOnTarget" marker="target"/>
+      <CentreOnMarker name="CentreOnTarget" marker="target" brake="true"/>
       <ReverseTrajectory/>
       <GoToAltitude name="DescendToPad" altitude="1.0"/>
-      <CentreOnMarker name="CentreOnHome" marker="home" threshold_px="30" hold_frames="15" descend_to="0.45"/>
+      <CentreOnMarker name="CentreOnHome" marker="home" threshold_px="30" hold_frames="15" brake="true" descend_to="0.45"/>
       <Land/>
     </Sequence>
   </BehaviorTree>
