@@ -10,19 +10,20 @@ from pathlib import Path
 
 import pytest
 
-from mission.home_centring import longest_home_centring, nearest_rank
+from mission.home_centring import Flight, longest_home_centring, nearest_rank, table_row
 from tests.missionpool import run_seeds, summary
 
 DATA = Path(__file__).parent / "data"
 # The firmware lands blind from where CentreOnMarker ends its descent toward 0.45 m (the
 # highest altitude where the 0.30 m pad overfills the frame), centred on the pad to 30 px
-# for 15 frames (mission.builders). Measured over seeds 0-19 (2026-12-24,
-# docs/results/home_centring.md, re-flown at 599eafe), all 20/20: cobot_search, square_search
-# and lawnmower_search (their first leg finds the target: the same flight) median 2.9 cm, max
-# 5.0 cm; expanding_square_search median 2.8 cm, max 5.9 cm. (Holding 1.0 m to 12 px,
-# 8 frames, they had median 3.4 cm, max 6.6 cm.) Bounded at about 1.5x.
-PAD_MEDIAN_M = 0.045
-PAD_MAX_M = 0.08
+# for 15 frames with the arrival brake (mission.builders). Measured over seeds 0-19 at
+# a501798 (docs/results/home_centring.md), all 20/20: cobot_search, square_search and
+# lawnmower_search (their first leg finds the target: the same flight) median 1.1 cm, max
+# 2.6 cm; expanding_square_search median 1.7 cm, max 3.5 cm. (Without the brake and the
+# scaled hover radius: 2.9 / 5.0 and 2.8 / 5.9 cm; holding 1.0 m to 12 px, 8 frames: median
+# 3.4 cm, max 6.6 cm.) Bounded at about 1.5x.
+PAD_MEDIAN_M = 0.026
+PAD_MAX_M = 0.053
 
 
 # Centring on home (result.json's centring_s, per marker: each CentreOnMarker that centred,
@@ -49,6 +50,16 @@ def check_home_centring(rows: list[dict], p95_s: float = HOME_CENTRING_P95_S) ->
                           + "; ".join(f"seed {r['seed']}: {r['centring_s'].get('home')}" for r in rows))
 
 
+def check_committed_centring_row(tree: str, world: str, rows: list[dict]) -> None:
+    """docs/results/home_centring.md's row for the tree is what today's code flies: the same
+    seeds give the same flights on every machine, so RESULTS cannot drift from the code."""
+    table = (Path(__file__).resolve().parent.parent / "docs" / "results" / "home_centring.md").read_text()
+    [committed] = [line for line in table.splitlines() if line.startswith(f"| `{tree}` |")]
+    assert table_row(Flight(tree, world), rows) == committed, (
+        f"re-fly the table's row: python -m mission.home_centring --seeds 20 --only {tree} "
+        "--out docs/results/home_centring.md --update")
+
+
 def check_landed_on_pad(rows: list[dict], median_m: float = PAD_MEDIAN_M, max_m: float = PAD_MAX_M,
                         home_p95_s: float | None = None) -> None:
     assert all(r["status"] == "succeeded" for r in rows), summary(rows)
@@ -68,10 +79,13 @@ def cobot_search_flights() -> list[dict]:
 
 def test_cobot_search_succeeds_over_20_seeds(cobot_search_flights):
     check_landed_on_pad(cobot_search_flights, home_p95_s=HOME_CENTRING_P95_S)
+    check_committed_centring_row("cobot_search", "office", cobot_search_flights)
 
 
 def test_expanding_square_search_succeeds_over_20_seeds():
-    check_landed_on_pad(run_seeds("expanding_square_search", "office"), home_p95_s=HOME_CENTRING_P95_S)
+    rows = run_seeds("expanding_square_search", "office")
+    check_landed_on_pad(rows, home_p95_s=HOME_CENTRING_P95_S)
+    check_committed_centring_row("expanding_square_search", "office", rows)
 
 
 # The wall clock of a flight is the machine's, not the mission's.
@@ -96,8 +110,9 @@ def test_forward_return_land_succeeds_over_20_seeds():
     # The default config (the paper's controller, odometry): measured 20/20, landing error
     # median 3.1 cm, max 4.5 cm (seeds 0-19 at a501798; 2.7 / 7.3 cm without the arrival
     # brake, 4.2 / 6.8 cm holding 1.0 m). Bounded at 1.5x.
-    check_landed_on_pad(run_seeds("forward_return_land", "paper"), median_m=0.047, max_m=0.068,
-                        home_p95_s=HOME_CENTRING_P95_S)
+    rows = run_seeds("forward_return_land", "paper")
+    check_landed_on_pad(rows, median_m=0.047, max_m=0.068, home_p95_s=HOME_CENTRING_P95_S)
+    check_committed_centring_row("forward_return_land", "paper", rows)
 
 
 def test_the_fast_forward_return_land_no_longer_loops_over_the_pad():
@@ -136,7 +151,9 @@ def test_hand_written_lawnmower_xml_needs_no_new_python():
     """A Repeat of FlyLegs in XML, target moved 1.0 m to the left of the first rows so that
     only the second cycle of the Repeat can see it."""
     rows = run_seeds(str(DATA / "lawnmower_repeat.xml"), "office", move_target=(8.0, 5.4))
-    check_landed_on_pad(rows, home_p95_s=HOME_CENTRING_P95_S)
+    # A user's tree without the arrival brake: measured at a501798 landing median 2.5 cm,
+    # max 5.4 cm, centring on home p95 8.3 s, max 9.9 s. Bounded at 1.5x (centring: 10 s).
+    check_landed_on_pad(rows, median_m=0.038, max_m=0.081, home_p95_s=HOME_CENTRING_P95_S)
 
 
 
