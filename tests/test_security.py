@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import ast
 import base64
+import gc
 import inspect
 import json
 import logging
@@ -303,6 +304,9 @@ def test_check_live_port_refuses_a_taken_port_in_one_sentence():
 def test_cosearch_run_live_with_the_port_taken_is_one_sentence_and_leaves_no_log(tmp_path, monkeypatch):
     # The CLI's port is 8765, which a parallel test run may hold and free at any moment; the
     # check is pointed at a port this test holds throughout (the binding itself is real).
+    # Sockets an earlier test in this worker left unclosed are finalised now, not during the
+    # CLI call, whose ResourceWarnings would be its stderr (seen once in a clean-clone run).
+    gc.collect()
     with socket.create_server(("127.0.0.1", 0)) as taken:
         port = taken.getsockname()[1]
         monkeypatch.setattr(live.check_live_port, "__defaults__", ("127.0.0.1", port))
