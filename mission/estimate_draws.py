@@ -39,6 +39,7 @@ def trial_draws(seed: int, profile_name: str, noise: str, times_s: tuple[float, 
     clock = SimClock(profile.camera.frame_rate)
     marks = sorted(times_s)
     errors = []
+    start_error = attitude.yaw_error       # a fused estimate starts off by its magnetometer's
     while marks:
         start, end = clock.now_ns, clock.time_of(clock.tick + 1)
         for i in range(1, PHYSICS_SUBSTEPS + 1):
@@ -47,7 +48,7 @@ def trial_draws(seed: int, profile_name: str, noise: str, times_s: tuple[float, 
             clock.now_ns = t
         clock.tick += 1
         while marks and clock.now_ns >= marks[0] * 1e9:
-            errors.append(math.degrees(attitude.yaw_error))
+            errors.append(math.degrees(attitude.yaw_error - start_error))
             marks.pop(0)
     return {**out, "yaw_at_1_deg": errors[0], "yaw_at_2_deg": errors[1], "jumps": attitude.jumps}
 

@@ -38,6 +38,14 @@ class EstimateModel:
     biased gyro the airframe truly turns at minus the bias while the estimate holds still
     (ardrone_v2); false (ardrone_v1) leaves the true heading still and puts
     the integrated bias in the report only.
+    Bounded heading (ardrone_v3): the bias also wanders as a first-order Gauss-Markov
+    process (stationary deviation gyro_bias_sigma_rad_s, correlation time
+    gyro_bias_correlation_s) about its power-on draw, and the firmware fuses its
+    magnetometer: the estimate relaxes toward the magnetic heading with time constant
+    heading_fusion_s (0: the gyro alone, unbounded), the magnetometer reading the true
+    heading with a slowly varying error (Gauss-Markov, magnetometer_sigma_rad,
+    magnetometer_correlation_s); a heading jump is then a step of the estimate that the
+    fusion pulls back out.
     CoBot (its reported pose): per stop an offset drawn afresh on each arrival
     (cobot_stop_sigma_m on x and y, cobot_stop_sigma_rad on the heading), plus a slowly
     varying error (Ornstein-Uhlenbeck of stationary deviation cobot_drift_sigma_m /
@@ -64,6 +72,11 @@ class EstimateModel:
     heading_jump_rate_per_s: float = 0.0
     heading_jump_rad: tuple[float, float] = (0.0, 0.0)
     yaw_loop_on_gyro: bool = False
+    gyro_bias_sigma_rad_s: float = 0.0
+    gyro_bias_correlation_s: float = 300.0
+    heading_fusion_s: float = 0.0
+    magnetometer_sigma_rad: float = 0.0
+    magnetometer_correlation_s: float = 120.0
     cobot_stop_sigma_m: float = 0.0
     cobot_stop_sigma_rad: float = 0.0
     cobot_drift_sigma_m: float = 0.0
@@ -84,7 +97,13 @@ class EstimateModel:
         return (self.attitude_sigma_rad == 0 and self.attitude_bias_rad == (0.0, 0.0)
                 and self.attitude_quantum_rad == 0 and self.yaw_sigma_rad == 0
                 and self.gyro_bias_rad_s == (0.0, 0.0) and self.gyro_bias_walk_rad_s == 0
-                and self.heading_jump_rate_per_s == 0)
+                and self.heading_jump_rate_per_s == 0 and self.gyro_bias_sigma_rad_s == 0
+                and self.magnetometer_sigma_rad == 0)
+
+    @property
+    def fused_heading(self) -> bool:
+        """Does the yaw estimate fuse a magnetometer (bounded), or integrate the gyro alone?"""
+        return self.heading_fusion_s > 0
 
     @property
     def cobot_exact(self) -> bool:
@@ -112,6 +131,7 @@ class EstimateModel:
 # mix-up, degrees for radians) is refused.
 _NUMBERS = {"attitude_sigma_rad": 0.2, "attitude_quantum_rad": 0.2, "yaw_sigma_rad": 0.2,
             "gyro_bias_walk_rad_s": 0.1, "heading_jump_rate_per_s": 1.0,
+            "gyro_bias_sigma_rad_s": 0.1, "heading_fusion_s": 3600, "magnetometer_sigma_rad": 0.5,
             "cobot_stop_sigma_m": 1.0, "cobot_stop_sigma_rad": 0.5, "cobot_drift_sigma_m": 1.0,
             "cobot_drift_sigma_rad": 0.5, "speed_gain_sigma": 0.5, "speed_drag_sigma": 0.5,
             # the state string: a cm/s or mm slip for m, or ms for s, lands far above these
@@ -142,6 +162,11 @@ def parse_estimation(models: Fields) -> dict[str, EstimateModel]:
             raise f.error("expected true or false", "yaw_loop_on_gyro")
         values["yaw_loop_on_gyro"] = loop
         values["cobot_drift_correlation_s"] = f.number("cobot_drift_correlation_s", 10.0, lo=0.1, hi=3600)
+        for key, default in (("gyro_bias_correlation_s", 300.0), ("magnetometer_correlation_s", 120.0)):
+            values[key] = f.number(key, default, lo=1.0, hi=100_000)
+        if values["magnetometer_sigma_rad"] > 0 and values["heading_fusion_s"] == 0:
+            raise f.error("a magnetometer error needs heading_fusion_s > 0 (the time constant the "
+                          "estimate relaxes toward the magnetic heading with)", "magnetometer_sigma_rad")
         if f.has("velocity_sigma_mps"):     # absent: the profile's navdata.velocity_sigma_mps
             values["velocity_sigma_mps"] = f.number("velocity_sigma_mps", lo=0, hi=0.5)
         f.reject_unknown()

@@ -142,10 +142,33 @@ estimation:
   # bias while navdata's yaw holds still, the open-loop heading change of ardrone_autonomy
   # #142. ardrone_v1 put the integrated bias in the report and left the airframe's heading
   # exact, so the paper's law (which reads no yaw) never felt it.
-  ardrone_v2:
+  ardrone_v2: &ardrone_v2
     <<: *ardrone_v1
     version: 2
     yaw_loop_on_gyro: true
+  # ardrone_v2 with a bounded heading: v2's random walk, sized for 20 s flights, is
+  # unbounded (a median heading error of 61 deg after 300 s, 168 deg after 600 s), where a
+  # real firmware fuses its magnetometer (ardrone_autonomy's navdata_magneto publishes
+  # heading_gyro_unwrapped and heading_fusion_unwrapped, the fused one what navdata's psi
+  # follows). The gyro's bias keeps v1's power-on draw (0-0.1 deg/s) and then wanders as a
+  # Gauss-Markov process, the usual MEMS bias-instability model (IEEE Std 952's first-order
+  # Markov term), of 0.05 deg/s and 300 s: assumed, sized so a 20 s flight sees what v1 and
+  # v2 give it (median 1.3 deg) and an hour's bias stays within the power-on range. The
+  # fusion's time constant (20 s) is assumed; the magnetometer's error is Parrot's 6 deg
+  # precision (AR.Drone 2.0 specification) taken as 2 sd, slowly varying as the drone
+  # moves through the building's field (120 s, assumed). Heading jumps as v1: steps of the
+  # estimate, which the fusion now pulls back out over its 20 s. The yaw loop as v2: the airframe
+  # still turns at minus the bias, and the report now follows it to within the fusion's
+  # error (median 2 deg, p95 under 6 deg however long the flight).
+  ardrone_v3:
+    <<: *ardrone_v2
+    version: 3
+    gyro_bias_walk_rad_s: 0.0
+    gyro_bias_sigma_rad_s: 0.00087
+    gyro_bias_correlation_s: 300.0
+    heading_fusion_s: 20.0
+    magnetometer_sigma_rad: 0.052
+    magnetometer_correlation_s: 120.0
 noise:
   none:
     sensor_sigma: 0.0
@@ -188,7 +211,7 @@ noise:
     drift: calibrated
     drift_scale: 1.0
     latency_jitter: true
-    estimation: ardrone_v2
+    estimation: ardrone_v3
 # How the wire data relate to the interface (robots/conventions.py); check them on your
 # unit with `cosearch drone check --fly`.
 conventions:

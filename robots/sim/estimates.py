@@ -26,26 +26,44 @@ def _signed(rng: np.random.Generator, bounds: tuple[float, float]) -> float:
     return magnitude if rng.random() < 0.5 else -magnitude
 
 
+def _gauss_markov(value: float, sigma: float, correlation_s: float, dt: float, n: float) -> float:
+    """One exact step of a first-order Gauss-Markov process of stationary deviation sigma."""
+    a = math.exp(-dt / correlation_s)
+    return value * a + sigma * math.sqrt(1.0 - a * a) * n
+
+
 def _quantise(value: float, quantum: float) -> float:
     return round(value / quantum) * quantum if quantum > 0 else value
 
 
 class AttitudeEstimate:
     """The firmware's attitude estimate: roll and pitch with white noise and a per-flight
-    bias; yaw by integrating a gyro whose residual bias random-walks, with white noise
-    and now and then a heading jump. `step(dt)` advances it with the physics (the gyro
-    integrates whether the drone flies or rides the CoBot); `estimate(...)` turns the
-    true attitude into what navdata reports."""
+    bias; yaw by integrating a gyro whose residual bias random-walks (or wanders about its
+    power-on value), with white noise and now and then a heading jump, and, where the
+    model fuses a magnetometer, pulled toward the magnetic heading so its error stays
+    bounded. `step(dt)` advances it with the physics (the gyro integrates whether the
+    drone flies or rides the CoBot); `estimate(...)` turns the true attitude into what
+    navdata reports."""
 
     def __init__(self, model: EstimateModel, rng: np.random.Generator) -> None:
         self.model = model
         self._rng = rng
         # Per-flight draws first, in a fixed order.
         self.tilt_bias = (_signed(rng, model.attitude_bias_rad), _signed(rng, model.attitude_bias_rad))
-        self.gyro_bias = _signed(rng, model.gyro_bias_rad_s)
-        self.yaw_error = 0.0        # integrated gyro error plus jumps, rad
+        self._walked_bias = _signed(rng, model.gyro_bias_rad_s)   # power-on draw plus the random walk
+        self.bias_wander = 0.0      # the Gauss-Markov part of the bias, rad/s
+        # rad; the magnetometer reads the true heading plus this. A fused estimate starts
+        # where the magnetometer points (its stationary draw), a gyro-only one at zero.
+        self.magnetometer_error = (model.magnetometer_sigma_rad * float(rng.standard_normal())
+                                   if model.fused_heading else 0.0)
+        self.yaw_error = self.magnetometer_error   # the estimate's yaw minus the true yaw, rad
         self.jumps = 0
         self.firmware_yaw: float | None = None   # the latest estimate's yaw before quantisation
+
+    @property
+    def gyro_bias(self) -> float:
+        """The gyro's bias now, rad/s (the yaw loop holds against it)."""
+        return self._walked_bias + self.bias_wander
 
     def step(self, dt: float) -> None:
         m = self.model
@@ -53,12 +71,26 @@ class AttitudeEstimate:
         # Rate random walk: the bias moves by walk * sqrt(dt) * N(0, 1) per step
         # (Box-Muller, so the count of draws per step stays fixed).
         gauss = math.sqrt(-2.0 * math.log(max(u1, 1e-300))) * math.cos(2.0 * math.pi * u2)
-        self.gyro_bias += m.gyro_bias_walk_rad_s * math.sqrt(dt) * gauss
-        self.yaw_error += self.gyro_bias * dt
+        self._walked_bias += m.gyro_bias_walk_rad_s * math.sqrt(dt) * gauss
+        if m.fused_heading:
+            # Two more draws a step, for this model's two Gauss-Markov processes only (the
+            # gyro-only models keep the draw count their logs were flown with).
+            bias_n, magnetometer_n = self._rng.standard_normal(2)
+            self.bias_wander = _gauss_markov(self.bias_wander, m.gyro_bias_sigma_rad_s,
+                                             m.gyro_bias_correlation_s, dt, bias_n)
+            self.magnetometer_error = _gauss_markov(self.magnetometer_error, m.magnetometer_sigma_rad,
+                                                    m.magnetometer_correlation_s, dt, magnetometer_n)
+            # d(estimate)/dt = gyro - (estimate - magnetic) / tau, so the error relaxes
+            # toward the magnetometer's while the bias pushes it away.
+            self.yaw_error += (self.gyro_bias - (self.yaw_error - self.magnetometer_error) / m.heading_fusion_s) * dt
+        else:
+            self.yaw_error += self.gyro_bias * dt
         # Poisson jumps: at most one per physics step (dt is 1/120 s, rates are per minute).
         if jump_u < m.heading_jump_rate_per_s * dt:
             lo, hi = m.heading_jump_rad
             magnitude = lo + (hi - lo) * jump_size
+            # A step of the estimate; under a fused heading it relaxes back out over
+            # heading_fusion_s, the magnetometer's own error staying at its precision.
             self.yaw_error += magnitude if jump_sign < 0.5 else -magnitude
             self.jumps += 1
 
