@@ -18,6 +18,10 @@ What each NAME reads under --runs (the folder names are fixed; each is what
   `--config mission/configs/paper.yaml` and without).
 - drift_fit: calibrate/, what `python -m mission.calibrate --out DIR/calibrate` keeps.
 - cosearch_method: forward-return-improved (`--task forward-return --controller improved`).
+- real_noise: every task under `--noise real` (the estimate-noise models): real-paper-centre,
+  real-paper-forward, real-paper-forward-return (`--task paper-centre` etc.),
+  real-forward-return-improved (`--task forward-return --controller improved`), real-cobot
+  (`--task cobot`) and real-object-search (`--task object-search`), each with `--noise real`.
 - portable_numerics: no sweep; the visual odometry's shifts over a log's frame pairs under
   every cell of mission.kernel_matrix (each in its own process), OpenCV's float32 phase
   correlation (before portable numerics) against the float64 one on baseline kernels.
@@ -274,6 +278,65 @@ def cosearch_method(runs: Path) -> tuple[str, list[str]]:
     return _table(("", "the issue's target", "measured"), rows), [sweep_command(r)]
 
 
+# (folder, task, controller, what it is, the time column, the target the issue or the paper sets)
+REAL_NOISE_ROWS = (
+    ("real-paper-centre", "paper-centre", "paper", "task 1, centre (the paper's method)", "paper_time_s",
+     "the paper: 20/20, 0.70 s, sd 0.47"),
+    ("real-paper-forward", "paper-forward", "paper", "task 2, forward (the paper's method)", "paper_time_s",
+     "the paper: 20/20, 9.40 s, sd 0.82"),
+    ("real-paper-forward-return", "paper-forward-return", "paper", "task 3, forward-return (the paper's method)",
+     "paper_time_s", "the paper: 20/20, 16.25 s, sd 3.55"),
+    ("real-forward-return-improved", "forward-return", "improved", "task 3 by cosearch's method", "paper_time_s",
+     "every trial, <= 10 s, sd <= 1 s, landing p95 <= 5 cm"),
+    ("real-cobot", "cobot", "paper", "cobot_search (office)", "mission_time_s", "every trial"),
+    ("real-object-search", object_sweep.TASK, "paper", "object search (building)", "mission_time_s", "every trial"),
+)
+
+
+def _worst_block(result: SweepResult, size: int = 20) -> str:
+    """The fewest successes in a block of `size` consecutive trials (the paper's 20)."""
+    ok = [bool(r.get("success")) for r in result.rows]
+    if len(ok) < size:
+        return "-"
+    return f"{min(sum(ok[i:i + size]) for i in range(0, len(ok) - size + 1, size))}/{size}"
+
+
+def real_noise(runs: Path) -> tuple[str, list[str]]:
+    """Every task under `--noise real`: success, time and landing against its target. A
+    folder that is absent is a row saying so, not an error: the object search's trials
+    take minutes each."""
+    rows, sources = [], []
+    for folder, task, controller, label, clock, target in REAL_NOISE_ROWS:
+        if not (runs / folder).is_dir():
+            rows.append([label, target, "not flown", "-", "-", "-", "-"])
+            continue
+        r = _folder(runs, folder, _task_is(task, controller=controller, noise="real"))
+        t = r.summary[clock]
+        time = (f"{_stat(r, clock, 'mean', digits=2)} s, sd {_stat(r, clock, 'sd', digits=2)} (median "
+                f"{_stat(r, clock, 'median', digits=2)}, p95 {_stat(r, clock, 'p95', digits=2)}, max "
+                f"{_stat(r, clock, 'max', digits=2)})" if t["n"] else "-")
+        landing = (f"{_stat(r, 'landing_error_m', 'median', 100)} / {_stat(r, 'landing_error_m', 'p95', 100)} / "
+                   f"{_stat(r, 'landing_error_m', 'max', 100)} cm" if r.summary["landing_error_m"]["n"] else "-")
+        if task == object_sweep.TASK:
+            f = found_figures(r.rows)
+            err = f["map_error_cm"]
+            extra = (f"found in the right area {len(f['right'])}/{len(f['placed'])}; map error median "
+                     f"{np.median(err):.1f}, max {max(err):.1f} cm" if err else
+                     f"found in the right area {len(f['right'])}/{len(f['placed'])}")
+            statuses = {}
+            for row in r.rows:
+                statuses[row["status"]] = statuses.get(row["status"], 0) + 1
+            extra += "; " + ", ".join(f"{n} {s}" for s, n in sorted(statuses.items()))
+        else:
+            extra = f"landed on the CoBot {_landed(r)}/{r.summary['trials_done']}" if task != "paper-centre" else "-"
+        rows.append([f"{label}, git {r.versions.get('git', '?')}", target, _succeeded(r, bold=True),
+                     _worst_block(r), time, landing, extra])
+        sources.append(sweep_command(r))
+    head = ("task", "target", "succeeded", "worst block of 20", "time (the task's clock)",
+            "landing error median / p95 / max", "also")
+    return _table(head, rows), sources
+
+
 def odometry_shifts(log: Path, frames: int | None = None) -> dict[str, list[list[float]]]:
     """The visual odometry's (du, dv) over the consecutive logged frames of `log` (the first
     `frames`), by the float32 path of before (portable=False) and the portable one."""
@@ -347,7 +410,7 @@ def portable_numerics(log: Path, frames: int | None = None, only: list[str] | No
 
 TABLES: dict[str, Callable[[Path], tuple[str, list[str]]]] = {
     "statecharts": statecharts, "pattern_only": pattern_only, "configs": configs, "drift_fit": drift_fit,
-    "cosearch_method": cosearch_method}
+    "cosearch_method": cosearch_method, "real_noise": real_noise}
 
 
 def write(name: str, argv: list[str], args: argparse.Namespace) -> str:

@@ -210,6 +210,31 @@ def test_configs_table_gives_one_row_per_config(tmp_path, capsys):
                     ["default (odometry, principal point)", "1/2", "1/2", "3.0 / 3.0", "50.0"]]
 
 
+def test_real_noise_table_gives_each_flown_task_its_figures_and_the_rest_as_not_flown(tmp_path, capsys):
+    runs = tmp_path / "runs"
+    fr = [trial(i, time_s=20.0, paper_time_s=8.0 + 0.1 * i, error_m=0.01 * (i % 5)) for i in range(40)]
+    fr[25] = trial(25, ok=False, on_cobot=False, paper_time_s=None)
+    write_folder(runs / "real-forward-return-improved",
+                 SweepSpec("forward-return", trials=40, controller="improved", noise="real"), fr)
+    write_folder(runs / "real-object-search", SweepSpec("object-search", trials=3, noise="real"),
+                 [object_trial(0, "lab", 100.0, 0.02), object_trial(1, None, 300.0, None),
+                  object_trial(2, "lab", 50.0, 0.04)])
+    rows = {r[0].split(",")[0]: r for r in table_rows(generate("real_noise", runs, tmp_path, capsys))}
+    assert rows["task 1"][2:] == ["not flown", "-", "-", "-", "-"]
+    method = rows["task 3 by cosearch's method"]
+    assert method[2:4] == ["**39/40**", "19/20"]        # the failure falls in the second block
+    assert method[4] == "9.94 s, sd 1.18 (median 9.90, p95 11.71, max 11.90)"   # trial 25 has no time
+    assert method[5] == "2.0 / 4.0 / 4.0 cm" and method[6] == "landed on the CoBot 39/40"
+    search = rows["object search (building)"]
+    assert search[2] == "**2/3**" and search[3] == "-"
+    assert search[6] == "found in the right area 2/3; map error median 3.0, max 4.0 cm; 1 failed, 2 succeeded"
+    # a folder flown without the noise is refused, naming what was expected
+    write_folder(runs / "real-cobot", SweepSpec("cobot", trials=1), [trial(0)])
+    assert main(["real_noise", "--runs", str(runs)]) == 2
+    assert "real-cobot: a sweep of --task cobot, expected --task cobot, controller paper, noise real" in (
+        capsys.readouterr().err)
+
+
 def test_a_missing_folder_or_a_folder_of_another_task_is_one_sentence(forward_return, tmp_path, capsys):
     assert main(["configs", "--runs", str(tmp_path / "nowhere")]) == 2
     assert capsys.readouterr().err.strip() == (f"python -m mission.results_tables: --runs {tmp_path / 'nowhere'}: "
