@@ -7,16 +7,13 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import hashlib
 import json
 import math
-import struct
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from control.command import VelocityCommand
 from logs.reader import log_info
 from mission.missions import sim_mission
 from mission.recording import record_mission
@@ -28,13 +25,13 @@ from robots.profiles import NOISE_LEVELS, load_profile, parse_profile
 from robots.schema import ConfigError, load_yaml
 from robots.sim.estimates import AirframeTruth, AttitudeEstimate, LocalisationError
 from robots.sim.simulator import Scene, Simulation
-from simworld import make_world
+from simworld import fingerprint, make_world
 
 ARDRONE2 = load_profile("ardrone2")
 REAL_MODEL = ARDRONE2.noise_level("real").estimation   # the model `real` flies (ardrone_v3)
 REAL = ARDRONE2.estimate_model_for(ARDRONE2.noise_level("real"))
 # sha256 prefixes of 150 ticks of navdata, CoBot status, truth and frames (the fingerprint
-# below), computed on the commit before the estimate models (821049a): the bundled levels
+# of simworld), computed on the commit before the estimate models (821049a): the bundled levels
 # must keep flying bit for bit as they did.
 BEFORE_THE_MODELS = {"none": "e02fbb8f43b1fbeb", "nominal": "6906a5904d085927", "harsh": "2d78e68e0a255f3a"}
 
@@ -42,28 +39,6 @@ BEFORE_THE_MODELS = {"none": "e02fbb8f43b1fbeb", "nominal": "6906a5904d085927", 
 @pytest.fixture(scope="module")
 def scene() -> Scene:
     return Scene.build(make_world())
-
-
-def fingerprint(sim: Simulation, ticks: int = 150) -> str:
-    h = hashlib.sha256()
-    sim.drone.takeoff()
-    for t in range(ticks):
-        obs = sim.drone.read()
-        status = sim.cobot.read()
-        nav = obs.navdata
-        h.update(struct.pack("<4d", nav.altitude_m, *(nav.velocity or (0, 0)), nav.battery_pct))
-        h.update(struct.pack("<3d", *nav.attitude))
-        h.update(struct.pack("<3d", status.pose.x, status.pose.y, status.pose.theta))
-        truth = sim.truth()
-        d = truth.drone
-        h.update(struct.pack("<6d", d.x, d.y, d.z, d.yaw, d.pitch, d.roll))
-        if obs.frame is not None and t % 50 == 0:
-            h.update(obs.frame.tobytes())
-        sim.drone.send(VelocityCommand(0.05 if t < 100 else 0.0, 0.02, 0.0, 0.1 if 60 < t < 80 else 0.0))
-        if t == 120:
-            sim.cobot.navigate_to("b")
-        sim.step()
-    return h.hexdigest()[:16]
 
 
 # The bundled levels -----------------------------------------------------------------------

@@ -26,11 +26,10 @@ from robots.profiles import load_profile, parse_profile
 from robots.schema import ConfigError, load_yaml
 from robots.sim.simulator import Scene, Simulation
 from robots.tello.state import TelloState, navdata_from_state
-from simworld import make_world
-from tests.test_sim_estimates import fingerprint
+from simworld import fingerprint, make_world
 
 TELLO = load_profile("tello")
-# sha256 prefixes of tests/test_sim_estimates.py's fingerprint (seed 5), computed on the
+# sha256 prefixes of simworld's fingerprint (seed 5), computed on the
 # commit before the state-string fields (4cf57f1): the Tello's levels other than `real`,
 # and `real` as tello_v1 flew it, must not move.
 BEFORE_THE_STATE_STRING = {"none": "82fe4b88fb46fdbe", "nominal": "f917c55f7dad85c6",
