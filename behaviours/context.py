@@ -188,6 +188,9 @@ class MissionContext:
     battery_flight_time_s: float | None = None  # the profile's full-battery flight time
     battery_reserve_pct: float = 20.0           # what must be left on landing (the supervisor's low level)
     map_anchor: MapAnchor | None = None         # this flight's odometry on the building map
+    # The map heading minus the navdata yaw, paired at the mission's first anchor (AnchorOnPad):
+    # later flights' headings come from the drone's yaw, not from how it is assumed to sit.
+    yaw_to_map_rad: float | None = None
     located: dict[str, Location] = field(default_factory=dict)
     area_visits: list[AreaVisit] = field(default_factory=list)
     map_areas: dict[str, MapArea] = field(default_factory=dict)   # the building map's search areas

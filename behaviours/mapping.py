@@ -22,26 +22,36 @@ class AnchorOnPad(MissionLeaf):
     itself, logged as a warning). Reads @observation, @cobot_status and the mission's
     visual odometry. Run right after TakeOff: the drone's map position is the CoBot's pose
     composed with the drone's offset from the pad seen in the frame (the take-off drift,
-    which the odometry does not see during the climb, is measured, not assumed away),
-    heading the CoBot's. SUCCESS once anchored; RUNNING while looking for the pad; FAILURE
-    with `unseen=fail` after that second, or when the mission has no visual odometry
-    (config close_legs_on: odometry). A tree that would rather find the pad than anchor
-    on the CoBot's pose (half a metre off after a drifting climb) looks for it after a
-    FAILURE and anchors again."""
+    which the odometry does not see during the climb, is measured, not assumed away).
+    Port heading: `yaw` (the default) takes the CoBot's heading at the mission's first
+    anchor and, at every later one, the drone's own navdata yaw turned onto the map by
+    that first pairing: the drone lands on the deck at whatever heading it flew, and a
+    firmware yaw loop on a biased gyro turns the airframe a little every flight, so after
+    a few rides it no longer sits along the CoBot, while a magnetometer-fused yaw knows
+    how it sits; `cobot` takes the CoBot's heading every time (the drone assumed to sit
+    along it). SUCCESS once anchored; RUNNING while looking for the pad; FAILURE with
+    `unseen=fail` after that second, or when the mission has no visual odometry (config
+    close_legs_on: odometry). A tree that would rather find the pad than anchor on the
+    CoBot's pose (half a metre off after a drifting climb) looks for it after a FAILURE
+    and anchors again."""
 
     FLIGHT_AFTER = "unchanged"
 
     PORTS = (Port("marker", str, "home", "the pad on the CoBot (a marker name)"),
              Port("unseen", str, "cobot_pose", "pad not in view within 1 s: fail, or cobot_pose (anchor on the "
-                                               "CoBot's pose)"))
+                                               "CoBot's pose)"),
+             Port("heading", str, "yaw", "the flight's map heading: yaw (the drone's navdata yaw, paired with "
+                                         "the CoBot's heading at the first anchor) or cobot (the CoBot's)"))
     WAIT_S = 1.0
     UNSEEN = ("fail", "cobot_pose")
+    HEADINGS = ("yaw", "cobot")
 
     def __init__(self, name: str | None = None, **ports: Any) -> None:
         super().__init__(name, **ports)
-        unseen = self.raw_port("unseen")
-        if not is_reference(unseen) and unseen not in self.UNSEEN:
-            raise PortError(f"{self._label()}: port 'unseen' expects fail or cobot_pose, got {unseen!r}")
+        for port, allowed in (("unseen", self.UNSEEN), ("heading", self.HEADINGS)):
+            value = self.raw_port(port)
+            if not is_reference(value) and value not in allowed:
+                raise PortError(f"{self._label()}: port {port!r} expects {' or '.join(allowed)}, got {value!r}")
 
     def initialise(self) -> None:
         self._start = self.now()
@@ -51,10 +61,11 @@ class AnchorOnPad(MissionLeaf):
         if odometry is None:
             self.feedback_message = "needs visual odometry (config close_legs_on: odometry)"
             return Status.FAILURE
-        unseen = self.port("unseen")
-        if unseen not in self.UNSEEN:
-            self.feedback_message = f"port 'unseen' expects fail or cobot_pose, got {unseen!r}"
-            return Status.FAILURE
+        unseen, heading_from = self.port("unseen"), self.port("heading")
+        for port, value, allowed in (("unseen", unseen, self.UNSEEN), ("heading", heading_from, self.HEADINGS)):
+            if value not in allowed:
+                self.feedback_message = f"port {port!r} expects {' or '.join(allowed)}, got {value!r}"
+                return Status.FAILURE
         pose = self.cobot_status.pose
         found = self.detect(self.port("marker")) if self.observation.frame is not None else None
         if found is None and (self.now() - self._start) * 1e-9 < self.WAIT_S:
@@ -70,11 +81,29 @@ class AnchorOnPad(MissionLeaf):
             return Status.FAILURE
         else:
             self.log("pad not in view after take-off: anchored on the CoBot's pose", "warning")
-        c, s = math.cos(pose.theta), math.sin(pose.theta)
+        theta = self._map_heading(pose.theta) if heading_from == "yaw" else pose.theta
+        # The pad offset is in the body frame now: the take-off frame turned by the yaw since.
+        c, s = math.cos(theta + self.context.heading_rad), math.sin(theta + self.context.heading_rad)
         self.context.map_anchor = MapAnchor(pose.x + c * fwd - s * left, pose.y + s * fwd + c * left,
-                                            pose.theta, odometry)
+                                            theta, odometry)
         self.feedback_message = f"anchored at ({self.context.map_anchor.x:.2f}, {self.context.map_anchor.y:.2f}) m"
         return Status.SUCCESS
+
+    def _map_heading(self, cobot_theta: float) -> float:
+        """The take-off frame's map heading from the drone's yaw: the first anchor pairs the
+        yaw with the CoBot's heading (the drone set down along it), later ones turn the yaw
+        by that pairing. The CoBot's heading where the drone has no yaw."""
+        context = self.context
+        yaw = context.takeoff_yaw_rad
+        if yaw is None:
+            return cobot_theta
+        if context.yaw_to_map_rad is None:
+            context.yaw_to_map_rad = math.remainder(cobot_theta - yaw, math.tau)
+            return cobot_theta
+        theta = math.remainder(yaw + context.yaw_to_map_rad, math.tau)
+        self.log(f"the drone sits {math.degrees(math.remainder(theta - cobot_theta, math.tau)):+.1f} deg off the "
+                 "CoBot's heading (its yaw since the first anchor)")
+        return theta
 
 
 class LocateMarker(MissionLeaf):

@@ -49,8 +49,15 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 # a hardware tick must end well inside the 33 ms frame; this is a loop that cannot end.
 TICK_BUDGET_S = 2.0
 # Visual odometry measures shifts: a frame pair turned by more than this (0.5 deg, 15 deg/s
-# at 30 fps) is a rotation it cannot read, so that step is left out.
+# at 30 fps) is a rotation it cannot read, so that step is left out...
 TURNING_RAD_PER_TICK = math.radians(0.5)
+# ...when the mission told the drone to yaw within the last YAW_SETTLE_S (5 yaw time
+# constants of either profile, 0.2 and 0.15 s), or the yaw moved by more than this without
+# being told to (a knock, a heading jump). A smaller uncommanded change is the yaw
+# estimate's noise: at 0.2 deg per sample two samples differ by over 0.5 deg one tick in
+# twelve, and dropping those steps cut the odometry's path by as much.
+YAW_SETTLE_S = 1.0
+UNCOMMANDED_TURN_RAD_PER_TICK = math.radians(2.0)
 
 
 class Backend(Protocol):
@@ -183,6 +190,7 @@ class MissionRunner:
         self.supervisor = SafetySupervisor(backend.drone, safety or SafetyLimits(), backend.now_ns, context.log)
         self._abort: str | None = None
         self._flew = False      # a search needs the drone in the air (a blocked CoBot never gets it there)
+        self._yaw_commanded_ns: int | None = None   # the last tick a yaw was sent
         self.groot: GrootView | None = None      # what Groot2 sees (groot_view)
         self._held_since: float | None = None    # wall time a Groot2 breakpoint began to hold the tick
 
@@ -345,7 +353,7 @@ class MissionRunner:
             # Only in level flight: climbing off the deck changes the scale every frame, and
             # a turning frame pair is a rotation, not a shift. Steps go on the map in the
             # take-off frame.
-            if step is not None and obs.navdata.state == FlightState.FLYING and turned <= TURNING_RAD_PER_TICK:
+            if step is not None and obs.navdata.state == FlightState.FLYING and not self._turning(turned, backend):
                 dx, dy = self.context.body_to_map(step.dx, step.dy)
                 x, y = x + dx, y + dy
                 self.context.odometry_path_m += math.hypot(dx, dy)
@@ -371,6 +379,8 @@ class MissionRunner:
             command = command.at_wire_precision()
         if verdict.abort is None:      # once the supervisor lands the drone, nothing else is sent
             backend.drone.send(command)
+            if command.yaw_rate != 0.0:
+                self._yaw_commanded_ns = backend.now_ns()
         self.supervisor.sent(backend.now_ns())
         self._abort = verdict.abort
         truth = backend.truth()
@@ -402,6 +412,14 @@ class MissionRunner:
             return None
         return "target not found; not fully searched: " + ", ".join(
             f"{c.area} {c.seen_pct:.0f} % ({c.short_because})" for c in short)
+
+    def _turning(self, turned_rad: float, backend: Backend) -> bool:
+        """Was this tick's frame pair a rotation (its odometry step left out)?"""
+        if turned_rad <= TURNING_RAD_PER_TICK:
+            return False
+        told = (self._yaw_commanded_ns is not None
+                and (backend.now_ns() - self._yaw_commanded_ns) * 1e-9 <= YAW_SETTLE_S)
+        return told or turned_rad > UNCOMMANDED_TURN_RAD_PER_TICK
 
     def _update_heading(self, obs: Observation) -> float:
         """The drone's yaw since take-off (MissionContext.heading_rad) from the IMU; returns

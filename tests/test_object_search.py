@@ -15,6 +15,7 @@ import multiprocessing
 import pytest
 
 from behaviours import MapAnchor
+from behaviours.base import PortError
 from mission.builders import object_search
 from mission.missions import sim_mission
 from mission.object_sweep import repeats_without_charge, trial_success
@@ -355,6 +356,41 @@ def test_a_pad_out_of_view_after_take_off_is_looked_for_before_the_flight_is_anc
     assert not any("anchored on the CoBot's pose" in t for t in texts)
     x, y, odometry = at_anchor[0]
     assert math.dist(mission.context.map_anchor.to_map(odometry), (x, y)) < 0.10
+
+
+def test_later_flights_take_their_map_heading_from_the_drones_yaw_not_the_cobots():
+    """The drone lands on the deck at whatever heading it flew (a yaw loop on a biased gyro
+    turns the airframe a little every flight), so from the second anchor on the map heading
+    is the drone's yaw turned by the first anchor's pairing; heading="cobot" keeps the
+    CoBot's."""
+    from behaviours import AnchorOnPad, MissionContext
+    from behaviours.base import reset_blackboard, set_entry
+    from robots.interfaces import CoBotState, CoBotStatus, Pose2D
+    clock = [0]
+
+    def anchor(context, yaw, cobot_theta, **ports):
+        reset_blackboard()
+        context.takeoff_yaw_rad, context.heading_rad, context.odometry_position = yaw, 0.0, (0.0, 0.0)
+        set_entry("/observation", Observation(None, 0, NavData(1.0, 90.0, FlightState.FLYING, None,
+                                                              None if yaw is None else (0.0, 0.0, yaw))))
+        set_entry("/cobot_status", CoBotStatus(place="lab", pose=Pose2D(10.0, 5.0, cobot_theta), state=CoBotState.IDLE))
+        leaf = AnchorOnPad(unseen="cobot_pose", **ports)
+        leaf.setup(context=context, now_ns=lambda: clock[0])
+        leaf.tick_once()
+        clock[0] += 2_000_000_000               # past the second the pad is looked for
+        leaf.tick_once()
+        return context.map_anchor.theta
+
+    context = MissionContext(drone=None, cobot=None, vision=None, speed=SPEED, camera=CAMERA)
+    assert anchor(context, 0.3, 0.0) == pytest.approx(0.0)          # the first: the CoBot's, paired
+    # The CoBot turned by 1.0 rad, the drone's yaw by 0.2: it now sits 0.8 rad off the deck's heading.
+    assert anchor(context, 0.5, 1.0) == pytest.approx(0.2)
+    assert any("sits -45.8 deg off the CoBot's heading" in e.text for e in context.events)
+    assert anchor(context, 0.5, 1.0, heading="cobot") == pytest.approx(1.0)
+    bare = MissionContext(drone=None, cobot=None, vision=None, speed=SPEED, camera=CAMERA)
+    assert anchor(bare, None, 1.0) == pytest.approx(1.0)             # no yaw: the CoBot's
+    with pytest.raises(PortError, match="port 'heading' expects yaw or cobot, got 'compass'"):
+        AnchorOnPad(heading="compass")
 
 
 def test_closing_the_loop_on_the_pad_moves_the_target_back_by_its_share_of_the_drift():

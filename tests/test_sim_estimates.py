@@ -20,7 +20,7 @@ from mission.recording import record_mission
 from mission.testing import assert_replays
 import robots
 from robots.estimation import EXACT, EstimateModel
-from robots.interfaces import CoBotState, Pose2D
+from robots.interfaces import CoBotState, FlightState, Pose2D
 from robots.profiles import NOISE_LEVELS, load_profile, parse_profile
 from robots.schema import ConfigError, load_yaml
 from robots.sim.estimates import AirframeTruth, AttitudeEstimate, LocalisationError
@@ -185,6 +185,30 @@ def test_the_real_levels_heading_error_stays_bounded_over_a_long_mission_where_t
     assert np.median(unbounded) > 60.0
     # ...and a 20 s flight, the paper's tasks, sees what v2 gave it: about a degree.
     assert np.median(_heading_errors_deg(v3, 40, 20.0)) < 2.0
+
+
+def _odometry_over_truth(seed: int) -> float:
+    """A 3 m forward leg under `real`: the odometry's distance over the true one, minus 1."""
+    from behaviours import FlyLeg, Land, TakeOff
+    from mission.bt import Sequence
+    tree = Sequence([TakeOff(altitude=1.0), FlyLeg(direction="forward", distance=3.0), Land()])
+    mission = sim_mission(tree, make_world(), seed=seed, noise="real")
+    flying = []
+    mission.runner.observers.append(lambda tick: flying.append((tick.truth.drone.x, tick.truth.drone.y,
+                                                                tick.context.odometry_position))
+                                    if tick.observation.navdata.state == FlightState.FLYING else None)
+    mission.run()
+    (x0, y0, o0), (x1, y1, o1) = flying[0], flying[-1]
+    return math.dist(o0, o1) / math.dist((x0, y0), (x1, y1)) - 1.0
+
+
+def test_the_yaw_estimates_noise_costs_the_odometry_no_steps():
+    """The runner leaves out the odometry step of a frame pair the drone turned across; the
+    yaw estimate's white noise (0.2 deg a sample) once passed for turning one tick in
+    twelve, and the odometry read a 3 m leg 7-10 % short. Now an uncommanded change under
+    2 deg is noise: measured over these seeds 0.1-1.2 % short, as under nominal."""
+    errors = [_odometry_over_truth(seed) for seed in range(4)]
+    assert max(abs(e) for e in errors) < 0.02, errors
 
 
 def test_heading_jumps_come_at_the_configured_rate_and_sizes():

@@ -139,6 +139,7 @@
         <Action ID="AnchorOnPad">
             <input_port name="marker" type="std::string" default="home">the pad on the CoBot (a marker name)</input_port>
             <input_port name="unseen" type="std::string" default="cobot_pose">pad not in view within 1 s: fail, or cobot_pose (anchor on the CoBot's pose)</input_port>
+            <input_port name="heading" type="std::string" default="yaw">the flight's map heading: yaw (the drone's navdata yaw, paired with the CoBot's heading at the first anchor) or cobot (the CoBot's)</input_port>
             <description>Anchor this flight's visual odometry on the building map.</description>
         </Action>
         <Condition ID="AreaCovered">
