@@ -1,5 +1,7 @@
 """What each trial of a sweep drew from the estimate-noise models, beside its result:
-`python -m mission.estimate_draws runs/SWEEP/trials.csv [--noise real] [--profile ardrone2]`.
+`python -m mission.estimate_draws runs/SWEEP/trials.csv [--noise real] [--profile ardrone2]`;
+`python -m mission.estimate_draws --heading-growth ardrone_v2 ardrone_v3` tabulates how each
+model's yaw error grows over a long mission.
 
 The models' streams depend on the trial seed only (robots.sim.simulator spawns them), and
 the gyro model runs whatever the drone does, so they are re-drawn here without flying:
@@ -14,6 +16,8 @@ from __future__ import annotations
 import argparse
 import csv
 import math
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -53,12 +57,67 @@ def trial_draws(seed: int, profile_name: str, noise: str, times_s: tuple[float, 
     return {**out, "yaw_at_1_deg": errors[0], "yaw_at_2_deg": errors[1], "jumps": attitude.jumps}
 
 
+GROWTH_TIMES_S = (20.0, 60.0, 300.0, 600.0)
+
+
+def heading_growth(profile_name: str, model_name: str, seeds: int, times_s=GROWTH_TIMES_S,
+                   dt: float = 1 / 120) -> dict[float, tuple[float, float]]:
+    """The yaw estimate's error, |error - its value at power-on| in deg, after each of
+    times_s, over `seeds` draws of the named model (seeds 0..seeds-1, stepped at dt as the
+    physics steps): {time: (median, p95)}. The model alone, no flight."""
+    from robots.sim.estimates import AttitudeEstimate
+    model = load_profile(profile_name).estimation[model_name]
+    errors: dict[float, list[float]] = {t: [] for t in times_s}
+    for seed in range(seeds):
+        est = AttitudeEstimate(model, np.random.default_rng(seed))
+        start, steps = est.yaw_error, 0
+        for t in sorted(times_s):
+            while steps < round(t / dt):
+                est.step(dt)
+                steps += 1
+            errors[t].append(abs(math.degrees(est.yaw_error - start)))
+    return {t: (float(np.median(v)), float(np.percentile(v, 95))) for t, v in errors.items()}
+
+
+def heading_growth_table(profile_name: str, models: list[str], seeds: int) -> str:
+    """The growth of each model's yaw error as Markdown, headed by the command that wrote it."""
+    from mission.sweep import versions
+    command = (f"python -m mission.estimate_draws --heading-growth {' '.join(models)} --profile {profile_name} "
+               f"--seeds {seeds}")
+    lines = [f"<!-- written by: {command} at git {versions()['git']} on {time.strftime('%Y-%m-%d')} -->", "",
+             f"| model ({profile_name}, {seeds} seeds; median / p95) | "
+             + " | ".join(f"after {t:g} s" for t in GROWTH_TIMES_S) + " |",
+             "|---|" + "---|" * len(GROWTH_TIMES_S)]
+    for name in models:
+        growth = heading_growth(profile_name, name, seeds)
+        lines.append(f"| `{name}` | " + " | ".join(f"{m:.1f} / {p:.1f} deg" for m, p in growth.values()) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("trials", type=Path)
+    parser.add_argument("trials", type=Path, nargs="?", help="a sweep's trials.csv")
     parser.add_argument("--noise", default="real")
     parser.add_argument("--profile", default="ardrone2")
+    parser.add_argument("--heading-growth", metavar="MODEL", nargs="+", default=None,
+                        help="instead: the yaw error's median / p95 growth under these models (no trials)")
+    parser.add_argument("--seeds", type=int, default=200, help="--heading-growth: draws per model")
+    parser.add_argument("--out", type=Path, default=None, help="--heading-growth: write the table here")
     args = parser.parse_args(argv)
+    if args.heading_growth:
+        known = load_profile(args.profile).estimation
+        unknown = [m for m in args.heading_growth if m not in known]
+        if unknown:
+            parser.error(f"--heading-growth {unknown[0]}: not an estimate model of {args.profile} "
+                         f"(it has {', '.join(sorted(known))})")
+        text = heading_growth_table(args.profile, args.heading_growth, args.seeds)
+        if args.out is None:
+            sys.stdout.write(text)
+        else:
+            args.out.write_text(text, encoding="utf-8")
+        return
+    if args.trials is None:
+        parser.error("expected a sweep's trials.csv, or --heading-growth MODEL...")
     rows = [r for r in csv.DictReader(args.trials.open()) if r["paper_time_s"]]
     table = []
     for r in rows:

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from logs.reader import log_info
+from mission.estimate_draws import heading_growth
 from mission.missions import sim_mission
 from mission.recording import record_mission
 from mission.testing import assert_replays
@@ -161,30 +162,20 @@ def test_with_the_yaw_loop_and_a_fused_heading_the_report_follows_the_turning_ai
     assert abs(nav_turn) > 0.5 * bias * 8.0
 
 
-def _heading_errors_deg(model: EstimateModel, seeds: int, at_s: float, dt: float = 0.05) -> np.ndarray:
-    """|yaw error - its value at power-on| after at_s, one per seed (deg)."""
-    out = []
-    for seed in range(seeds):
-        est = AttitudeEstimate(model, np.random.default_rng(seed))
-        start = est.yaw_error
-        for _ in range(int(round(at_s / dt))):
-            est.step(dt)
-        out.append(abs(math.degrees(est.yaw_error - start)))
-    return np.array(out)
-
-
 def test_the_real_levels_heading_error_stays_bounded_over_a_long_mission_where_the_gyro_alone_drifts():
     """ardrone_v3 (the `real` level) fuses the magnetometer: after 10 minutes its heading
     error is still a few degrees (measured over 200 seeds at dt 1/120: median 3.2, p95 8.4),
     where ardrone_v2's unbounded random walk has gone far (median 184 deg)."""
     v2, v3 = ARDRONE2.estimation["ardrone_v2"], ARDRONE2.estimate_model_for(ARDRONE2.noise_level("real"))
     assert v3.fused_heading and not v2.fused_heading
-    bounded, unbounded = _heading_errors_deg(v3, 40, 600.0), _heading_errors_deg(v2, 40, 600.0)
-    assert np.percentile(bounded, 95) < 12.6          # 1.5x the measured p95
-    assert np.median(bounded) < 5.0
-    assert np.median(unbounded) > 60.0
+    # 40 seeds at dt 0.05 s (the model's steps are exact for any dt; 1/120 s would take minutes)
+    bounded = heading_growth("ardrone2", REAL_MODEL, 40, (20.0, 600.0), dt=0.05)
+    unbounded = heading_growth("ardrone2", "ardrone_v2", 40, (600.0,), dt=0.05)
+    assert bounded[600.0][1] < 12.6                   # p95: 1.5x the measured
+    assert bounded[600.0][0] < 5.0                    # median
+    assert unbounded[600.0][0] > 60.0
     # ...and a 20 s flight, the paper's tasks, sees what v2 gave it: about a degree.
-    assert np.median(_heading_errors_deg(v3, 40, 20.0)) < 2.0
+    assert bounded[20.0][0] < 2.0
 
 
 def _odometry_over_truth(seed: int) -> float:
