@@ -315,8 +315,10 @@ def real_noise(runs: Path) -> tuple[str, list[str]]:
         time = (f"{_stat(r, clock, 'mean', digits=2)} s, sd {_stat(r, clock, 'sd', digits=2)} (median "
                 f"{_stat(r, clock, 'median', digits=2)}, p95 {_stat(r, clock, 'p95', digits=2)}, max "
                 f"{_stat(r, clock, 'max', digits=2)})" if t["n"] else "-")
+        # Tasks 1 and 2 end over the target, not on the CoBot: no landing to speak of.
+        lands = task not in ("paper-centre", "paper-forward")
         landing = (f"{_stat(r, 'landing_error_m', 'median', 100)} / {_stat(r, 'landing_error_m', 'p95', 100)} / "
-                   f"{_stat(r, 'landing_error_m', 'max', 100)} cm" if r.summary["landing_error_m"]["n"] else "-")
+                   f"{_stat(r, 'landing_error_m', 'max', 100)} cm" if lands and r.summary["landing_error_m"]["n"] else "-")
         if task == object_sweep.TASK:
             f = found_figures(r.rows)
             err = f["map_error_cm"]
@@ -328,11 +330,11 @@ def real_noise(runs: Path) -> tuple[str, list[str]]:
                 statuses[row["status"]] = statuses.get(row["status"], 0) + 1
             extra += "; " + ", ".join(f"{n} {s}" for s, n in sorted(statuses.items()))
         else:
-            extra = f"landed on the CoBot {_landed(r)}/{r.summary['trials_done']}" if task != "paper-centre" else "-"
+            extra = f"landed on the CoBot {_landed(r)}/{r.summary['trials_done']}" if lands else "-"
         rows.append([f"{label}, git {r.versions.get('git', '?')}", target, _succeeded(r, bold=True),
                      _worst_block(r), time, landing, extra])
         sources.append(sweep_command(r))
-    head = ("task", "target", "succeeded", "worst block of 20", "time (the task's clock)",
+    head = ("task", "target", "succeeded", "worst block of 20", "time, exact (the task's measure)",
             "landing error median / p95 / max", "also")
     return _table(head, rows), sources
 
