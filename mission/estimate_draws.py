@@ -22,8 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
+from mission.sweep import versions
 from robots.profiles import load_profile
-from robots.sim.estimates import Estimates
+from robots.sim.estimates import AttitudeEstimate, Estimates
 from robots.sim.simulator import AIRFRAME_STREAM, ATTITUDE_STREAM, LOCALISATION_STREAM, PHYSICS_SUBSTEPS, SimClock
 
 
@@ -65,7 +66,6 @@ def heading_growth(profile_name: str, model_name: str, seeds: int, times_s=GROWT
     """The yaw estimate's error, |error - its value at power-on| in deg, after each of
     times_s, over `seeds` draws of the named model (seeds 0..seeds-1, stepped at dt as the
     physics steps): {time: (median, p95)}. The model alone, no flight."""
-    from robots.sim.estimates import AttitudeEstimate
     model = load_profile(profile_name).estimation[model_name]
     errors: dict[float, list[float]] = {t: [] for t in times_s}
     for seed in range(seeds):
@@ -81,7 +81,6 @@ def heading_growth(profile_name: str, model_name: str, seeds: int, times_s=GROWT
 
 def heading_growth_table(profile_name: str, models: list[str], seeds: int) -> str:
     """The growth of each model's yaw error as Markdown, headed by the command that wrote it."""
-    from mission.sweep import versions
     command = (f"python -m mission.estimate_draws --heading-growth {' '.join(models)} --profile {profile_name} "
                f"--seeds {seeds}")
     lines = [f"<!-- written by: {command} at git {versions()['git']} on {time.strftime('%Y-%m-%d')} -->", "",
