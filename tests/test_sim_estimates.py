@@ -117,23 +117,29 @@ def test_a_constant_gyro_bias_drifts_the_yaw_linearly():
     assert abs(est.yaw_error) == pytest.approx(0.001 * 10.0, rel=1e-9)
 
 
+def _hover_turns(scene, model: EstimateModel) -> tuple[float, float, float]:
+    """Fly `model` as `real`'s: the gyro's signed bias, then how far navdata's yaw and the
+    true yaw turn over 8 s of hover after take-off (2 s) and 3 s of hover."""
+    profile = dataclasses.replace(ARDRONE2, estimation={**ARDRONE2.estimation, REAL_MODEL: model})
+    sim = Simulation(scene, profile, seed=1, noise="real")
+    signed = sim.estimates.attitude.gyro_bias
+    sim.drone.takeoff()
+    sim.run_for(5.0)
+    nav0, true0 = sim.drone.read().navdata.attitude[2], sim.drone.s.yaw
+    sim.run_for(8.0)
+    return (signed, math.remainder(sim.drone.read().navdata.attitude[2] - nav0, math.tau),
+            math.remainder(sim.drone.s.yaw - true0, math.tau))
+
+
 @pytest.mark.parametrize("loop_on_gyro", [True, False])
 def test_the_yaw_loop_holds_the_gyro_so_a_biased_gyro_turns_the_airframe_not_the_report(scene, loop_on_gyro):
     """The firmware's yaw loop holds the rate its gyro measures: in hover with a biased gyro
     the drone truly turns at minus the bias while navdata's yaw holds still (ardrone_v2).
     Without the loop on the gyro (ardrone_v1) the airframe holds and the report drifts."""
     bias = 0.01
-    model = EstimateModel(version=2, gyro_bias_rad_s=(bias, bias), yaw_loop_on_gyro=loop_on_gyro)
-    profile = dataclasses.replace(ARDRONE2, estimation={**ARDRONE2.estimation, REAL_MODEL: model})
-    sim = Simulation(scene, profile, seed=1, noise="real")
-    signed = sim.estimates.attitude.gyro_bias
+    signed, nav_turn, true_turn = _hover_turns(
+        scene, EstimateModel(version=2, gyro_bias_rad_s=(bias, bias), yaw_loop_on_gyro=loop_on_gyro))
     assert abs(signed) == bias
-    sim.drone.takeoff()
-    sim.run_for(5.0)                                  # take-off (2 s) and 3 s of hover
-    nav0, true0 = sim.drone.read().navdata.attitude[2], sim.drone.s.yaw
-    sim.run_for(8.0)
-    nav_turn = math.remainder(sim.drone.read().navdata.attitude[2] - nav0, math.tau)
-    true_turn = math.remainder(sim.drone.s.yaw - true0, math.tau)
     if loop_on_gyro:
         assert true_turn == pytest.approx(-signed * 8.0, rel=0.01)
         assert abs(nav_turn) < 1e-3 * bias * 8.0
@@ -147,16 +153,8 @@ def test_with_the_yaw_loop_and_a_fused_heading_the_report_follows_the_turning_ai
     magnetometer fusion pulls the estimate toward the true heading, so navdata's yaw follows
     the turn to within bias * tau (the fusion's steady lag) instead of holding still."""
     bias, tau = 0.01, 2.0
-    model = EstimateModel(version=3, gyro_bias_rad_s=(bias, bias), yaw_loop_on_gyro=True, heading_fusion_s=tau)
-    profile = dataclasses.replace(ARDRONE2, estimation={**ARDRONE2.estimation, REAL_MODEL: model})
-    sim = Simulation(scene, profile, seed=1, noise="real")
-    signed = sim.estimates.attitude.gyro_bias
-    sim.drone.takeoff()
-    sim.run_for(5.0)
-    nav0, true0 = sim.drone.read().navdata.attitude[2], sim.drone.s.yaw
-    sim.run_for(8.0)
-    nav_turn = math.remainder(sim.drone.read().navdata.attitude[2] - nav0, math.tau)
-    true_turn = math.remainder(sim.drone.s.yaw - true0, math.tau)
+    signed, nav_turn, true_turn = _hover_turns(
+        scene, EstimateModel(version=3, gyro_bias_rad_s=(bias, bias), yaw_loop_on_gyro=True, heading_fusion_s=tau))
     assert true_turn == pytest.approx(-signed * 8.0, rel=0.01)
     assert abs(nav_turn - true_turn) < bias * tau
     assert abs(nav_turn) > 0.5 * bias * 8.0
