@@ -9,10 +9,13 @@ LocalCluster of as many workers, whose rows must be identical.
 
 Issue 32's targets here: full logging adds <= 10 % to a mission's time (paired runs of
 the same seed), and the process-pool sweep flies a trial in <= 1.2 s of wall time on
-both cores (1000 trials in 20 minutes)."""
+both cores (1000 trials in 20 minutes). Also issue 32's pipelining lever: the same
+missions with the camera's frames made in step instead of ahead on their own thread
+(robots.sim.frame_ahead), wall and CPU time paired by seed, and the sweep both ways."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import tempfile
 import time
@@ -22,6 +25,7 @@ import cv2
 import numpy as np
 
 from mission.recording import record_mission
+from mission import missions
 from mission.missions import sim_mission
 from mission.sweep import SweepSpec, run_sweep
 from mission.worlds import resolve_world
@@ -32,32 +36,43 @@ SEEDS = (0, 1, 2)
 SWEEP_TRIALS = 8
 
 
-def _per_simulated_second(scene: Scene, seed: int, log: Path | None) -> tuple[float, int]:
-    mission = sim_mission(TREE, scene, seed=seed, noise="nominal")
-    t0 = time.perf_counter()
+def _per_simulated_second(scene: Scene, seed: int, log: Path | None, frames_ahead: bool = True
+                          ) -> tuple[float, int, float]:
+    """(wall ms per simulated s, ticks, CPU ms per simulated s)."""
+    mission = sim_mission(TREE, scene, seed=seed, noise="nominal", frames_ahead=frames_ahead)
+    t0, c0 = time.perf_counter(), time.process_time()
     result = record_mission(mission, log) if log is not None else mission.run()
-    wall = time.perf_counter() - t0
-    return wall / result.mission_time_s * 1e3, result.ticks
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    return wall / result.mission_time_s * 1e3, result.ticks, cpu / result.mission_time_s * 1e3
 
 
 def run() -> list[dict]:
     cv2.setNumThreads(1)
     scene = Scene.build(resolve_world(WORLD))
-    plain, logged, ticks = [], [], 0
+    plain, logged, in_step, ticks = [], [], [], 0
+    plain_cpu, in_step_cpu = [], []
     with tempfile.TemporaryDirectory() as tmp:
-        for seed in SEEDS:     # alternate, so machine noise hits both alike
-            ms, n = _per_simulated_second(scene, seed, None)
+        for seed in SEEDS:     # alternate, so machine noise hits all alike
+            ms, n, cpu = _per_simulated_second(scene, seed, None)
             plain.append(ms)
+            plain_cpu.append(cpu)
             ticks += n
-            ms, _ = _per_simulated_second(scene, seed, Path(tmp) / f"{seed}.mcap")
+            ms, _, _ = _per_simulated_second(scene, seed, Path(tmp) / f"{seed}.mcap")
             logged.append(ms)
             (Path(tmp) / f"{seed}.mcap").unlink()
+            ms, _, cpu = _per_simulated_second(scene, seed, None, frames_ahead=False)
+            in_step.append(ms)
+            in_step_cpu.append(cpu)
         jobs = os.cpu_count() or 1
         spec = SweepSpec("forward-return", trials=SWEEP_TRIALS, seed=0, keep_logs="none")
         sweep_wall = {}
-        for executor in ("process", "dask"):    # the same rows; the same speed is the claim
+        for executor in ("process", "dask", "in step"):    # the same rows; the same speed is the claim
             t0 = time.perf_counter()
-            run_sweep(spec, Path(tmp) / executor, jobs=jobs, executor=executor)
+            if executor == "in step":
+                with frames_in_step():
+                    run_sweep(spec, Path(tmp) / "in-step", jobs=jobs, executor="process")
+            else:
+                run_sweep(spec, Path(tmp) / executor, jobs=jobs, executor=executor)
             sweep_wall[executor] = time.perf_counter() - t0
         same = (Path(tmp) / "process" / "trials.csv").read_text() == (Path(tmp) / "dask" / "trials.csv").read_text()
     plain_ms, logged_ms = float(np.median(plain)), float(np.median(logged))
@@ -70,11 +85,30 @@ def run() -> list[dict]:
         {"name": "missions: what full logging adds to a mission's time (median of paired runs)",
          "median_ms": float(np.median([(lg - pl) / pl * 100 for pl, lg in zip(plain, logged)])),
          "target_ms": 10.0, "frames": len(plain), "unit": "%"},
+        {"name": "missions: the same, frames made in step, not ahead on a thread (wall, per simulated s)",
+         "median_ms": float(np.median(in_step)), "target_ms": None, "frames": ticks},
+        {"name": "missions: frames ahead / in step, wall time (median of paired runs)",
+         "median_ms": float(np.median([a / b for a, b in zip(plain, in_step)])), "target_ms": None,
+         "frames": len(plain), "unit": "x"},
+        {"name": "missions: frames ahead / in step, CPU time (median of paired runs)",
+         "median_ms": float(np.median([a / b for a, b in zip(plain_cpu, in_step_cpu)])), "target_ms": None,
+         "frames": len(plain), "unit": "x"},
         *({"name": f"sweep: forward-return, logging off, {jobs} jobs, {k} ({60 / t:.1f} trials/min"
-                   + ("" if k == "process" else f", rows {'identical' if same else 'DIFFER'}") + ")",
+                   + ("" if k != "dask" else f", rows {'identical' if same else 'DIFFER'}") + ")",
            "median_ms": t * 1e3, "target_ms": 1200.0 if k == "process" else None, "frames": SWEEP_TRIALS}
           for k, t in per_trial.items()),
     ]
+
+
+@contextlib.contextmanager
+def frames_in_step():
+    """sim_mission's frames made in step in this process and the sweep workers it forks."""
+    saved = missions.sim_mission.__kwdefaults__["frames_ahead"]
+    missions.sim_mission.__kwdefaults__["frames_ahead"] = False
+    try:
+        yield
+    finally:
+        missions.sim_mission.__kwdefaults__["frames_ahead"] = saved
 
 
 if __name__ == "__main__":

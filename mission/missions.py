@@ -79,6 +79,9 @@ def _points(rows) -> tuple[tuple[float, float], ...]:
 
 
 MAP_AREAS_ATTACHMENT = "map_areas.json"
+# A simulated mission makes its camera frames on a thread of their own (robots.sim.frame_ahead):
+# a single run on two cores takes less wall time; the frames are the same either way.
+FRAMES_AHEAD = True
 
 
 def map_areas_json(areas: dict[str, MapArea]) -> str:
@@ -155,7 +158,10 @@ class SimMission:
 
     def run(self) -> MissionResult:
         """Fly the mission to its end (drone landed) and return what happened."""
-        return self.runner.run()
+        try:
+            return self.runner.run()
+        finally:
+            self.sim.close()
 
 
 def sim_mission(tree: str | Path | Behaviour = "cobot_search", world: str | World | Scene = "office", *,
@@ -163,11 +169,13 @@ def sim_mission(tree: str | Path | Behaviour = "cobot_search", world: str | Worl
                 config: MissionConfig | None = None, profile: str | None = None,
                 observers: list[Callable[[Tick], None]] | None = None,
                 registry: NodeRegistry | None = None, faults: Sequence[Fault] = (),
-                time_limit_s: float | None = None, areas: Sequence[str] | None = None) -> SimMission:
+                time_limit_s: float | None = None, areas: Sequence[str] | None = None,
+                frames_ahead: bool = FRAMES_AHEAD) -> SimMission:
     """faults: robots.sim.faults.Fault (parse_fault("gust:speed=0.5")), added to the world's.
     time_limit_s: None for the config's limit, or for a tree that plans coverage the
     plan's need when that is longer (search_time_limit). areas: search only these of the
-    world's areas (`cosearch run --areas`)."""
+    world's areas (`cosearch run --areas`). frames_ahead: make each camera frame on a thread
+    while the tick before it runs (robots.sim.frame_ahead; the same bytes either way)."""
     registry = registry or mission_registry()
     config = config or load_config()
     config = config.with_overrides(controller=controller, profile=profile)
@@ -183,7 +191,7 @@ def sim_mission(tree: str | Path | Behaviour = "cobot_search", world: str | Worl
     check_tree_places(world.world if isinstance(world, Scene) else world, root)
     scene = world if isinstance(world, Scene) else Scene.build(world)
     platform = load_profile(config.profile)
-    sim = Simulation(scene, platform, seed=seed, noise=noise, faults=faults)
+    sim = Simulation(scene, platform, seed=seed, noise=noise, faults=faults, frames_ahead=frames_ahead)
     check_area_plans(scene.world, root, platform.camera, config.object_size_m)
     context, odometry = build_context(config, platform, sim.drone, sim.cobot, map_areas(scene.world, areas))
     if time_limit_s is None:

@@ -40,24 +40,55 @@ UNIT_PER = 1_000_000     # 1e-6: scores in 0..1 (odometry quality, confidence), 
 # (in steps) could round either way under another library version.
 EDGE_MARGIN = 1e-6
 
-# setUseOptimized is process-wide: a lock keeps two threads' pinned sections (a threaded
-# sweep worker, say) from switching the optimisations back on under each other.
-_PINNED = threading.RLock()
+class _OptimisationSwitch:
+    """OpenCV's optimisations off while any thread is inside a pinned section.
+
+    Two switches, because OpenCV keeps them apart: the dispatch to SIMD code
+    (`setUseOptimized`) is process-wide, so it is a count under a lock (one thread leaving
+    its section never switches it back on under another's, and two threads' sections overlap
+    instead of waiting for each other); IPP's is per thread (a thread started after another
+    switched the optimisations off still runs IPP), so each section switches its own
+    thread's IPP off and back."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._inside = 0
+        self._restore = False
+        self._ipp = threading.local()
+
+    def enter(self) -> None:
+        # This thread's IPP as it was, before setUseOptimized touches it.
+        self._ipp.__dict__.setdefault("stack", []).append(cv2.ipp.useIPP())
+        with self._lock:
+            if self._inside == 0:
+                self._restore = cv2.useOptimized()
+                if self._restore:
+                    cv2.setUseOptimized(False)
+            self._inside += 1
+        cv2.ipp.setUseIPP(False)
+
+    def leave(self) -> None:
+        with self._lock:
+            self._inside -= 1
+            if self._inside == 0 and self._restore:
+                cv2.setUseOptimized(True)
+        cv2.ipp.setUseIPP(self._ipp.stack.pop())
+
+
+# setUseOptimized is process-wide, so its switch is too.
+_PINNED = _OptimisationSwitch()
 
 
 @contextmanager
 def baseline_kernels() -> Iterator[None]:
     """Run OpenCV's floating-point kernels on the baseline code path (no IPP, no dispatched
-    SIMD) for the duration: the same bits on every x86-64 CPU for one OpenCV build."""
-    with _PINNED:
-        was = cv2.useOptimized()
-        if was:
-            cv2.setUseOptimized(False)
-        try:
-            yield
-        finally:
-            if was:
-                cv2.setUseOptimized(True)
+    SIMD) for the duration, on any thread: the same bits on every x86-64 CPU for one
+    OpenCV build."""
+    _PINNED.enter()
+    try:
+        yield
+    finally:
+        _PINNED.leave()
 
 
 def quantise(value: float, per: int) -> float:

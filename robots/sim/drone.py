@@ -21,6 +21,7 @@ from robots.sim.estimates import Estimates, StateString
 from robots.sim.dynamics import CommandLink, DriftProcess, DroneState, FlightDrift, FlightModel
 from robots.sim.fault_schedule import FaultSchedule
 from robots.sim.floorplan import moved_marker, repaint_markers
+from robots.sim.frame_ahead import FrameAhead
 from robots.sim.noise import CameraNoise, FrameFate
 from robots.video import H264Decoder, H264Encoder
 
@@ -106,6 +107,8 @@ class SimDrone(Drone):
         self._markers = {m.name: m for m in cobot.world.markers}    # where they are now
         self._last_stamp = -1
         self._last_decoded: np.ndarray | None = None
+        self._ahead: FrameAhead | None = None     # make_frames_ahead
+        self._next_read_ns: Callable[[], int] | None = None
         self._follow_cobot()
         self._record()
         # The state string's resolution and rate (robots.sim.estimates.StateString), when the
@@ -159,9 +162,65 @@ class SimDrone(Drone):
         if self.faults:
             self._update_markers(now)
             extra_delay = self.faults.video_delay_ns(now)
-        sample = self._sample_at(now - self.video_delay_ns - extra_delay)
+        if self.faults:
+            sample = self._sample_at(now - self.video_delay_ns - extra_delay)
+            frame, fate = self._picture(sample)
+            held = False
+            if frame is not None:
+                frame, held = self._video_faults(frame, sample, now, extra_delay)
+            video: tuple[AccessUnit, ...] = ()
+            if frame is not None and not held:
+                frame, video = self._through_codec(frame)
+        else:
+            made = self._ahead.take(now) if self._ahead is not None else None
+            sample, frame, fate, video = made or self._coded_picture(self._sample_at(now - self.video_delay_ns))
+            self._make_ahead(now)
+        self.last_fate = fate
+        if video:
+            self._last_decoded = frame
+        stamp = sample.stamp_ns if frame is not None else now
+        self._observation = Observation(frame=frame, stamp_ns=stamp, navdata=self._navdata(), video=video)
+        self._observation_read_ns = now
+        return self._observation
+
+    def make_frames_ahead(self, next_read_ns: Callable[[], int]) -> None:
+        """Make each frame on a camera thread while the tick before it runs
+        (robots.sim.frame_ahead): `next_read_ns()` is the time of the read after the current
+        one. The same frames, bit for bit; a world with faults is made in step, as they act
+        on the frame at its read."""
+        self._next_read_ns = next_read_ns
+        self._ahead = FrameAhead()
+
+    def close(self) -> None:
+        """End the camera thread, if frames are made ahead."""
+        if self._ahead is not None:
+            self._ahead.close()
+            self._ahead = None
+
+    def _make_ahead(self, now: int) -> None:
+        if self._ahead is None:
+            return
+        read_ns = self._next_read_ns()
+        capture_ns = read_ns - self.video_delay_ns
+        if capture_ns <= now:       # its pose is in the history already
+            sample = self._sample_at(capture_ns)
+            self._ahead.start(read_ns, lambda: self._coded_picture(sample))
+
+    def _coded_picture(self, sample: PoseSample
+                       ) -> tuple[PoseSample, np.ndarray | None, FrameFate, tuple[AccessUnit, ...]]:
+        """The frame of a pose sample through the camera noise and the codec (no faults)."""
+        frame, fate = self._picture(sample)
+        video: tuple[AccessUnit, ...] = ()
+        if frame is not None:
+            frame, video = self._through_codec(frame)
+        return sample, frame, fate, video
+
+    def _picture(self, sample: PoseSample) -> tuple[np.ndarray | None, FrameFate]:
+        """The camera's picture of a pose sample, noised and scaled to the stream (I420), or
+        None when the camera noise drops it. Reads the sample and the camera's own state
+        only: it may run on the camera thread."""
         cam = self.profile.camera
-        height = max(sample.pose.z - self.surface_height(sample.pose.x, sample.pose.y), 0.05)
+        height = max(sample.pose.z - self._surface_below(sample.pose.x, sample.pose.y, sample.cobot), 0.05)
         blur = (sample.body_velocity[1] * cam.exposure_s * cam.fx / height,
                 sample.body_velocity[0] * cam.exposure_s * cam.fy / height)
         # The picture's float kernels (warps, colour matrix, gain, JPEG) on OpenCV's baseline
@@ -170,19 +229,7 @@ class SimDrone(Drone):
             frame = self._renderer.render(sample.pose, sample.cobot)
             # The noise runs on every frame, faulted or not, so its draws never shift.
             # The stream frame comes as I420, the encoder's input (no BGR upscale and conversion).
-            frame, fate = self._camera_noise.apply(frame, blur, 1.0 / cam.frame_rate, i420=True)
-        self.last_fate = fate
-        held = False
-        if self.faults and frame is not None:
-            frame, held = self._video_faults(frame, sample, now, extra_delay)
-        video: tuple[AccessUnit, ...] = ()
-        if frame is not None and not held:
-            frame, video = self._through_codec(frame)
-            self._last_decoded = frame
-        stamp = sample.stamp_ns if frame is not None else now
-        self._observation = Observation(frame=frame, stamp_ns=stamp, navdata=self._navdata(), video=video)
-        self._observation_read_ns = now
-        return self._observation
+            return self._camera_noise.apply(frame, blur, 1.0 / cam.frame_rate, i420=True)
 
     def _through_codec(self, frame: np.ndarray) -> tuple[np.ndarray, tuple[AccessUnit, ...]]:
         """Encode a frame as the drone's firmware does and decode it as the receiver does.
@@ -203,10 +250,13 @@ class SimDrone(Drone):
         return (marker.x, marker.y) if marker is not None else None
 
     def surface_height(self, x: float, y: float) -> float:
-        """Height of what is directly below (x, y): the CoBot's deck or the floor."""
-        c = self._cobot.pose
+        """Height of what is directly below (x, y) now: the CoBot's deck or the floor."""
+        return self._surface_below(x, y, self._cobot.pose)
+
+    def _surface_below(self, x: float, y: float, cobot: Pose2D) -> float:
+        """Height of what is below (x, y) with the CoBot at `cobot`."""
         spec = self._cobot.world.cobot
-        if math.hypot(x - c.x, y - c.y) <= spec.deck_diameter_m / 2:
+        if math.hypot(x - cobot.x, y - cobot.y) <= spec.deck_diameter_m / 2:
             return spec.deck_height_m
         return 0.0
 

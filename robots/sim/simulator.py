@@ -78,8 +78,10 @@ class SimClock:
 
 class Simulation:
     def __init__(self, scene: Scene | World, profile: PlatformProfile, seed: int = 0,
-                 noise: str = "nominal", faults: Sequence[Fault] = ()) -> None:
-        """faults: in addition to the world's own `faults:` (robots.sim.faults)."""
+                 noise: str = "nominal", faults: Sequence[Fault] = (), frames_ahead: bool = False) -> None:
+        """faults: in addition to the world's own `faults:` (robots.sim.faults). frames_ahead:
+        make each camera frame on a thread while the tick before it runs (the same frames;
+        robots.sim.frame_ahead), for a caller that reads the drone once every step."""
         if isinstance(scene, World):
             scene = Scene.build(scene)
         self.scene = scene
@@ -105,6 +107,9 @@ class Simulation:
         self.renderer = renderer
         self.drone = SimDrone(profile, level, renderer, self.cobot, lambda: self.clock.now_ns, rngs,
                               faults=self.faults, estimates=self.estimates)
+        self.frames_ahead = frames_ahead
+        if frames_ahead:
+            self.drone.make_frames_ahead(lambda: self.clock.time_of(self.clock.tick + 1))
 
     @property
     def now_ns(self) -> int:
@@ -121,6 +126,10 @@ class Simulation:
             self.cobot.step(dt)
             self.drone.step(dt)
         self.clock.tick += 1
+
+    def close(self) -> None:
+        """End the camera thread of frames_ahead (a no-op without it)."""
+        self.drone.close()
 
     def run_for(self, seconds: float) -> None:
         for _ in range(int(round(seconds * self.clock.frame_rate))):
