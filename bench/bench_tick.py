@@ -86,7 +86,9 @@ def run() -> list[dict]:
     scene = Scene.build(resolve_world(WORLD))
     clock = StageClock()
     with tempfile.TemporaryDirectory() as tmp:
-        mission = sim_mission(TREE, scene, seed=SEED, noise="nominal")
+        # Frames made in step: the stages are timed on one thread (the camera thread is
+        # bench_missions' row).
+        mission = sim_mission(TREE, scene, seed=SEED, noise="nominal", frames_ahead=False)
         recorder = mission_recorder(mission, Path(tmp) / "tick.mcap")
         runner, sim = mission.runner, mission.sim
         runner.observers.append(clock.timed(recorder, "log"))

@@ -149,8 +149,9 @@ def _stream_path_rows(scene: Scene) -> list[dict]:
 def _log_rows(scene: Scene) -> list[dict]:
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "bench.mcap"
-        result, per_tick, _ = record_timed(sim_mission(TREE, scene, seed=SEED, noise="nominal"), path,
-                                           clock=time.process_time)
+        # Frames made in step: process time would count the camera thread inside the recorder.
+        result, per_tick, _ = record_timed(sim_mission(TREE, scene, seed=SEED, noise="nominal", frames_ahead=False),
+                                           path, clock=time.process_time)
         size = path.stat().st_size
         status_bytes = 0
         with open(path, "rb") as f:
