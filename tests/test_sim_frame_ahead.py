@@ -38,13 +38,13 @@ def test_frames_made_ahead_are_the_frames_made_in_step(office_scene, monkeypatch
     from robots.sim import drone as drone_module
 
     makers: set[str] = set()
-    coded = drone_module.SimDrone._coded_picture
+    coded = drone_module.SimDrone._encoded_picture
 
     def spy(self, sample):
         makers.add(threading.current_thread().name.split("_")[0])
         return coded(self, sample)
 
-    monkeypatch.setattr(drone_module.SimDrone, "_coded_picture", spy)
+    monkeypatch.setattr(drone_module.SimDrone, "_encoded_picture", spy)
     flights = {}
     for ahead in (False, True):
         mission = sim_mission("cobot_search", office_scene, seed=1, noise="nominal", time_limit_s=12.0,

@@ -173,8 +173,10 @@ class SimDrone(Drone):
                 frame, video = self._through_codec(frame)
         else:
             made = self._ahead.take(now) if self._ahead is not None else None
-            sample, frame, fate, video = made or self._coded_picture(self._sample_at(now - self.video_delay_ns))
+            sample, fate, unit = made or self._encoded_picture(self._sample_at(now - self.video_delay_ns))
+            # The next frame's render and encode run while this one is decoded and flown.
             self._make_ahead(now)
+            frame, video = self._decoded(unit) if unit is not None else (None, ())
         self.last_fate = fate
         if video:
             self._last_decoded = frame
@@ -204,16 +206,13 @@ class SimDrone(Drone):
         capture_ns = read_ns - self.video_delay_ns
         if capture_ns <= now:       # its pose is in the history already
             sample = self._sample_at(capture_ns)
-            self._ahead.start(read_ns, lambda: self._coded_picture(sample))
+            self._ahead.start(read_ns, lambda: self._encoded_picture(sample))
 
-    def _coded_picture(self, sample: PoseSample
-                       ) -> tuple[PoseSample, np.ndarray | None, FrameFate, tuple[AccessUnit, ...]]:
-        """The frame of a pose sample through the camera noise and the codec (no faults)."""
+    def _encoded_picture(self, sample: PoseSample) -> tuple[PoseSample, FrameFate, AccessUnit | None]:
+        """The frame of a pose sample through the camera noise and the drone's encoder (no
+        faults); None for a frame the noise dropped."""
         frame, fate = self._picture(sample)
-        video: tuple[AccessUnit, ...] = ()
-        if frame is not None:
-            frame, video = self._through_codec(frame)
-        return sample, frame, fate, video
+        return sample, fate, (self._encoder.encode_access_unit(frame) if frame is not None else None)
 
     def _picture(self, sample: PoseSample) -> tuple[np.ndarray | None, FrameFate]:
         """The camera's picture of a pose sample, noised and scaled to the stream (I420), or
@@ -235,7 +234,10 @@ class SimDrone(Drone):
         """Encode a frame as the drone's firmware does and decode it as the receiver does.
         A dropped frame never reaches here: the AR.Drone 2.0 streams over TCP, so a frame
         the link cannot carry is one the firmware skipped, not a hole in the stream."""
-        unit = self._encoder.encode_access_unit(frame)
+        return self._decoded(self._encoder.encode_access_unit(frame))
+
+    def _decoded(self, unit: AccessUnit) -> tuple[np.ndarray, tuple[AccessUnit, ...]]:
+        """The receiver's picture of one access unit (read-only), and the unit."""
         decoded = self._decoder.decode_access_unit(unit.data)
         if len(decoded) != 1:
             raise RuntimeError(f"the simulated camera's H.264 decoder returned {len(decoded)} frames "
