@@ -46,7 +46,7 @@ def _per_simulated_second(scene: Scene, seed: int, log: Path | None, frames_ahea
     mission = sim_mission(TREE, scene, seed=seed, noise="nominal", frames_ahead=frames_ahead)
     if codec_s is not None:
         drone = mission.sim.drone
-        for owner, method in ((drone._encoder, "encode_access_unit"), (drone._decoder, "decode_access_unit")):
+        for owner, method in ((drone.camera.encoder, "encode_access_unit"), (drone.camera.decoder, "decode_access_unit")):
             setattr(owner, method, _thread_timed(getattr(owner, method), codec_s))
     t0, c0 = time.perf_counter(), time.process_time()
     result = record_mission(mission, log) if log is not None else mission.run()

@@ -94,8 +94,8 @@ def run() -> list[dict]:
         runner.observers.append(clock.timed(recorder, "log"))
         clock.wrap(sim.renderer, "render", "render")
         clock.wrap(sim.drone, "read", "camera")
-        clock.wrap(sim.drone._encoder, "encode_access_unit", "codec")
-        clock.wrap(sim.drone._decoder, "decode_access_unit", "codec")
+        clock.wrap(sim.drone.camera.encoder, "encode_access_unit", "codec")
+        clock.wrap(sim.drone.camera.decoder, "decode_access_unit", "codec")
         clock.wrap(mission.context.vision, "_compute", "detection")
         if runner.odometry is not None:
             clock.wrap(runner.odometry, "update", "odometry")

@@ -13,6 +13,7 @@ import pytest
 from control.command import VelocityCommand
 from mission.missions import sim_mission
 from perception.portable import baseline_kernels
+from robots.sim.camera_stream import CameraStream
 from robots.sim.simulator import Simulation
 
 
@@ -35,16 +36,14 @@ def test_frames_made_ahead_are_the_frames_made_in_step(office_scene, monkeypatch
     """cobot_search's take-off from the moving CoBot's deck and its first leg: every frame,
     access unit, navdata, command and true pose equal, tick for tick; and the frames were
     made on the camera thread."""
-    from robots.sim import drone as drone_module
-
     makers: set[str] = set()
-    coded = drone_module.SimDrone._encoded_picture
+    encoded = CameraStream.encoded
 
     def spy(self, sample):
         makers.add(threading.current_thread().name.split("_")[0])
-        return coded(self, sample)
+        return encoded(self, sample)
 
-    monkeypatch.setattr(drone_module.SimDrone, "_encoded_picture", spy)
+    monkeypatch.setattr(CameraStream, "encoded", spy)
     flights = {}
     for ahead in (False, True):
         mission = sim_mission("cobot_search", office_scene, seed=1, noise="nominal", time_limit_s=12.0,

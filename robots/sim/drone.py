@@ -20,10 +20,10 @@ from robots.sim.cobot import SimCoBot
 from robots.sim.estimates import Estimates, StateString
 from robots.sim.dynamics import CommandLink, DriftProcess, DroneState, FlightDrift, FlightModel
 from robots.sim.fault_schedule import FaultSchedule
+from robots.sim.camera_stream import CameraStream, PoseSample
 from robots.sim.floorplan import moved_marker, repaint_markers
 from robots.sim.frame_ahead import FrameAhead
-from robots.sim.noise import CameraNoise, FrameFate
-from robots.video import H264Decoder, H264Encoder
+from robots.sim.noise import FrameFate
 
 LEG_HEIGHT_M = 0.06          # camera height above the surface when landed
 MIN_FLIGHT_HEIGHT_M = 0.15   # the firmware will not descend below this while flying
@@ -43,14 +43,6 @@ class LandingResult:
     stamp_ns: int
 
 
-@dataclass(frozen=True)
-class PoseSample:
-    stamp_ns: int
-    pose: CameraPose
-    body_velocity: tuple[float, float]   # ground velocity (forward, left), m/s
-    cobot: Pose2D
-
-
 class SimDrone(Drone):
     """Drone interface over the simulated world. The simulation calls `step`."""
 
@@ -68,11 +60,7 @@ class SimDrone(Drone):
         self.drift = FlightDrift.draw(profile.drift_for(noise), noise.drift_scale, drift_rng)
         self._drift = DriftProcess(self.drift, drift_proc_rng, estimator_rng)
         self._link = CommandLink(profile.latency, noise.latency_jitter, link_rng)
-        cam = profile.camera
-        self._camera_noise = CameraNoise(noise, camera_rng, cam.height, cam.width, cam.sensor_scale)
-        # The camera ends in the drone's H.264 encoder; the tree sees the decoded frame.
-        self._encoder = H264Encoder.for_camera(cam.width, cam.height, cam.frame_rate, profile.codec)
-        self._decoder = H264Decoder()
+        self.camera = CameraStream(profile, noise, renderer, camera_rng, self._surface_below)
         self._nav_rng = nav_rng
         lo, hi = profile.latency.video_delay_s
         u = video_rng.random()
@@ -164,19 +152,19 @@ class SimDrone(Drone):
             extra_delay = self.faults.video_delay_ns(now)
         if self.faults:
             sample = self._sample_at(now - self.video_delay_ns - extra_delay)
-            frame, fate = self._picture(sample)
+            frame, fate = self.camera.picture(sample)
             held = False
             if frame is not None:
                 frame, held = self._video_faults(frame, sample, now, extra_delay)
             video: tuple[AccessUnit, ...] = ()
             if frame is not None and not held:
-                frame, video = self._through_codec(frame)
+                frame, video = self.camera.through_codec(frame)
         else:
             made = self._ahead.take(now) if self._ahead is not None else None
-            sample, fate, unit = made or self._encoded_picture(self._sample_at(now - self.video_delay_ns))
+            sample, fate, unit = made or self.camera.encoded(self._sample_at(now - self.video_delay_ns))
             # The next frame's render and encode run while this one is decoded and flown.
             self._make_ahead(now)
-            frame, video = self._decoded(unit) if unit is not None else (None, ())
+            frame, video = self.camera.decoded(unit) if unit is not None else (None, ())
         self.last_fate = fate
         if video:
             self._last_decoded = frame
@@ -206,44 +194,7 @@ class SimDrone(Drone):
         capture_ns = read_ns - self.video_delay_ns
         if capture_ns <= now:       # its pose is in the history already
             sample = self._sample_at(capture_ns)
-            self._ahead.start(read_ns, lambda: self._encoded_picture(sample))
-
-    def _encoded_picture(self, sample: PoseSample) -> tuple[PoseSample, FrameFate, AccessUnit | None]:
-        """The frame of a pose sample through the camera noise and the drone's encoder (no
-        faults); None for a frame the noise dropped."""
-        frame, fate = self._picture(sample)
-        return sample, fate, (self._encoder.encode_access_unit(frame) if frame is not None else None)
-
-    def _picture(self, sample: PoseSample) -> tuple[np.ndarray | None, FrameFate]:
-        """The camera's picture of a pose sample, noised and scaled to the stream (I420), or
-        None when the camera noise drops it. Reads the sample and the camera's own state
-        only: it may run on the camera thread."""
-        cam = self.profile.camera
-        height = max(sample.pose.z - self._surface_below(sample.pose.x, sample.pose.y, sample.cobot), 0.05)
-        blur = (sample.body_velocity[1] * cam.exposure_s * cam.fx / height,
-                sample.body_velocity[0] * cam.exposure_s * cam.fy / height)
-        # The picture's float kernels (warps, colour matrix, gain, JPEG) on OpenCV's baseline
-        # path: a seed gives the same pixels on every CPU (perception.portable).
-        with baseline_kernels():
-            frame = self._renderer.render(sample.pose, sample.cobot)
-            # The noise runs on every frame, faulted or not, so its draws never shift.
-            # The stream frame comes as I420, the encoder's input (no BGR upscale and conversion).
-            return self._camera_noise.apply(frame, blur, 1.0 / cam.frame_rate, i420=True)
-
-    def _through_codec(self, frame: np.ndarray) -> tuple[np.ndarray, tuple[AccessUnit, ...]]:
-        """Encode a frame as the drone's firmware does and decode it as the receiver does.
-        A dropped frame never reaches here: the AR.Drone 2.0 streams over TCP, so a frame
-        the link cannot carry is one the firmware skipped, not a hole in the stream."""
-        return self._decoded(self._encoder.encode_access_unit(frame))
-
-    def _decoded(self, unit: AccessUnit) -> tuple[np.ndarray, tuple[AccessUnit, ...]]:
-        """The receiver's picture of one access unit (read-only), and the unit."""
-        decoded = self._decoder.decode_access_unit(unit.data)
-        if len(decoded) != 1:
-            raise RuntimeError(f"the simulated camera's H.264 decoder returned {len(decoded)} frames "
-                               "for one access unit (expected 1)")
-        decoded[0].setflags(write=False)
-        return decoded[0], (unit,)
+            self._ahead.start(read_ns, lambda: self.camera.encoded(sample))
 
     # Simulation ------------------------------------------------------------------------
     def marker_position(self, name: str) -> tuple[float, float] | None:
