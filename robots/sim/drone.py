@@ -146,11 +146,10 @@ class SimDrone(Drone):
         now = self._now()
         if self._observation is not None and self._observation_read_ns == now:
             return self._observation  # one frame per tick, however often the tree reads
-        extra_delay = 0
         if self.faults:
+            # The faults act on the frame at its read: made in step, never ahead.
             self._update_markers(now)
             extra_delay = self.faults.video_delay_ns(now)
-        if self.faults:
             sample = self._sample_at(now - self.video_delay_ns - extra_delay)
             frame, fate = self.camera.picture(sample)
             held = False

@@ -3,7 +3,9 @@
 A frame the drone delivers at a read was captured `video_delay` earlier (75-120 ms on the
 AR.Drone 2.0), so its pose is already in the drone's history a tick before the read: the
 next frame can be rendered, noised and encoded while this tick's frame is decoded and its
-tree, log and physics run (the two halves take about the same time). OpenCV and PyAV release the GIL, so the two threads overlap on two cores.
+tree, log and physics run (the two halves take about the same time). OpenCV and PyAV
+release the GIL, so the two threads overlap on two cores. Pinned kernels on both threads
+rely on perception.portable's switch, which holds on every thread.
 
 The frames are the same bytes as without it: one thread makes them, in read order, from the
 same inputs (a pose sample taken when the job starts, never the live state), and the next
