@@ -33,10 +33,6 @@ class FrameAhead(Generic[T]):
         self._executor: ThreadPoolExecutor | None = None
         self._pending: tuple[int, Future] | None = None
 
-    @property
-    def pending(self) -> bool:
-        return self._pending is not None
-
     def start(self, read_ns: int, make: Callable[[], T]) -> None:
         if self._pending is not None:
             raise RuntimeError("the simulated camera already makes a frame ahead; take it before starting another")

@@ -107,7 +107,6 @@ class Simulation:
         self.renderer = renderer
         self.drone = SimDrone(profile, level, renderer, self.cobot, lambda: self.clock.now_ns, rngs,
                               faults=self.faults, estimates=self.estimates)
-        self.frames_ahead = frames_ahead
         if frames_ahead:
             self.drone.make_frames_ahead(lambda: self.clock.time_of(self.clock.tick + 1))
 
